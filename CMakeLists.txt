@@ -1,0 +1,58 @@
+cmake_minimum_required(VERSION 3.20)
+project(handtrack VERSION 0.1.0 LANGUAGES CXX)
+
+option(HANDTRACK_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(HANDTRACK_BUILD_BENCHMARKS "Build the Google Benchmark perf harness" ON)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui calib3d)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+
+include(cmake/Warnings.cmake)
+include(cmake/EmbedFiles.cmake)
+
+# Files the binary carries: the default hand model and configuration.
+embed_files(handtrack_embedded
+  NAMESPACE handtrack::embedded
+  FILES config/hand_default.yml config/tracker_default.yml)
+
+add_library(handtrack_core STATIC
+  host/errors.cpp
+  host/hand_state.cpp
+  host/hand_model.cpp
+  host/stereo_camera.cpp
+  host/round_cone.cpp
+  host/z_buffer.cpp
+  host/collision.cpp
+  host/rating_backend.cpp
+  host/reference_backend.cpp
+  host/renderer.cpp
+  host/motion.cpp
+  host/sequence_io.cpp
+  host/tracker_config.cpp
+)
+target_include_directories(handtrack_core PUBLIC include)
+target_link_libraries(handtrack_core
+  PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE handtrack_embedded)
+handtrack_warnings(handtrack_core)
+
+add_executable(handtrack host/main.cpp host/commands.cpp)
+target_link_libraries(handtrack PRIVATE handtrack_core CLI11::CLI11)
+handtrack_warnings(handtrack)
+
+if(HANDTRACK_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(HANDTRACK_BUILD_BENCHMARKS)
+  add_subdirectory(perf)
+endif()

@@ -1,0 +1,133 @@
+#include "handtrack/sequence_io.hpp"
+
+#include <cstdio>
+#include <filesystem>
+
+#include "handtrack/errors.hpp"
+
+namespace handtrack {
+
+nlohmann::json stateToJson(const HandState& s) {
+  nlohmann::json j = nlohmann::json::object();
+  for (int i = 0; i < kStateDim; ++i) j[std::string(stateName(i))] = s[i];
+  return j;
+}
+
+HandState stateFromJson(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_object()) throw Error(where + ": key 'state': not an object");
+  HandState s;
+  for (int i = 0; i < kStateDim; ++i) {
+    const std::string name(stateName(i));
+    auto it = j.find(name);
+    if (it == j.end() || !it->is_number())
+      throw Error(where + ": key 'state." + name + "': missing or not a number");
+    s[i] = it->get<double>();
+  }
+  return s;
+}
+
+nlohmann::json toJson(const FrameRecord& r) {
+  nlohmann::json j = r.extra;
+  j["frame"] = r.frame;
+  j["time_ms"] = r.timeMs;
+  j["valid"] = r.valid;
+  j["state"] = stateToJson(r.state);
+  nlohmann::json kp = nlohmann::json::array();
+  for (const auto& p : r.keypoints) kp.push_back({p.x(), p.y(), p.z()});
+  j["keypoints_mm"] = kp;
+  if (!r.phase.empty()) {
+    j["phase"] = r.phase;
+    j["transition"] = {r.fromPosture, r.toPosture};
+  }
+  return j;
+}
+
+FrameRecord frameRecordFromJson(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_object()) throw Error(where + ": not a JSON object");
+  FrameRecord r;
+  for (const auto& [key, value] : j.items()) {
+    if (key == "frame") {
+      if (!value.is_number_integer()) throw Error(where + ": key 'frame': not an integer");
+      r.frame = value.get<int>();
+    } else if (key == "time_ms") {
+      if (!value.is_number()) throw Error(where + ": key 'time_ms': not a number");
+      r.timeMs = value.get<double>();
+    } else if (key == "valid") {
+      if (!value.is_boolean()) throw Error(where + ": key 'valid': not true/false");
+      r.valid = value.get<bool>();
+    } else if (key == "state") {
+      r.state = stateFromJson(value, where);
+    } else if (key == "keypoints_mm") {
+      if (!value.is_array() || value.size() != kNumKeypoints)
+        throw Error(where + ": key 'keypoints_mm': expected 21 points");
+      for (int k = 0; k < kNumKeypoints; ++k) {
+        const auto& p = value[static_cast<size_t>(k)];
+        if (!p.is_array() || p.size() != 3 || !p[0].is_number() || !p[1].is_number() ||
+            !p[2].is_number())
+          throw Error(where + ": key 'keypoints_mm[" + std::to_string(k) + "]': expected [x,y,z]");
+        r.keypoints[static_cast<size_t>(k)] = {p[0].get<double>(), p[1].get<double>(),
+                                               p[2].get<double>()};
+      }
+    } else if (key == "phase") {
+      if (!value.is_string()) throw Error(where + ": key 'phase': not a string");
+      r.phase = value.get<std::string>();
+    } else if (key == "transition") {
+      if (!value.is_array() || value.size() != 2 || !value[0].is_number_integer() ||
+          !value[1].is_number_integer())
+        throw Error(where + ": key 'transition': expected [from, to]");
+      r.fromPosture = value[0].get<int>();
+      r.toPosture = value[1].get<int>();
+    } else {
+      r.extra[key] = value;
+    }
+  }
+  if (!j.contains("frame")) throw Error(where + ": key 'frame': missing");
+  if (!j.contains("keypoints_mm")) throw Error(where + ": key 'keypoints_mm': missing");
+  if (!j.contains("state")) throw Error(where + ": key 'state': missing");
+  return r;
+}
+
+std::vector<FrameRecord> readJsonLines(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot open for reading");
+  std::vector<FrameRecord> records;
+  std::string line;
+  int lineNo = 0;
+  while (std::getline(in, line)) {
+    ++lineNo;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::string where = path + ":" + std::to_string(lineNo);
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(line);
+    } catch (const nlohmann::json::parse_error& e) {
+      throw Error(where + ": not valid JSON (" + e.what() + ")");
+    }
+    records.push_back(frameRecordFromJson(j, where));
+  }
+  return records;
+}
+
+JsonLinesWriter::JsonLinesWriter(const std::string& path) : path_(path), out_(path) {
+  if (!out_) throw Error(path + ": cannot open for writing");
+}
+
+void JsonLinesWriter::write(const nlohmann::json& j) {
+  out_ << j.dump() << '\n';
+  out_.flush();
+  if (!out_) throw Error(path_ + ": write failed");
+}
+
+std::string framePath(const std::string& dir, int view, int frame) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d.png", frame);
+  return (std::filesystem::path(dir) / (view == 0 ? "left" : "right") / name).string();
+}
+
+int countSequenceFrames(const std::string& dir) {
+  int n = 0;
+  while (std::filesystem::exists(framePath(dir, 0, n))) ++n;
+  return n;
+}
+
+}  // namespace handtrack

@@ -1,0 +1,40 @@
+// The 14-DOF configuration vector s_n of the paper (IV.B), in the fixed order of DESIGN.md.
+#pragma once
+#include <Eigen/Core>
+#include <array>
+#include <optional>
+#include <string_view>
+
+namespace handtrack {
+
+inline constexpr int kStateDim = 14;
+inline constexpr int kNumFingers = 4;  // index, middle, ring, little (the thumb is fixed)
+inline constexpr int kNumKeypoints = 21;
+
+// Indices into the state vector. Units: mm for t*, rad for the rest.
+enum StateIndex : int {
+  kTx = 0, kTy, kTz,  // wrist position in the left camera frame
+  kRx, kRy, kRz,      // hand orientation, rotation vector
+  kIndexFlex, kIndexAbd, kMiddleFlex, kMiddleAbd,
+  kRingFlex, kRingAbd, kLittleFlex, kLittleAbd,
+};
+
+using HandState = Eigen::Matrix<double, kStateDim, 1>;
+using Keypoints = std::array<Eigen::Vector3d, kNumKeypoints>;
+
+// Flexion / abduction index of finger f (0 = index ... 3 = little).
+constexpr int flexIndex(int finger) { return kIndexFlex + 2 * finger; }
+constexpr int abdIndex(int finger) { return kIndexAbd + 2 * finger; }
+
+// "tx", "ty", ..., "little_abd": the JSON keys of the state object.
+std::string_view stateName(int i);
+std::optional<int> stateIndexOf(std::string_view name);
+
+// Per-DOF lower and upper bounds; the filter clamps every prediction into them.
+struct JointLimits {
+  HandState lo;
+  HandState hi;
+  HandState clamp(const HandState& s) const { return s.cwiseMax(lo).cwiseMin(hi); }
+};
+
+}  // namespace handtrack

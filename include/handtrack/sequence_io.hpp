@@ -1,0 +1,56 @@
+// Reading and writing what DESIGN.md fixes on disk: stereo sequence folders and the JSON
+// Lines of ground truth and tracking output (same keys, so one evaluator reads both).
+#pragma once
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "handtrack/hand_state.hpp"
+
+namespace handtrack {
+
+// One line of truth.jsonl or of a tracker's output.
+struct FrameRecord {
+  int frame = 0;
+  double timeMs = 0;
+  HandState state = HandState::Zero();
+  Keypoints keypoints{};
+  bool valid = true;  // false: the tracker had lost the hand in this frame
+  // Truth of the `transitions` motion only: "hold" or "change", and the posture pair
+  // (1-based, as in the paper's Table I); empty / 0 elsewhere.
+  std::string phase;
+  int fromPosture = 0;
+  int toPosture = 0;
+  nlohmann::json extra = nlohmann::json::object();  // other keys, carried through unchanged
+};
+
+nlohmann::json toJson(const FrameRecord& r);
+// `where` names the file and line for error messages ("truth.jsonl:12").
+FrameRecord frameRecordFromJson(const nlohmann::json& j, const std::string& where);
+nlohmann::json stateToJson(const HandState& s);
+HandState stateFromJson(const nlohmann::json& j, const std::string& where);
+
+// Reads every line; throws handtrack::Error naming file:line and the key on bad input.
+std::vector<FrameRecord> readJsonLines(const std::string& path);
+
+// Appends one JSON object per line and flushes it, so a crash or a kill leaves a valid file
+// holding every frame written so far.
+class JsonLinesWriter {
+ public:
+  explicit JsonLinesWriter(const std::string& path);
+  void write(const nlohmann::json& j);
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  std::ofstream out_;
+};
+
+// DIR/left/000123.png and DIR/right/000123.png.
+std::string framePath(const std::string& dir, int view, int frame);
+// Number of consecutive frames 000000, 000001, ... present in DIR/left.
+int countSequenceFrames(const std::string& dir);
+
+}  // namespace handtrack

@@ -1,0 +1,1 @@
+# perf harness comes with the OpenCL backend issue

@@ -1,0 +1,21 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_executable(handtrack_tests
+  test_hand_model.cpp
+  test_stereo_camera.cpp
+  test_sequence_io.cpp
+  test_z_buffer.cpp
+  test_rating.cpp
+  test_synthetic.cpp
+  test_evaluation.cpp
+)
+target_link_libraries(handtrack_tests PRIVATE handtrack_core GTest::gtest GTest::gtest_main)
+# Tests find the project's files (shared sample data, configs) through these.
+target_compile_definitions(handtrack_tests PRIVATE
+  HANDTRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  HANDTRACK_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+  HANDTRACK_BINARY="$<TARGET_FILE:handtrack>")
+add_dependencies(handtrack_tests handtrack)
+handtrack_warnings(handtrack_tests)
+gtest_discover_tests(handtrack_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
