@@ -33,11 +33,12 @@ add_library(handtrack_core STATIC
   host/z_buffer.cpp
   host/collision.cpp
   host/rating_backend.cpp
-  host/reference_backend.cpp
   host/renderer.cpp
   host/motion.cpp
   host/sequence_io.cpp
   host/tracker_config.cpp
+  host/evaluation.cpp
+  host/synthetic_sequence.cpp
 )
 target_include_directories(handtrack_core PUBLIC include)
 target_link_libraries(handtrack_core

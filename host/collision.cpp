@@ -1,1 +1,51 @@
-// (being written)
+#include "handtrack/collision.hpp"
+
+#include <algorithm>
+
+namespace handtrack {
+
+void closestSegmentParams(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                          const Eigen::Vector3d& q0, const Eigen::Vector3d& q1, double& s,
+                          double& t) {
+  const Eigen::Vector3d d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  const double c = d1.dot(r), b = d1.dot(d2);
+  const double denom = a * e - b * b;
+  // Closest point of the infinite lines, clamped; parallel lines take s = 0.
+  s = denom > 1e-12 ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+  t = e > 1e-12 ? (b * s + f) / e : 0.0;
+  // If t left [0, 1], clamp it and recompute s for that end of the second segment.
+  if (t < 0.0) {
+    t = 0.0;
+    s = a > 1e-12 ? std::clamp(-c / a, 0.0, 1.0) : 0.0;
+  } else if (t > 1.0) {
+    t = 1.0;
+    s = a > 1e-12 ? std::clamp((b - c) / a, 0.0, 1.0) : 0.0;
+  }
+}
+
+double fingerPenetrationMm(const Segments& segs, const CollisionParams& p) {
+  double total = 0.0;
+  for (int f = 0; f < kNumFingers; ++f) {
+    for (int g = f + 1; g < kNumFingers; ++g) {
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+          const Segment& u = segs[static_cast<size_t>(fingerSegment(f, i))];
+          const Segment& v = segs[static_cast<size_t>(fingerSegment(g, j))];
+          double s = 0, t = 0;
+          closestSegmentParams(u.a, u.b, v.a, v.b, s, t);
+          const double d = ((u.a + s * (u.b - u.a)) - (v.a + t * (v.b - v.a))).norm();
+          const double reach = u.ra + s * (u.rb - u.ra) + v.ra + t * (v.rb - v.ra);
+          total += std::max(0.0, reach - d - p.toleranceMm);
+        }
+      }
+    }
+  }
+  return total;
+}
+
+double collisionCue(const Segments& segs, const CollisionParams& p) {
+  return std::max(0.0, 1.0 - fingerPenetrationMm(segs, p) / p.scaleMm);
+}
+
+}  // namespace handtrack

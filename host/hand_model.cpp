@@ -1,1 +1,276 @@
-// (being written)
+#include "handtrack/hand_model.hpp"
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <fstream>
+#include <opencv2/core.hpp>
+#include <sstream>
+
+#include "handtrack/errors.hpp"
+#include "handtrack_embedded.hpp"
+
+namespace handtrack {
+namespace {
+
+constexpr std::array<const char*, kNumFingers> kFingerNames = {"index", "middle", "ring",
+                                                                "little"};
+
+// Reading helpers: each names the source and the full key path on failure.
+struct Reader {
+  std::string source;
+
+  cv::FileNode need(const cv::FileNode& parent, const std::string& key,
+                    const std::string& path) const {
+    cv::FileNode n = parent[key];
+    if (n.empty() || n.isNone()) throwFileError(source, path, "missing");
+    return n;
+  }
+  double number(const cv::FileNode& n, const std::string& path) const {
+    if (!n.isReal() && !n.isInt()) throwFileError(source, path, "not a number");
+    const double v = static_cast<double>(n);
+    if (!std::isfinite(v)) throwFileError(source, path, "not a finite number");
+    return v;
+  }
+  template <size_t N>
+  std::array<double, N> numbers(const cv::FileNode& n, const std::string& path) const {
+    if (!n.isSeq() || n.size() != N)
+      throwFileError(source, path, "expected a list of " + std::to_string(N) + " numbers");
+    std::array<double, N> out{};
+    for (size_t i = 0; i < N; ++i)
+      out[i] = number(n[static_cast<int>(i)], path + "[" + std::to_string(i) + "]");
+    return out;
+  }
+  Eigen::Vector3d vec3(const cv::FileNode& n, const std::string& path) const {
+    const auto a = numbers<3>(n, path);
+    return {a[0], a[1], a[2]};
+  }
+};
+
+void requirePositive(const std::string& source, const std::string& key, double v) {
+  if (!(v > 0)) throwFileError(source, key, "must be positive (got " + std::to_string(v) + ")");
+}
+
+void requireOrdered(const std::string& source, const std::string& key, double lo, double hi) {
+  if (!(lo < hi))
+    throwFileError(source, key,
+                   "lower limit " + std::to_string(lo) + " is not below upper limit " +
+                       std::to_string(hi));
+}
+
+// A cone whose radii differ by more than its length is a sphere, not a segment.
+void requireCone(const std::string& source, const std::string& key, double len, double r0,
+                 double r1) {
+  if (!(len > std::fabs(r0 - r1)))
+    throwFileError(source, key, "segment shorter than the difference of its radii");
+}
+
+void validate(const HandGeometry& g, const std::string& source) {
+  requirePositive(source, "scale", g.scale);
+  for (int i = 0; i < 3; ++i)
+    requireOrdered(source, "translation_lo/translation_hi", g.translationLo[i],
+                   g.translationHi[i]);
+  requirePositive(source, "rotation_limit", g.rotationLimit);
+  for (int f = 0; f < kNumFingers; ++f) {
+    const FingerGeometry& fg = g.fingers[static_cast<size_t>(f)];
+    const std::string k = std::string("fingers.") + kFingerNames[static_cast<size_t>(f)];
+    for (size_t i = 0; i < 3; ++i) requirePositive(source, k + ".lengths", fg.lengths[i]);
+    for (size_t i = 0; i < 4; ++i) requirePositive(source, k + ".radii", fg.radii[i]);
+    for (size_t i = 0; i < 2; ++i) requirePositive(source, k + ".palm_radii", fg.palmRadii[i]);
+    for (size_t i = 0; i < 3; ++i)
+      requireCone(source, k + ".lengths", fg.lengths[i], fg.radii[i], fg.radii[i + 1]);
+    requireCone(source, k + ".palm_base", (fg.mcp - fg.palmBase).norm(), fg.palmRadii[0],
+                fg.palmRadii[1]);
+    requireOrdered(source, k + ".flex_limits", fg.flexLo, fg.flexHi);
+    requireOrdered(source, k + ".abd_limits", fg.abdLo, fg.abdHi);
+    if (fg.restFlex < fg.flexLo || fg.restFlex > fg.flexHi)
+      throwFileError(source, k + ".rest_flex", "outside flex_limits");
+  }
+  for (size_t i = 0; i < 4; ++i) requirePositive(source, "thumb.radii", g.thumb.radii[i]);
+  for (size_t i = 0; i < 3; ++i)
+    requireCone(source, "thumb.points", (g.thumb.points[i + 1] - g.thumb.points[i]).norm(),
+                g.thumb.radii[i], g.thumb.radii[i + 1]);
+}
+
+HandGeometry parse(const std::string& text, const std::string& source) {
+  cv::FileStorage fs;
+  try {
+    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  } catch (const cv::Exception& e) {
+    throwFileError(source, "", "not a valid YAML hand file (" + std::string(e.err) + ")");
+  }
+  if (!fs.isOpened()) throwFileError(source, "", "not a valid YAML hand file");
+  const Reader r{source};
+  const cv::FileNode root = fs.root();
+  HandGeometry g;
+
+  const std::string side = static_cast<std::string>(r.need(root, "side", "side"));
+  if (side == "right") g.side = HandSide::kRight;
+  else if (side == "left") g.side = HandSide::kLeft;
+  else throwFileError(source, "side", "must be 'right' or 'left' (got '" + side + "')");
+  g.scale = r.number(r.need(root, "scale", "scale"), "scale");
+  g.translationLo = r.vec3(r.need(root, "translation_lo", "translation_lo"), "translation_lo");
+  g.translationHi = r.vec3(r.need(root, "translation_hi", "translation_hi"), "translation_hi");
+  g.rotationLimit = r.number(r.need(root, "rotation_limit", "rotation_limit"), "rotation_limit");
+
+  const cv::FileNode fingers = r.need(root, "fingers", "fingers");
+  if (!fingers.isSeq() || fingers.size() != kNumFingers)
+    throwFileError(source, "fingers", "expected 4 fingers: index, middle, ring, little");
+  for (int f = 0; f < kNumFingers; ++f) {
+    const cv::FileNode n = fingers[f];
+    const std::string name = kFingerNames[static_cast<size_t>(f)];
+    const std::string k = "fingers[" + std::to_string(f) + "]";
+    if (static_cast<std::string>(n["name"]) != name)
+      throwFileError(source, k + ".name", "expected '" + name + "' in this position");
+    FingerGeometry& fg = g.fingers[static_cast<size_t>(f)];
+    const std::string p = "fingers." + name;
+    fg.mcp = r.vec3(r.need(n, "mcp", p + ".mcp"), p + ".mcp");
+    fg.palmBase = r.vec3(r.need(n, "palm_base", p + ".palm_base"), p + ".palm_base");
+    fg.palmRadii = r.numbers<2>(r.need(n, "palm_radii", p + ".palm_radii"), p + ".palm_radii");
+    fg.splay = r.number(r.need(n, "splay", p + ".splay"), p + ".splay");
+    fg.lengths = r.numbers<3>(r.need(n, "lengths", p + ".lengths"), p + ".lengths");
+    fg.radii = r.numbers<4>(r.need(n, "radii", p + ".radii"), p + ".radii");
+    fg.restFlex = r.number(r.need(n, "rest_flex", p + ".rest_flex"), p + ".rest_flex");
+    const auto flex = r.numbers<2>(r.need(n, "flex_limits", p + ".flex_limits"), p + ".flex_limits");
+    const auto abd = r.numbers<2>(r.need(n, "abd_limits", p + ".abd_limits"), p + ".abd_limits");
+    fg.flexLo = flex[0];
+    fg.flexHi = flex[1];
+    fg.abdLo = abd[0];
+    fg.abdHi = abd[1];
+  }
+  const cv::FileNode thumb = r.need(root, "thumb", "thumb");
+  const cv::FileNode points = r.need(thumb, "points", "thumb.points");
+  if (!points.isSeq() || points.size() != 4)
+    throwFileError(source, "thumb.points", "expected 4 points: CMC, MCP, IP, tip");
+  for (int i = 0; i < 4; ++i)
+    g.thumb.points[static_cast<size_t>(i)] =
+        r.vec3(points[i], "thumb.points[" + std::to_string(i) + "]");
+  g.thumb.radii = r.numbers<4>(r.need(thumb, "radii", "thumb.radii"), "thumb.radii");
+  validate(g, source);
+  return g;
+}
+
+JointLimits makeLimits(const HandGeometry& g) {
+  JointLimits l;
+  for (int i = 0; i < 3; ++i) {
+    l.lo[i] = g.translationLo[i];
+    l.hi[i] = g.translationHi[i];
+    l.lo[3 + i] = -g.rotationLimit;
+    l.hi[3 + i] = g.rotationLimit;
+  }
+  for (int f = 0; f < kNumFingers; ++f) {
+    const FingerGeometry& fg = g.fingers[static_cast<size_t>(f)];
+    l.lo[flexIndex(f)] = fg.flexLo;
+    l.hi[flexIndex(f)] = fg.flexHi;
+    l.lo[abdIndex(f)] = fg.abdLo;
+    l.hi[abdIndex(f)] = fg.abdHi;
+  }
+  return l;
+}
+
+}  // namespace
+
+HandModel::HandModel(const HandGeometry& g) : g_(g), limits_(makeLimits(g)) {
+  validate(g_, "<hand geometry>");
+}
+
+HandModel HandModel::defaultModel() {
+  return fromYaml(std::string(embedded::hand_default_yml), "<embedded hand_default.yml>");
+}
+
+HandModel HandModel::fromYaml(const std::string& text, const std::string& source) {
+  return HandModel(parse(text, source));
+}
+
+HandModel HandModel::load(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throwFileError(path, "", "cannot open hand file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return fromYaml(ss.str(), path);
+}
+
+HandModel HandModel::withSide(HandSide side) const {
+  HandGeometry g = g_;
+  g.side = side;
+  return HandModel(g);
+}
+
+HandModel HandModel::withScale(double scale) const {
+  HandGeometry g = g_;
+  g.scale = scale;
+  if (!(scale > 0)) throw Error("hand scale must be positive (got " + std::to_string(scale) + ")");
+  return HandModel(g);
+}
+
+Eigen::Matrix3d HandModel::orientation(const HandState& s) const {
+  const Eigen::Vector3d rv(s[kRx], s[kRy], s[kRz]);
+  const double angle = rv.norm();
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  if (angle > 1e-12) R = Eigen::AngleAxisd(angle, rv / angle).toRotationMatrix();
+  if (g_.side == HandSide::kLeft) R.col(0) = -R.col(0);  // R * diag(-1, 1, 1)
+  return R;
+}
+
+// Hand-frame joint positions of finger f: MCP, PIP, DIP, tip (unscaled).
+// Flexion bends MCP by theta, PIP by theta and DIP by 2/3 theta (paper IV.B), all about the
+// finger's lateral axis, curling from its palm-plane direction toward the palm (-z).
+void HandModel::fingerPoints(const HandState& s, int f, std::array<Eigen::Vector3d, 4>& p) const {
+  const FingerGeometry& fg = g_.fingers[static_cast<size_t>(f)];
+  const double psi = fg.splay + s[abdIndex(f)];
+  const double theta = s[flexIndex(f)];
+  const Eigen::Vector3d d(std::sin(psi), -std::cos(psi), 0.0);
+  const Eigen::Vector3d palmward(0.0, 0.0, -1.0);
+  const std::array<double, 3> bend = {theta, 2.0 * theta, theta * 8.0 / 3.0};
+  p[0] = fg.mcp;
+  for (size_t k = 0; k < 3; ++k)
+    p[k + 1] = p[k] + fg.lengths[k] * (std::cos(bend[k]) * d + std::sin(bend[k]) * palmward);
+}
+
+Segments HandModel::segments(const HandState& s) const {
+  const Eigen::Matrix3d R = orientation(s);
+  const Eigen::Vector3d t(s[kTx], s[kTy], s[kTz]);
+  const double k = g_.scale;
+  auto cam = [&](const Eigen::Vector3d& local) -> Eigen::Vector3d { return R * (k * local) + t; };
+  Segments segs;
+  for (int f = 0; f < kNumFingers; ++f) {
+    const FingerGeometry& fg = g_.fingers[static_cast<size_t>(f)];
+    segs[static_cast<size_t>(f)] = {cam(fg.palmBase), cam(fg.mcp), k * fg.palmRadii[0],
+                                    k * fg.palmRadii[1], kPartPalm};
+  }
+  for (size_t i = 0; i < 3; ++i)
+    segs[4 + i] = {cam(g_.thumb.points[i]), cam(g_.thumb.points[i + 1]), k * g_.thumb.radii[i],
+                   k * g_.thumb.radii[i + 1], kPartThumb};
+  for (int f = 0; f < kNumFingers; ++f) {
+    std::array<Eigen::Vector3d, 4> p;
+    fingerPoints(s, f, p);
+    const FingerGeometry& fg = g_.fingers[static_cast<size_t>(f)];
+    for (size_t j = 0; j < 3; ++j)
+      segs[static_cast<size_t>(fingerSegment(f, static_cast<int>(j)))] = {
+          cam(p[j]), cam(p[j + 1]), k * fg.radii[j], k * fg.radii[j + 1], fingerPart(f)};
+  }
+  return segs;
+}
+
+Keypoints HandModel::keypoints(const HandState& s) const {
+  const Eigen::Matrix3d R = orientation(s);
+  const Eigen::Vector3d t(s[kTx], s[kTy], s[kTz]);
+  const double k = g_.scale;
+  Keypoints kp;
+  kp[0] = t;
+  for (size_t i = 0; i < 4; ++i) kp[1 + i] = R * (k * g_.thumb.points[i]) + t;
+  for (int f = 0; f < kNumFingers; ++f) {
+    std::array<Eigen::Vector3d, 4> p;
+    fingerPoints(s, f, p);
+    for (size_t j = 0; j < 4; ++j) kp[static_cast<size_t>(5 + 4 * f) + j] = R * (k * p[j]) + t;
+  }
+  return kp;
+}
+
+HandState HandModel::openHand(const Eigen::Vector3d& wrist) const {
+  HandState s = HandState::Zero();
+  s.head<3>() = wrist;
+  for (int f = 0; f < kNumFingers; ++f) s[flexIndex(f)] = g_.fingers[static_cast<size_t>(f)].restFlex;
+  return s;
+}
+
+}  // namespace handtrack

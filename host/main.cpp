@@ -1,1 +1,31 @@
-int main() { return 0; }
+// handtrack: real-time markerless 3D hand tracking from a calibrated stereo camera.
+#include <CLI/CLI.hpp>
+#include <iostream>
+#include <opencv2/core/utility.hpp>
+
+#include "commands.hpp"
+#include "handtrack/errors.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"handtrack: markerless 3D hand tracking from a calibrated stereo camera"};
+  app.require_subcommand(1);
+  handtrack::cli::addSynthCommand(app);
+  handtrack::cli::addEvalCommand(app);
+  // OpenCV's own log lines would interleave with ours; errors reach the user as exceptions.
+  cv::setBreakOnError(false);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const handtrack::Error& e) {
+    std::cerr << "handtrack: error: " << e.what() << "\n";
+    return 1;
+  } catch (const cv::Exception& e) {
+    std::cerr << "handtrack: error: " << e.err << " (in " << e.func << ")\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "handtrack: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

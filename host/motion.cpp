@@ -1,1 +1,135 @@
-// (being written)
+#include "handtrack/motion.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "handtrack/errors.hpp"
+
+namespace handtrack {
+namespace {
+
+// Where the hand stands during `transitions`: upright, 45 cm away, turned a little so that
+// flexion is seen partly from the side.
+HandState transitionsPose() {
+  HandState s = HandState::Zero();
+  s[kTx] = 10;
+  s[kTy] = 70;
+  s[kTz] = 450;
+  s[kRx] = 0.30;
+  s[kRy] = -0.45;
+  s[kRz] = 0.10;
+  return s;
+}
+
+double smoothStep(double x) { return x * x * (3.0 - 2.0 * x); }
+
+// Hierholzer's algorithm on the complete directed graph of n postures from node 0.
+std::vector<std::pair<int, int>> eulerianCircuit(int n) {
+  std::vector<std::vector<int>> next(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i)
+    for (int j = n - 1; j >= 0; --j)
+      if (j != i) next[static_cast<size_t>(i)].push_back(j);
+  std::vector<int> stack = {0}, path;
+  while (!stack.empty()) {
+    auto& out = next[static_cast<size_t>(stack.back())];
+    if (out.empty()) {
+      path.push_back(stack.back());
+      stack.pop_back();
+    } else {
+      stack.push_back(out.back());
+      out.pop_back();
+    }
+  }
+  std::vector<std::pair<int, int>> edges;
+  for (size_t k = path.size() - 1; k > 0; --k) edges.emplace_back(path[k], path[k - 1]);
+  return edges;
+}
+
+std::vector<MotionFrame> transitions(const HandModel& model, int frames) {
+  const HandState pose = transitionsPose();
+  const auto pairs = eulerianCircuit(kNumPostures);
+  const int per = std::max(2, frames / (static_cast<int>(pairs.size()) + 1));
+  const int change = std::max(1, (per * 2) / 5);
+  std::vector<MotionFrame> out;
+  out.reserve(static_cast<size_t>(frames));
+  // Initial hold: lets a tracker find the hand before the first change.
+  while (static_cast<int>(out.size()) < std::min(per, frames))
+    out.push_back({posture(model, 1, pose), "hold", 0, 1});
+  for (const auto& [from, to] : pairs) {
+    const HandState a = posture(model, from + 1, pose), b = posture(model, to + 1, pose);
+    for (int k = 0; k < per && static_cast<int>(out.size()) < frames; ++k) {
+      const bool changing = k < change;
+      const double w = changing ? smoothStep(double(k + 1) / change) : 1.0;
+      out.push_back({a + w * (b - a), changing ? "change" : "hold", from + 1, to + 1});
+    }
+  }
+  while (static_cast<int>(out.size()) < frames) out.push_back(out.back());
+  return out;
+}
+
+std::vector<MotionFrame> sweep(const HandModel& model, int frames, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> phase(0.0, 2.0 * std::numbers::pi);
+  const JointLimits& lim = model.limits();
+  std::vector<double> ph(kStateDim);
+  for (double& p : ph) p = phase(rng);
+  std::vector<MotionFrame> out;
+  out.reserve(static_cast<size_t>(frames));
+  for (int i = 0; i < frames; ++i) {
+    const double t = i;
+    HandState s;
+    auto wave = [&](int dof, double period) { return std::sin(2.0 * std::numbers::pi * t / period + ph[static_cast<size_t>(dof)]); };
+    s[kTx] = 10 + 50 * wave(kTx, 310);
+    s[kTy] = 60 + 40 * wave(kTy, 270);
+    s[kTz] = 470 + 90 * wave(kTz, 350);
+    s[kRx] = 0.25 + 0.30 * wave(kRx, 290);
+    s[kRy] = -0.30 + 0.45 * wave(kRy, 370);
+    s[kRz] = 0.05 + 0.30 * wave(kRz, 330);
+    for (int f = 0; f < kNumFingers; ++f) {
+      // Cover 5-90 % of each finger's range, each finger at its own pace.
+      const int fi = flexIndex(f), ai = abdIndex(f);
+      const double flexMid = lim.lo[fi] + 0.475 * (lim.hi[fi] - lim.lo[fi]);
+      s[fi] = flexMid + 0.425 * (lim.hi[fi] - lim.lo[fi]) * wave(fi, 70 + 17 * f);
+      s[ai] = 0.5 * (lim.lo[ai] + lim.hi[ai]) + 0.4 * (lim.hi[ai] - lim.lo[ai]) * wave(ai, 110 + 23 * f);
+    }
+    out.push_back({lim.clamp(s), "", 0, 0});
+  }
+  return out;
+}
+
+}  // namespace
+
+HandState posture(const HandModel& model, int number, const HandState& globalPose) {
+  if (number < 1 || number > kNumPostures) throw Error("posture number must be 1..5");
+  const double open = 0.08, closed = 1.35;
+  // flexion and abduction of index, middle, ring, little
+  static const double kFlex[kNumPostures][4] = {{open, open, open, open},
+                                                {closed, closed, closed, closed},
+                                                {open, closed, closed, closed},
+                                                {open, open, closed, closed},
+                                                {0.75, 0.75, 0.75, 0.75}};
+  static const double kAbd[kNumPostures][4] = {{0.15, 0.0, -0.12, -0.22},
+                                               {0.0, 0.0, 0.0, 0.0},
+                                               {0.05, 0.0, 0.0, 0.0},
+                                               {0.18, -0.15, 0.0, 0.0},
+                                               {0.05, 0.0, -0.05, -0.1}};
+  HandState s = globalPose;
+  for (int f = 0; f < kNumFingers; ++f) {
+    s[flexIndex(f)] = kFlex[number - 1][f];
+    s[abdIndex(f)] = kAbd[number - 1][f];
+  }
+  return model.limits().clamp(s);
+}
+
+std::vector<std::string> motionNames() { return {"transitions", "sweep"}; }
+
+std::vector<MotionFrame> makeMotion(const std::string& name, const HandModel& model, int frames,
+                                    uint64_t seed) {
+  if (frames <= 0) throw Error("--frames must be positive (got " + std::to_string(frames) + ")");
+  if (name == "transitions") return transitions(model, frames);
+  if (name == "sweep") return sweep(model, frames, seed);
+  throw Error("--motion: unknown motion '" + name + "' (known: transitions, sweep)");
+}
+
+}  // namespace handtrack

@@ -1,1 +1,74 @@
-// (being written)
+#include "handtrack/rating_backend.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace handtrack {
+
+float areaCue(const CueSums& s, const ViewCues& v) {
+  if (v.skinPixels <= 0) return 0.f;
+  const double found = s.skinHits;                      // mu^a, eq. 1
+  const double missing = double(s.areaPixels) - found;  // mu^m, eq. 2
+  return static_cast<float>(std::max(found - missing, 0.0) / v.skinPixels);  // eq. 3
+}
+
+float edgeCue(const CueSums& s, const ViewCues& v) {
+  if (s.edgePixels == 0 || v.maxIntensity <= 0) return 0.f;
+  const double max2 = double(v.maxIntensity) * v.maxIntensity;
+  return static_cast<float>(double(s.edgeEnergy) / (double(s.edgePixels) * max2));  // eq. 4
+}
+
+void combineRating(const std::vector<const ViewCues*>& views, const RatingParams& p,
+                   ParticleRating& r) {
+  double a = 0, e = 0;
+  for (size_t i = 0; i < views.size(); ++i) {
+    a += areaCue(r.views[i], *views[i]);
+    e += edgeCue(r.views[i], *views[i]);
+  }
+  const double n = views.empty() ? 1.0 : double(views.size());
+  r.area = static_cast<float>(a / n);
+  r.edge = static_cast<float>(e / n);
+  const double wsum = double(p.weightEdge) + p.weightArea + p.weightCollision;
+  const double mix = (p.weightEdge * r.edge + p.weightArea * r.area +
+                      p.weightCollision * r.collision) / wsum;
+  r.pi = static_cast<float>(std::exp(-double(p.lambda) * (1.0 - mix)));  // eq. 5
+}
+
+ReferenceBackend::ReferenceBackend(HandModel model, RatingParams params)
+    : model_(std::move(model)), params_(params) {}
+
+CueSums ReferenceBackend::rateView(const Segments& segs, const ViewCues& v, ZBuffer& zbuf) const {
+  rasterise(projectSegments(segs, v.view), v.skin.cols, v.skin.rows, params_.zbuffer, zbuf);
+  CueSums s;
+  for (int y = 0; y < zbuf.roi.height; ++y) {
+    for (int x = 0; x < zbuf.roi.width; ++x) {
+      const uint8_t label = zbuf.label(y, x);
+      if (label == kNothing) continue;
+      const int gx = x + zbuf.roi.x, gy = y + zbuf.roi.y;
+      ++s.areaPixels;
+      s.skinHits += v.skin(gy, gx) ? 1u : 0u;
+      if (label == kEdge) {
+        const uint32_t e = v.edge(gy, gx);
+        ++s.edgePixels;
+        s.edgeEnergy += e * e;
+      }
+    }
+  }
+  return s;
+}
+
+void ReferenceBackend::rate(const std::vector<HandState>& particles,
+                            const std::vector<const ViewCues*>& views,
+                            std::vector<ParticleRating>& out) {
+  out.resize(particles.size());
+  for (size_t n = 0; n < particles.size(); ++n) {
+    const Segments segs = model_.segments(particles[n]);
+    ParticleRating& r = out[n];
+    r.views.resize(views.size());
+    for (size_t v = 0; v < views.size(); ++v) r.views[v] = rateView(segs, *views[v], scratch_);
+    r.collision = static_cast<float>(collisionCue(segs, params_.collision));
+    combineRating(views, params_, r);
+  }
+}
+
+}  // namespace handtrack

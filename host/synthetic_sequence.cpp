@@ -1,0 +1,82 @@
+#include "handtrack/synthetic_sequence.hpp"
+
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+
+#include "handtrack/errors.hpp"
+#include "handtrack/motion.hpp"
+#include "handtrack/sequence_io.hpp"
+
+namespace handtrack {
+
+StereoCamera defaultSyntheticCamera() {
+  CameraIntrinsics in;
+  in.K = cv::Matx33d(525, 0, 319.5, 0, 525, 239.5, 0, 0, 1);
+  in.distortion = cv::Mat::zeros(1, 5, CV_64F);
+  return StereoCamera::fromParts({640, 480}, in, in, cv::Matx33d::eye(), cv::Vec3d(-90, 0, 0));
+}
+
+namespace {
+
+void writeImage(const std::string& path, const cv::Mat& img) {
+  bool ok = false;
+  try {
+    ok = cv::imwrite(path, img);
+  } catch (const cv::Exception& e) {
+    throw Error(path + ": cannot write image (" + e.err + ")");
+  }
+  if (!ok) throw Error(path + ": cannot write image");
+}
+
+cv::Mat depthToMm16(const cv::Mat1f& depth) {
+  cv::Mat1w out(depth.size(), 0);
+  for (int y = 0; y < depth.rows; ++y)
+    for (int x = 0; x < depth.cols; ++x)
+      if (std::isfinite(depth(y, x))) out(y, x) = cv::saturate_cast<uint16_t>(depth(y, x));
+  return out;
+}
+
+}  // namespace
+
+int writeSyntheticSequence(const SynthOptions& o, const HandModel& model,
+                           const StereoCamera& camera) {
+  namespace fs = std::filesystem;
+  if (o.outDir.empty()) throw Error("--out: an output folder is required");
+  const std::vector<MotionFrame> motion = makeMotion(o.motion, model, o.frames, o.seed);
+  std::error_code ec;
+  for (const char* sub : {"left", "right"}) {
+    fs::create_directories(fs::path(o.outDir) / sub, ec);
+    if (ec) throw Error(o.outDir + ": cannot create folder (" + ec.message() + ")");
+    if (o.writeDepth) fs::create_directories(fs::path(o.outDir) / "depth" / sub, ec);
+  }
+  camera.save((fs::path(o.outDir) / "calib.yml").string());
+  RenderOptions ro = o.render;
+  ro.seed = o.seed;
+  const Renderer renderer(camera, ro);
+  JsonLinesWriter truth((fs::path(o.outDir) / "truth.jsonl").string());
+  for (int i = 0; i < static_cast<int>(motion.size()); ++i) {
+    const MotionFrame& m = motion[static_cast<size_t>(i)];
+    const Segments segs = model.segments(m.state);
+    for (int v = 0; v < 2; ++v) {
+      const RenderedView r = renderer.render(segs, v, i);
+      writeImage(framePath(o.outDir, v, i), r.colour);
+      if (o.writeDepth) {
+        const fs::path p = fs::path(o.outDir) / "depth" / fs::path(framePath("", v, i));
+        writeImage(p.string(), depthToMm16(r.depth));
+      }
+    }
+    FrameRecord rec;
+    rec.frame = i;
+    rec.timeMs = i * 1000.0 / 30.0;
+    rec.state = m.state;
+    rec.keypoints = model.keypoints(m.state);
+    rec.phase = m.phase;
+    rec.fromPosture = m.fromPosture;
+    rec.toPosture = m.toPosture;
+    rec.extra["hand_side"] = model.side() == HandSide::kLeft ? "left" : "right";
+    truth.write(toJson(rec));
+  }
+  return static_cast<int>(motion.size());
+}
+
+}  // namespace handtrack

@@ -1,0 +1,95 @@
+// The 3D hand model of the paper (IV.B, Fig. 2): a right (or mirrored left) hand made only of
+// truncated cones, 14 DOF. Geometry, rest angles and joint limits come from a YAML file.
+//
+// Hand frame (right hand): origin at the wrist, fingers along -y, thumb toward +x, palm
+// facing -z. With a zero rotation vector the hand frame is the camera frame, so the default
+// hand stands upright with its palm toward the camera. A left hand is the mirror image
+// (x -> -x) of the right one; positive abduction always moves a finger toward the thumb and
+// positive flexion always curls it toward the palm.
+#pragma once
+#include <Eigen/Core>
+#include <array>
+#include <string>
+
+#include "handtrack/hand_state.hpp"
+
+namespace handtrack {
+
+enum class HandSide { kRight, kLeft };
+
+// Which body a segment belongs to: 0 palm, 1 thumb, 2..5 index..little.
+inline constexpr int kPartPalm = 0;
+inline constexpr int kPartThumb = 1;
+constexpr int fingerPart(int finger) { return 2 + finger; }
+
+// One truncated cone in the camera frame: axis a -> b, radius ra at a, rb at b (mm).
+struct Segment {
+  Eigen::Vector3d a = Eigen::Vector3d::Zero(), b = Eigen::Vector3d::Zero();
+  double ra = 0, rb = 0;
+  int part = 0;
+};
+
+// 4 palm cones (wrist to each finger's MCP), 3 thumb, 3 per finger.
+inline constexpr int kNumSegments = 4 + 3 + 3 * kNumFingers;
+using Segments = std::array<Segment, kNumSegments>;
+// Index of finger f's segment k (0 proximal, 1 middle, 2 distal) in Segments.
+constexpr int fingerSegment(int finger, int k) { return 7 + 3 * finger + k; }
+
+struct FingerGeometry {
+  Eigen::Vector3d mcp = Eigen::Vector3d::Zero();             // MCP joint, hand frame, mm
+  Eigen::Vector3d palmBase = Eigen::Vector3d::Zero();        // start of its palm cone
+  std::array<double, 2> palmRadii{};                         // palm cone radius at base, MCP
+  double splay = 0;                     // rad: straight finger's angle in the palm plane
+  std::array<double, 3> lengths{};      // proximal, middle, distal phalanx, mm
+  std::array<double, 4> radii{};        // at MCP, PIP, DIP, tip, mm
+  double flexLo = 0, flexHi = 0, abdLo = 0, abdHi = 0;  // joint limits, rad
+  double restFlex = 0;                  // flexion of the relaxed open hand
+};
+
+struct ThumbGeometry {
+  std::array<Eigen::Vector3d, 4> points{};  // CMC, MCP, IP, tip in the hand frame (fixed)
+  std::array<double, 4> radii{};
+};
+
+struct HandGeometry {
+  std::array<FingerGeometry, kNumFingers> fingers{};
+  ThumbGeometry thumb;
+  HandSide side = HandSide::kRight;
+  double scale = 1.0;                       // applied to every length, radius and point
+  Eigen::Vector3d translationLo{-400, -400, 150}, translationHi{400, 400, 1500};
+  double rotationLimit = 3.14159;           // per rotation-vector component, rad
+};
+
+class HandModel {
+ public:
+  // The embedded average adult right hand.
+  static HandModel defaultModel();
+  // Parses YAML text; `source` names it in error messages. Throws handtrack::Error.
+  static HandModel fromYaml(const std::string& text, const std::string& source);
+  static HandModel load(const std::string& path);
+  explicit HandModel(const HandGeometry& g);  // validates
+
+  HandModel withSide(HandSide side) const;
+  HandModel withScale(double scale) const;
+
+  const HandGeometry& geometry() const { return g_; }
+  HandSide side() const { return g_.side; }
+  const JointLimits& limits() const { return limits_; }
+
+  // Forward kinematics: the state's segments and keypoints in the camera frame (mm).
+  Segments segments(const HandState& s) const;
+  Keypoints keypoints(const HandState& s) const;
+
+  // The relaxed open hand, palm toward the camera, wrist at `wrist`.
+  HandState openHand(const Eigen::Vector3d& wrist) const;
+
+ private:
+  void fingerPoints(const HandState& s, int f, std::array<Eigen::Vector3d, 4>& p) const;
+  // Hand frame -> camera frame: mirror for a left hand, then the global rotation.
+  Eigen::Matrix3d orientation(const HandState& s) const;
+
+  HandGeometry g_;
+  JointLimits limits_;
+};
+
+}  // namespace handtrack

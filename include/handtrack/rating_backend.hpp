@@ -1,0 +1,90 @@
+// Rating configuration probability (paper IV.D): the cue sums of each particle in each view,
+// and their combination into pi_n by eq. 5. A backend computes the sums; how they become
+// pi is shared host code, so every backend rates identically.
+#pragma once
+#include <cstdint>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "handtrack/collision.hpp"
+#include "handtrack/hand_model.hpp"
+#include "handtrack/stereo_camera.hpp"
+#include "handtrack/z_buffer.hpp"
+
+namespace handtrack {
+
+// What the rating needs of one camera's preprocessed frame.
+struct ViewCues {
+  PinholeView view;       // undistorted, processing resolution
+  cv::Mat1b skin;         // Phi^a: 1 skin, 0 not
+  cv::Mat1b edge;         // Phi^e: mask-cut gradient magnitude, 0..255
+  int skinPixels = 0;     // |Phi^a|
+  int maxIntensity = 255; // MaxIntensity of eq. 4
+};
+
+// Integer sums of one particle in one view. Integers, so that every backend must agree
+// exactly, whatever its summation order.
+struct CueSums {
+  uint32_t areaPixels = 0;  // |Pi^a|: pixels the visible model covers (outline included)
+  uint32_t skinHits = 0;    // mu^a: those of them that are skin (eq. 1)
+  uint32_t edgePixels = 0;  // |Pi^e|: visible outline pixels
+  uint32_t edgeEnergy = 0;  // sum of Phi^e[i]^2 over the outline (eq. 4 numerator)
+  bool operator==(const CueSums&) const = default;
+};
+
+struct RatingParams {
+  float lambda = 30.f;           // eq. 5: pi lies in [exp(-lambda), 1]
+  float weightEdge = 0.35f;      // omega[0]
+  float weightArea = 0.55f;      // omega[1]
+  float weightCollision = 0.10f; // omega[2]
+  ZBufferParams zbuffer;
+  CollisionParams collision;
+};
+
+struct ParticleRating {
+  std::vector<CueSums> views;  // one per rated view
+  float collision = 1.f;       // pi^coll
+  float area = 0.f;            // pi^a, mean over the rated views
+  float edge = 0.f;            // pi^e, mean over the rated views
+  float pi = 0.f;              // eq. 5 (not normalised)
+};
+
+// Eq. 3 and 4 for one view.
+float areaCue(const CueSums& s, const ViewCues& v);
+float edgeCue(const CueSums& s, const ViewCues& v);
+// Fills area, edge and pi of r from its sums and collision (eq. 3-5), weights normalised.
+void combineRating(const std::vector<const ViewCues*>& views, const RatingParams& p,
+                   ParticleRating& r);
+
+class RatingBackend {
+ public:
+  virtual ~RatingBackend() = default;
+  virtual std::string name() const = 0;
+  // Rates every particle in every given view (one view when the views are interleaved).
+  // `out` is resized to particles.size().
+  virtual void rate(const std::vector<HandState>& particles,
+                    const std::vector<const ViewCues*>& views,
+                    std::vector<ParticleRating>& out) = 0;
+};
+
+// The plain single-threaded C++ implementation: the oracle every other backend is tested
+// against. Clarity over speed.
+class ReferenceBackend final : public RatingBackend {
+ public:
+  ReferenceBackend(HandModel model, RatingParams params);
+  std::string name() const override { return "cpu-reference"; }
+  void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+            std::vector<ParticleRating>& out) override;
+
+  // The sums of one particle in one view, with its z-buffer (tests, overlays).
+  CueSums rateView(const Segments& segs, const ViewCues& v, ZBuffer& zbuf) const;
+
+ private:
+  HandModel model_;
+  RatingParams params_;
+  ZBuffer scratch_;
+};
+
+}  // namespace handtrack

@@ -1,0 +1,31 @@
+// `handtrack synth`: a rendered stereo sequence with ground truth, in the layout of DESIGN.md
+// (DIR/left, DIR/right, DIR/calib.yml, DIR/truth.jsonl).
+#pragma once
+#include <cstdint>
+#include <string>
+
+#include "handtrack/hand_model.hpp"
+#include "handtrack/renderer.hpp"
+#include "handtrack/stereo_camera.hpp"
+
+namespace handtrack {
+
+struct SynthOptions {
+  std::string outDir;
+  int frames = 300;
+  uint64_t seed = 1;
+  std::string motion = "transitions";
+  RenderOptions render;  // its seed is set from `seed`
+  bool writeDepth = false;  // also DIR/depth/{left,right}/NNNNNN.png, uint16 mm (0 = none)
+};
+
+// The default stereo camera: 640x480, f = 525 px, principal point at the centre,
+// baseline 90 mm along x, no lens distortion.
+StereoCamera defaultSyntheticCamera();
+
+// Renders and writes the sequence; returns the number of frames written. Throws
+// handtrack::Error on bad options or when a file cannot be written.
+int writeSyntheticSequence(const SynthOptions& o, const HandModel& model,
+                           const StereoCamera& camera);
+
+}  // namespace handtrack

@@ -1,0 +1,51 @@
+// The per-camera z-buffer of paper IV.C: the model projected into one view, every pixel
+// labelled nothing, area or edge together with the segment seen there. Nearer surfaces
+// overwrite farther ones, so self-occluded parts are never rated.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <opencv2/core.hpp>
+
+#include "handtrack/hand_model.hpp"
+#include "handtrack/round_cone.hpp"
+#include "handtrack/stereo_camera.hpp"
+
+namespace handtrack {
+
+enum PixelLabel : uint8_t { kNothing = 0, kArea = 1, kEdge = 2 };
+inline constexpr uint8_t kNoSegment = 255;
+
+// One segment in one view: its 2D outline (pixels) and the depth of its axis ends (mm).
+struct ProjectedSegment {
+  RoundCone2D shape;
+  float za = 0, zb = 0;  // axis depth at a and b
+  float ra = 0, rb = 0;  // radii in mm, for surface depth
+  bool inFront = false;  // both ends in front of the camera
+};
+using ProjectedSegments = std::array<ProjectedSegment, kNumSegments>;
+
+// Z-buffer of one particle in one view, over the region the model covers (roi, in image
+// pixels). Outside roi every pixel is kNothing.
+struct ZBuffer {
+  cv::Rect roi;
+  cv::Mat1b label;    // PixelLabel
+  cv::Mat1b segment;  // index into Segments, kNoSegment where nothing
+  cv::Mat1f depth;    // surface depth in mm, +inf where nothing
+};
+
+// Pinhole projection of the segments into `view` (undistorted processing image).
+ProjectedSegments projectSegments(const Segments& segs, const PinholeView& view);
+
+// Where a covered pixel is an edge: next to an uncovered pixel, or next to a pixel whose
+// surface lies more than edgeDepthGapMm nearer or farther (an occluding contour). Joints
+// inside a finger and the finger-palm junction are continuous in depth and draw no edge.
+struct ZBufferParams {
+  float edgeDepthGapMm = 12.f;
+};
+
+// Rasterises every segment with a depth test (nearer overwrites farther, the paper's
+// painter's rule done per pixel), then marks edges. Reuses `out`'s memory.
+void rasterise(const ProjectedSegments& segs, int width, int height, const ZBufferParams& p,
+               ZBuffer& out);
+
+}  // namespace handtrack
