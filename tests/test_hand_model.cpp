@@ -1,1 +1,223 @@
-// (being written)
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include "handtrack/errors.hpp"
+#include "handtrack/hand_model.hpp"
+
+using namespace handtrack;
+
+namespace {
+
+HandState straight(const HandModel& m) {
+  HandState s = m.openHand({0, 0, 500});
+  for (int f = 0; f < kNumFingers; ++f) s[flexIndex(f)] = 0, s[abdIndex(f)] = 0;
+  return s;
+}
+
+double chainLength(const Keypoints& k, int first) {
+  return (k[first + 1] - k[first]).norm() + (k[first + 2] - k[first + 1]).norm() +
+         (k[first + 3] - k[first + 2]).norm();
+}
+
+std::string defaultYaml() {
+  std::ifstream in(std::string(HANDTRACK_SOURCE_DIR) + "/config/hand_default.yml");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string errorOf(const std::string& yaml) {
+  try {
+    HandModel::fromYaml(yaml, "bad_hand.yml");
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string replaced(std::string s, const std::string& from, const std::string& to) {
+  const size_t at = s.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return s.replace(at, from.size(), to);
+}
+
+}  // namespace
+
+TEST(HandModel, DefaultIsAnAverageAdultHand) {
+  const HandModel m = HandModel::defaultModel();
+  const Keypoints k = m.keypoints(straight(m));
+  EXPECT_NEAR(chainLength(k, 9), 93.0, 1e-9);  // middle finger MCP to tip
+  // Palm width at the knuckles: index to little MCP plus their palm-cone radii.
+  const auto& g = m.geometry();
+  const double width = (g.fingers[0].mcp - g.fingers[3].mcp).norm() + g.fingers[0].palmRadii[1] +
+                       g.fingers[3].palmRadii[1];
+  EXPECT_NEAR(width, 84.0, 3.0);
+  EXPECT_EQ(m.side(), HandSide::kRight);
+}
+
+TEST(HandModel, KnownStateGivesKnownKeypoints) {
+  const HandModel m = HandModel::defaultModel();
+  HandState s = straight(m);
+  s.head<3>() = Eigen::Vector3d(10, 20, 400);
+  const Keypoints k = m.keypoints(s);
+  EXPECT_TRUE(k[0].isApprox(Eigen::Vector3d(10, 20, 400)));
+  // Straight middle finger along -y from its MCP at (10, -91, 0) in the hand frame.
+  EXPECT_NEAR((k[12] - Eigen::Vector3d(20, 20 - 91 - 93, 400)).norm(), 0.0, 1e-9);
+  // 90 degrees of flexion turns the proximal phalanx toward the palm side (-z, the camera).
+  s[kMiddleFlex] = std::numbers::pi / 2;
+  const Keypoints f = m.keypoints(s);
+  EXPECT_NEAR((f[10] - (f[9] + Eigen::Vector3d(0, 0, -45))).norm(), 0.0, 1e-9);
+}
+
+TEST(HandModel, DipFollowsTwoThirdsOfPip) {
+  const HandModel m = HandModel::defaultModel();
+  HandState s = straight(m);
+  const double theta = 0.6;
+  s[kRingFlex] = theta;
+  const Keypoints k = m.keypoints(s);
+  auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::acos(a.normalized().dot(b.normalized()));
+  };
+  const Keypoints k0 = m.keypoints(straight(m));
+  const Eigen::Vector3d base = k0[14] - k0[13];  // the straight finger's direction
+  EXPECT_NEAR(angle(base, k[14] - k[13]), theta, 1e-9);              // MCP
+  EXPECT_NEAR(angle(k[14] - k[13], k[15] - k[14]), theta, 1e-9);       // PIP = MCP
+  EXPECT_NEAR(angle(k[15] - k[14], k[16] - k[15]), 2 * theta / 3, 1e-9);  // DIP = 2/3 PIP
+}
+
+TEST(HandModel, AbductionMovesTowardTheThumbOnBothSides) {
+  for (HandSide side : {HandSide::kRight, HandSide::kLeft}) {
+    const HandModel m = HandModel::defaultModel().withSide(side);
+    HandState s = straight(m);
+    const double tipX = m.keypoints(s)[8].x();
+    const double thumbX = m.keypoints(s)[4].x();
+    s[kIndexAbd] = 0.2;
+    const double moved = m.keypoints(s)[8].x() - tipX;
+    EXPECT_GT(moved * (thumbX - s[kTx]), 0.0) << "abduction should move toward the thumb";
+  }
+}
+
+TEST(HandModel, LeftHandMirrorsTheRightHand) {
+  const HandModel right = HandModel::defaultModel();
+  const HandModel left = right.withSide(HandSide::kLeft);
+  HandState s = right.openHand({5, 10, 450});
+  s[kIndexFlex] = 0.7;
+  s[kLittleAbd] = -0.2;
+  const Keypoints r = right.keypoints(s), l = left.keypoints(s);
+  for (int i = 0; i < kNumKeypoints; ++i) {
+    EXPECT_NEAR(l[i].x() - 5, -(r[i].x() - 5), 1e-9);
+    EXPECT_NEAR(l[i].y(), r[i].y(), 1e-9);
+    EXPECT_NEAR(l[i].z(), r[i].z(), 1e-9);
+  }
+  // Right hand palm toward the camera: thumb on the image's right (+x); left hand: left.
+  EXPECT_GT(r[4].x(), r[20].x());
+  EXPECT_LT(l[4].x(), l[20].x());
+}
+
+TEST(HandModel, ScaleMultipliesEverySize) {
+  const HandModel m = HandModel::defaultModel();
+  const HandModel big = m.withScale(1.1);
+  const HandState s = m.openHand({0, 0, 500});
+  const Keypoints a = m.keypoints(s), b = big.keypoints(s);
+  for (int i = 0; i < kNumKeypoints; ++i)
+    EXPECT_NEAR((b[i] - b[0]).norm(), 1.1 * (a[i] - a[0]).norm(), 1e-9);
+  const Segments sa = m.segments(s), sb = big.segments(s);
+  for (size_t i = 0; i < sa.size(); ++i) EXPECT_NEAR(sb[i].ra, 1.1 * sa[i].ra, 1e-12);
+  EXPECT_THROW(m.withScale(0.0), Error);
+  EXPECT_THROW(m.withScale(-1.0), Error);
+}
+
+TEST(HandModel, GlobalRotationIsRigid) {
+  const HandModel m = HandModel::defaultModel();
+  HandState s = m.openHand({0, 0, 500});
+  const Keypoints a = m.keypoints(s);
+  s[kRx] = 0.3, s[kRy] = -0.5, s[kRz] = 1.0;
+  const Keypoints b = m.keypoints(s);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(Eigen::Vector3d(0.3, -0.5, 1.0).norm(),
+                                              Eigen::Vector3d(0.3, -0.5, 1.0).normalized())
+                                .toRotationMatrix();
+  for (int i = 0; i < kNumKeypoints; ++i)
+    EXPECT_NEAR((b[i] - (R * (a[i] - a[0]) + a[0])).norm(), 0.0, 1e-9);
+}
+
+TEST(HandModel, SegmentsFollowKeypoints) {
+  const HandModel m = HandModel::defaultModel();
+  HandState s = m.openHand({0, 30, 480});
+  s[kMiddleFlex] = 1.0;
+  const Keypoints k = m.keypoints(s);
+  const Segments seg = m.segments(s);
+  for (int f = 0; f < kNumFingers; ++f)
+    for (int j = 0; j < 3; ++j) {
+      const Segment& g = seg[fingerSegment(f, j)];
+      EXPECT_NEAR((g.a - k[5 + 4 * f + j]).norm(), 0, 1e-9);
+      EXPECT_NEAR((g.b - k[6 + 4 * f + j]).norm(), 0, 1e-9);
+      EXPECT_EQ(g.part, fingerPart(f));
+    }
+  for (int j = 0; j < 3; ++j) EXPECT_NEAR((seg[4 + j].a - k[1 + j]).norm(), 0, 1e-9);
+}
+
+TEST(HandModel, LimitsComeFromTheFileAndClamp) {
+  const HandModel m = HandModel::defaultModel();
+  const JointLimits& l = m.limits();
+  EXPECT_DOUBLE_EQ(l.lo[kIndexFlex], -0.25);
+  EXPECT_DOUBLE_EQ(l.hi[kIndexFlex], 1.45);
+  EXPECT_DOUBLE_EQ(l.lo[kTz], 150);
+  HandState s = m.openHand({0, 0, 100});
+  s[kMiddleFlex] = 3.0;
+  s[kLittleAbd] = -1.0;
+  const HandState c = l.clamp(s);
+  EXPECT_DOUBLE_EQ(c[kMiddleFlex], 1.45);
+  EXPECT_DOUBLE_EQ(c[kLittleAbd], -0.35);
+  EXPECT_DOUBLE_EQ(c[kTz], 150);
+}
+
+TEST(HandModel, EmbeddedDefaultEqualsTheShippedFile) {
+  const HandModel file = HandModel::fromYaml(defaultYaml(), "hand_default.yml");
+  const HandModel emb = HandModel::defaultModel();
+  const HandState s = emb.openHand({0, 0, 500});
+  for (int i = 0; i < kNumKeypoints; ++i)
+    EXPECT_EQ(file.keypoints(s)[i], emb.keypoints(s)[i]);
+}
+
+TEST(HandModel, BadFilesNameTheFileAndKey) {
+  const std::string y = defaultYaml();
+  EXPECT_NE(errorOf(replaced(y, "side: right", "side: up")).find("bad_hand.yml: key 'side'"),
+            std::string::npos);
+  EXPECT_NE(errorOf(replaced(y, "scale: 1.0", "scale: 0.0")).find("key 'scale'"), std::string::npos);
+  // Inverted limits are rejected.
+  EXPECT_NE(errorOf(replaced(y, "flex_limits: [-0.25, 1.45]", "flex_limits: [1.45, -0.25]"))
+                .find("key 'fingers.index.flex_limits'"),
+            std::string::npos);
+  // Non-positive sizes are rejected.
+  EXPECT_NE(errorOf(replaced(y, "lengths: [45., 28., 20.]", "lengths: [45., -28., 20.]"))
+                .find("key 'fingers.middle.lengths'"),
+            std::string::npos);
+  EXPECT_NE(errorOf(replaced(y, "radii: [8.2, 7.4, 6.6, 5.9]", "radii: [8.2, 7.4, 0, 5.9]"))
+                .find("key 'fingers.little.radii'"),
+            std::string::npos);
+  EXPECT_NE(errorOf(replaced(y, "lengths: [42., 25., 18.]", "lengths: [42., 25.]"))
+                .find("key 'fingers.index.lengths'"),
+            std::string::npos);
+  EXPECT_NE(errorOf(replaced(y, "rest_flex: 0.08\n    flex_limits: [-0.25, 1.45]\n    abd_limits: [-0.3, 0.3]\n  - name: ring",
+                             "flex_limits: [-0.25, 1.45]\n    abd_limits: [-0.3, 0.3]\n  - name: ring"))
+                .find("key 'fingers.middle.rest_flex': missing"),
+            std::string::npos);
+  EXPECT_NE(errorOf("this: [is not: a hand").find("bad_hand.yml"), std::string::npos);
+  EXPECT_NE(errorOf(replaced(y, "translation_lo: [-400., -400., 150.]", "translation_lo: [-400., -400., 2000.]"))
+                .find("translation_lo"),
+            std::string::npos);
+}
+
+TEST(HandModel, MissingFileIsNamed) {
+  try {
+    HandModel::load("/nonexistent/hand.yml");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/hand.yml"), std::string::npos);
+  }
+}

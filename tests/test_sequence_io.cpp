@@ -1,1 +1,69 @@
-// (being written)
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "handtrack/errors.hpp"
+#include "handtrack/sequence_io.hpp"
+
+using namespace handtrack;
+
+namespace {
+std::string tempFile(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("handtrack_test_" + name)).string();
+}
+}  // namespace
+
+TEST(SequenceIo, FrameRecordRoundTrip) {
+  FrameRecord r;
+  r.frame = 7;
+  r.timeMs = 233.3;
+  for (int i = 0; i < kStateDim; ++i) r.state[i] = 0.1 * i - 0.3;
+  for (int k = 0; k < kNumKeypoints; ++k) r.keypoints[k] = {1.0 * k, -2.0 * k, 400.0 + k};
+  r.valid = false;
+  r.phase = "change";
+  r.fromPosture = 2;
+  r.toPosture = 5;
+  r.extra["quality"] = {{"ess", 123.0}};
+  const std::string path = tempFile("roundtrip.jsonl");
+  {
+    JsonLinesWriter w(path);
+    w.write(toJson(r));
+    w.write(toJson(r));
+  }
+  const auto back = readJsonLines(path);
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[1].frame, 7);
+  EXPECT_EQ(back[1].state, r.state);
+  EXPECT_EQ(back[1].keypoints[20], r.keypoints[20]);
+  EXPECT_FALSE(back[1].valid);
+  EXPECT_EQ(back[1].phase, "change");
+  EXPECT_EQ(back[1].toPosture, 5);
+  EXPECT_DOUBLE_EQ(back[1].extra["quality"]["ess"].get<double>(), 123.0);
+  // The state uses the names of DESIGN.md.
+  EXPECT_TRUE(toJson(r)["state"].contains("little_abd"));
+}
+
+TEST(SequenceIo, BadLinesNameFileLineAndKey) {
+  const std::string path = tempFile("bad.jsonl");
+  auto errorFor = [&](const std::string& content) {
+    std::ofstream(path) << content;
+    try {
+      readJsonLines(path);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  FrameRecord r;
+  const std::string good = toJson(r).dump();
+  EXPECT_NE(errorFor(good + "\n{not json\n").find(path + ":2: not valid JSON"), std::string::npos);
+  nlohmann::json j = toJson(r);
+  j["state"].erase("ring_flex");
+  EXPECT_NE(errorFor(j.dump() + "\n").find(":1: key 'state.ring_flex'"), std::string::npos);
+  j = toJson(r);
+  j["keypoints_mm"].erase(3);
+  EXPECT_NE(errorFor(j.dump() + "\n").find("key 'keypoints_mm'"), std::string::npos);
+  EXPECT_NE(errorFor("").find(""), std::string::npos);
+  EXPECT_THROW(readJsonLines("/nonexistent/x.jsonl"), Error);
+}
