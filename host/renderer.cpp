@@ -217,10 +217,10 @@ RenderedView Renderer::render(const Segments& segs, int view, int frame) const {
     cv::Mat noise(size, CV_32FC3);
     cv::RNG rng(options_.seed * 1000003ULL + static_cast<uint64_t>(frame) * 2 + static_cast<uint64_t>(view));
     rng.fill(noise, cv::RNG::NORMAL, 0.0, options_.noiseSigma);
-    cv::Mat f;
-    out.colour.convertTo(f, CV_32FC3);
-    f += noise;
-    f.convertTo(out.colour, CV_8UC3);
+    cv::Mat noisy;
+    out.colour.convertTo(noisy, CV_32FC3);
+    noisy += noise;
+    noisy.convertTo(out.colour, CV_8UC3);
   }
   return out;
 }
