@@ -39,6 +39,7 @@ add_library(handtrack_core STATIC
   host/tracker_config.cpp
   host/evaluation.cpp
   host/synthetic_sequence.cpp
+  host/cue_images.cpp
 )
 target_include_directories(handtrack_core PUBLIC include)
 target_link_libraries(handtrack_core

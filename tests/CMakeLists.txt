@@ -9,6 +9,7 @@ add_executable(handtrack_tests
   test_rating.cpp
   test_synthetic.cpp
   test_evaluation.cpp
+  test_cue_images.cpp
 )
 target_link_libraries(handtrack_tests PRIVATE handtrack_core GTest::gtest GTest::gtest_main)
 # Tests find the project's files (shared sample data, configs) through these.

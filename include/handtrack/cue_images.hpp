@@ -1,0 +1,56 @@
+// Image acquisition and preprocessing of paper IV.A, per camera: the frame is undistorted
+// and resized to the processing resolution, skin is found in HSV space (the area cue's
+// binary map Phi^a), and the gradient of the grey image inside the (dilated) skin mask gives
+// the mask-cut edge image Phi^e.
+#pragma once
+#include <opencv2/core.hpp>
+#include <string>
+
+#include "handtrack/rating_backend.hpp"
+#include "handtrack/stereo_camera.hpp"
+
+namespace handtrack {
+
+// OpenCV 8-bit HSV ranges: H in 0..179 (half degrees), S and V in 0..255. A hue range with
+// hueLo > hueHi wraps through red (e.g. 170..20).
+struct SkinThresholds {
+  int hueLo = 165, hueHi = 25;
+  int satLo = 30, satHi = 220;
+  int valLo = 25, valHi = 255;
+};
+
+struct CueParams {
+  cv::Size processing{320, 240};
+  SkinThresholds skin;
+  int morphologyRadius = 1;  // opening then closing of the skin mask, pixels
+  int edgeMaskDilation = 2;  // the edge image keeps gradients this close to skin, pixels
+};
+
+// Thresholds learnt from a region of a frame that shows only skin (--skin-sample X,Y,W,H):
+// the central range of its hue, saturation and value, widened by a margin.
+SkinThresholds learnSkinThresholds(const cv::Mat& frameBgr, const cv::Rect& region);
+
+// One camera's preprocessing. Maps and buffers are made once; extract() allocates nothing
+// after the first frame of a given size.
+class CueExtractor {
+ public:
+  CueExtractor(const StereoCamera& camera, int view, const CueParams& params);
+
+  // frameBgr: a full-resolution frame of this camera (size must match the calibration;
+  // throws handtrack::Error otherwise). Fills out.skin, out.edge, out.skinPixels,
+  // out.maxIntensity and out.view.
+  void extract(const cv::Mat& frameBgr, ViewCues& out);
+
+  // The undistorted processing-resolution colour image of the last extract() (overlays).
+  const cv::Mat& undistorted() const { return small_; }
+
+ private:
+  PinholeView view_;
+  CueParams params_;
+  cv::Size fullSize_;
+  cv::Mat map1_, map2_;
+  cv::Mat small_, hsv_, grey_, gradX_, gradY_, magnitude_, dilated_;
+  cv::Mat openKernel_, edgeKernel_;
+};
+
+}  // namespace handtrack
