@@ -40,6 +40,14 @@ add_library(handtrack_core STATIC
   host/evaluation.cpp
   host/synthetic_sequence.cpp
   host/cue_images.cpp
+  host/particle_set.cpp
+  host/partitioned_resampler.cpp
+  host/hand_detector.cpp
+  host/tracker.cpp
+  host/stereo_source.cpp
+  host/parallel_backend.cpp
+  host/track_session.cpp
+  host/workload.cpp
 )
 target_include_directories(handtrack_core PUBLIC include)
 target_link_libraries(handtrack_core

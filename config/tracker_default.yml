@@ -1,0 +1,40 @@
+%YAML:1.0
+---
+# handtrack tracker defaults. A --config file may set any subset of these keys.
+filter:
+  particles: 3000
+  seed: 1
+  # Diffusion per iteration, state order of DESIGN.md (mm for t, rad for the rest).
+  sigma: [6., 6., 8., 0.05, 0.05, 0.05, 0.15, 0.05, 0.15, 0.05, 0.15, 0.05, 0.15, 0.05]
+  # partitioned (paper IV.E) or factored (plain resampling, for comparison)
+  resampling: partitioned
+  pose_fraction: 0.5
+  iterations_per_frame: 1
+  interleave_views: 0
+init:
+  min_blob_pixels: 150
+  iterations: 12
+  sigma_scale: 3.0
+  palm_centre_depth_mm: 10.
+  loss_quality: 0.25
+  loss_frames: 5
+rating:
+  lambda: 30.
+  weight_edge: 0.35
+  weight_area: 0.55
+  weight_collision: 0.10
+  edge_depth_gap_mm: 12.
+  collision_tolerance_mm: 1.5
+  collision_scale_mm: 10.
+cues:
+  processing_width: 320
+  processing_height: 240
+  # OpenCV HSV: hue 0..179 (wraps through red when hue_lo > hue_hi), sat and val 0..255
+  hue_lo: 165
+  hue_hi: 25
+  sat_lo: 30
+  sat_hi: 220
+  val_lo: 25
+  val_hi: 255
+  morphology_radius: 1
+  edge_mask_dilation: 2

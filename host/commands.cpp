@@ -1,10 +1,16 @@
 #include "commands.hpp"
 
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 
 #include "handtrack/errors.hpp"
+#include "handtrack/evaluation.hpp"
 #include "handtrack/hand_model.hpp"
+#include "handtrack/sequence_io.hpp"
 #include "handtrack/synthetic_sequence.hpp"
+#include "handtrack/track_session.hpp"
 
 namespace handtrack::cli {
 
@@ -53,8 +59,173 @@ void addSynthCommand(CLI::App& app) {
   });
 }
 
-void addEvalCommand(CLI::App& app) {
-  (void)app;  // added with the evaluator
+namespace {
+
+struct TrackCliOptions {
+  std::string sequence, left, right, sbs, calib, intrinsics, extrinsics, config;
+  std::vector<int> cameras;
+  double squareSizeMm = 0;
+  int particles = 0;  // 0: as in the config
+  long long seed = -1;
+  TrackOptions track;
+  HandOptions hand;
+};
+
+void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
+  auto* seq = cmd->add_option("--sequence", o.sequence, "stereo sequence folder (left/, right/, calib.yml)");
+  auto* l = cmd->add_option("--left", o.left, "left video or image pattern (e.g. left/%06d.png)");
+  auto* r = cmd->add_option("--right", o.right, "right video or image pattern");
+  auto* sbs = cmd->add_option("--sbs", o.sbs, "side-by-side stereo video (left view in the left half)");
+  auto* cam = cmd->add_option("--camera", o.cameras, "two live cameras: left and right device index")->expected(2);
+  l->needs(r);
+  r->needs(l);
+  seq->excludes(l)->excludes(sbs)->excludes(cam);
+  sbs->excludes(l)->excludes(cam);
+  cam->excludes(l);
+  auto* calib = cmd->add_option("--calib", o.calib, "calibration file (default: SEQUENCE/calib.yml)");
+  auto* intr = cmd->add_option("--intrinsics", o.intrinsics, "OpenCV stereo_calib intrinsics.yml (with --extrinsics)");
+  auto* extr = cmd->add_option("--extrinsics", o.extrinsics, "OpenCV stereo_calib extrinsics.yml");
+  cmd->add_option("--square-size", o.squareSizeMm, "chessboard square in mm (stereo_calib's T is in squares)");
+  intr->needs(extr);
+  extr->needs(intr);
+  calib->excludes(intr);
+  cmd->add_option("--out", o.track.outPath, "JSON Lines output, one object per frame")->required();
+  cmd->add_option("--particles", o.particles, "number of particles (default 3000)");
+  cmd->add_option("--seed", o.seed, "seed of the particle filter");
+  cmd->add_option("--backend", o.track.backend, "cpu (all cores) | reference (single-threaded oracle)")
+      ->capture_default_str();
+  cmd->add_option("--config", o.config, "tracker config YAML (overrides the embedded defaults)");
+  cmd->add_option("--max-frames", o.track.maxFrames, "stop after this many frames");
+  cmd->add_option("--skin-sample", o.track.skinSample, "X,Y,W,H: learn the skin colour from this region of the first left frame");
+  cmd->add_option("--fps", o.track.fps, "frame rate of file input, for time_ms")->capture_default_str();
+  cmd->add_flag("!--no-progress", o.track.progress, "no progress line on stderr");
+  addHandOptions(cmd, o.hand);
 }
+
+std::unique_ptr<StereoSource> openSource(const TrackCliOptions& o) {
+  if (!o.sequence.empty()) return openSequenceDir(o.sequence);
+  if (!o.left.empty()) return openVideoPair(o.left, o.right);
+  if (!o.sbs.empty()) return openSideBySide(o.sbs);
+  if (o.cameras.size() == 2) return openCameraPair(o.cameras[0], o.cameras[1]);
+  throw Error("no input: give --sequence, --left/--right, --sbs or --camera");
+}
+
+StereoCamera loadCamera(const TrackCliOptions& o, StereoSource& source) {
+  if (!o.calib.empty()) return StereoCamera::load(o.calib);
+  if (!o.intrinsics.empty()) {
+    if (!(o.squareSizeMm > 0))
+      throw Error("--square-size: give the chessboard square size in mm (stereo_calib writes T in squares)");
+    // stereo_calib records no image size: take it from the first frame.
+    StereoFrame first;
+    auto probe = source.read(first);
+    if (probe != ReadStatus::kFrame) throw Error(source.describe() + ": cannot read a first frame to size the calibration");
+    return StereoCamera::loadStereoCalibPair(o.intrinsics, o.extrinsics, o.squareSizeMm, first.left.size());
+  }
+  if (!o.sequence.empty()) return StereoCamera::load((std::filesystem::path(o.sequence) / "calib.yml").string());
+  throw Error("no calibration: give --calib FILE or --intrinsics/--extrinsics");
+}
+
+TrackerConfig loadConfig(const TrackCliOptions& o) {
+  TrackerConfig c = o.config.empty() ? defaultTrackerConfig() : loadTrackerConfig(o.config);
+  if (o.particles > 0) c.filter.particles = o.particles;
+  if (o.seed >= 0) c.filter.seed = static_cast<uint64_t>(o.seed);
+  return c;
+}
+
+void printTrackSummary(const TrackSummary& s, const TrackerConfig& c) {
+  std::fprintf(stderr,
+               "handtrack track: %d frames (%d unreadable skipped, %d without a valid hand) with "
+               "%d particles on %s: %.2f frames/s; latency p50 %.1f ms, p95 %.1f ms, p99 %.1f ms\n",
+               s.frames, s.skipped, s.invalid, c.filter.particles, s.backendName.c_str(), s.fps(),
+               s.latencyPercentile(50), s.latencyPercentile(95), s.latencyPercentile(99));
+}
+
+}  // namespace
+
+void addTrackCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("track", "track a hand in a stereo sequence, video or live cameras");
+  auto o = std::make_shared<TrackCliOptions>();
+  addTrackOptions(cmd, *o);
+  cmd->callback([o] {
+    const HandModel model = loadHand(o->hand);
+    const TrackerConfig config = loadConfig(*o);
+    std::unique_ptr<StereoSource> source = openSource(*o);
+    StereoCamera camera = loadCamera(*o, *source);
+    if (!o->intrinsics.empty()) source = openSource(*o);  // rewind past the probe frame
+    const TrackSummary s = runTracking(*source, camera, model, config, o->track);
+    printTrackSummary(s, config);
+  });
+}
+
+void addEvalCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("eval", "score a tracking output against ground truth");
+  auto truth = std::make_shared<std::string>(), estimate = std::make_shared<std::string>();
+  auto plots = std::make_shared<std::string>(), json = std::make_shared<std::string>();
+  auto threshold = std::make_shared<double>(EvalOptions{}.convergeThresholdRad2);
+  cmd->add_option("--truth", *truth, "ground truth JSON Lines (truth.jsonl)")->required();
+  cmd->add_option("--estimate", *estimate, "tracker output JSON Lines")->required();
+  cmd->add_option("--plots", *plots, "folder for PNG plots (per DOF, error over time)");
+  cmd->add_option("--json", *json, "write the report as JSON to this file");
+  cmd->add_option("--converge-threshold", *threshold, "mean squared theta_MCP error (rad^2) that counts as converged")
+      ->capture_default_str();
+  cmd->callback([=] {
+    const auto t = readJsonLines(*truth);
+    const auto e = readJsonLines(*estimate);
+    EvalOptions opt;
+    opt.convergeThresholdRad2 = *threshold;
+    const EvalReport report = evaluate(t, e, opt);
+    std::cout << formatReport(report);
+    if (!plots->empty()) writePlots(t, e, report, *plots);
+    if (!json->empty()) {
+      std::ofstream out(*json);
+      if (!out) throw Error(*json + ": cannot open for writing");
+      out << reportToJson(report).dump(2) << "\n";
+    }
+  });
+}
+
+void addDemoCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("demo", "generate a synthetic stereo sequence, track it and score it");
+  auto dir = std::make_shared<std::string>("handtrack-demo");
+  auto frames = std::make_shared<int>(300);
+  auto particles = std::make_shared<int>(0);
+  auto background = std::make_shared<std::string>("plain");
+  auto noise = std::make_shared<double>(0.0);
+  auto motion = std::make_shared<std::string>("transitions");
+  cmd->add_option("--out", *dir, "working folder (sequence, estimate.jsonl, plots)")->capture_default_str();
+  cmd->add_option("--frames", *frames, "frames to generate")->capture_default_str();
+  cmd->add_option("--particles", *particles, "particles (default 3000)");
+  cmd->add_option("--motion", *motion, "transitions | sweep")->capture_default_str();
+  cmd->add_option("--background", *background, "plain | clutter")->capture_default_str();
+  cmd->add_option("--noise", *noise, "sensor noise sigma")->capture_default_str();
+  cmd->callback([=] {
+    namespace fs = std::filesystem;
+    const HandModel model = HandModel::defaultModel();
+    SynthOptions so;
+    so.outDir = (fs::path(*dir) / "sequence").string();
+    so.frames = *frames;
+    so.motion = *motion;
+    so.render.background = parseBackground(*background);
+    so.render.noiseSigma = *noise;
+    std::cerr << "handtrack demo: rendering " << *frames << " stereo frames (" << *motion << ", "
+              << *background << " background) into " << so.outDir << "\n";
+    writeSyntheticSequence(so, model, defaultSyntheticCamera());
+    TrackerConfig config = defaultTrackerConfig();
+    if (*particles > 0) config.filter.particles = *particles;
+    TrackOptions to;
+    to.outPath = (fs::path(*dir) / "estimate.jsonl").string();
+    auto source = openSequenceDir(so.outDir);
+    const TrackSummary s = runTracking(*source, StereoCamera::load((fs::path(so.outDir) / "calib.yml").string()),
+                                       model, config, to);
+    printTrackSummary(s, config);
+    const auto truth = readJsonLines((fs::path(so.outDir) / "truth.jsonl").string());
+    const auto est = readJsonLines(to.outPath);
+    const EvalReport report = evaluate(truth, est, EvalOptions{});
+    writePlots(truth, est, report, (fs::path(*dir) / "plots").string());
+    std::cout << formatReport(report);
+    std::cout << "plots in " << (fs::path(*dir) / "plots").string() << ", estimate in " << to.outPath << "\n";
+  });
+}
+
 
 }  // namespace handtrack::cli

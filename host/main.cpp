@@ -10,7 +10,9 @@ int main(int argc, char** argv) {
   CLI::App app{"handtrack: markerless 3D hand tracking from a calibrated stereo camera"};
   app.require_subcommand(1);
   handtrack::cli::addSynthCommand(app);
+  handtrack::cli::addTrackCommand(app);
   handtrack::cli::addEvalCommand(app);
+  handtrack::cli::addDemoCommand(app);
   // OpenCV's own log lines would interleave with ours; errors reach the user as exceptions.
   cv::setBreakOnError(false);
   try {

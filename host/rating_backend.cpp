@@ -61,7 +61,13 @@ void ReferenceBackend::rate(const std::vector<HandState>& particles,
                             const std::vector<const ViewCues*>& views,
                             std::vector<ParticleRating>& out) {
   out.resize(particles.size());
-  for (size_t n = 0; n < particles.size(); ++n) {
+  rateRange(particles, views, 0, particles.size(), out);
+}
+
+void ReferenceBackend::rateRange(const std::vector<HandState>& particles,
+                                 const std::vector<const ViewCues*>& views, size_t begin,
+                                 size_t end, std::vector<ParticleRating>& out) {
+  for (size_t n = begin; n < end; ++n) {
     const Segments segs = model_.segments(particles[n]);
     ParticleRating& r = out[n];
     r.views.resize(views.size());

@@ -1,1 +1,145 @@
-// (being written)
+#include "handtrack/tracker_config.hpp"
+
+#include <fstream>
+#include <functional>
+#include <map>
+#include <opencv2/core.hpp>
+#include <sstream>
+
+#include "handtrack/errors.hpp"
+#include "handtrack_embedded.hpp"
+
+namespace handtrack {
+namespace {
+
+// One setter per accepted key, so parsing, validation and the unknown-key check share one
+// table.
+using Setter = std::function<void(const cv::FileNode&, const std::string& key)>;
+
+struct Parser {
+  std::string source;
+
+  double number(const cv::FileNode& n, const std::string& key) const {
+    if (!n.isReal() && !n.isInt()) throwFileError(source, key, "not a number");
+    return static_cast<double>(n);
+  }
+  int integer(const cv::FileNode& n, const std::string& key, int lo) const {
+    if (!n.isInt()) throwFileError(source, key, "not an integer");
+    const int v = static_cast<int>(n);
+    if (v < lo) throwFileError(source, key, "must be at least " + std::to_string(lo));
+    return v;
+  }
+  double positive(const cv::FileNode& n, const std::string& key) const {
+    const double v = number(n, key);
+    if (!(v > 0)) throwFileError(source, key, "must be positive");
+    return v;
+  }
+  double fraction(const cv::FileNode& n, const std::string& key) const {
+    const double v = number(n, key);
+    if (!(v >= 0 && v <= 1)) throwFileError(source, key, "must lie in [0, 1]");
+    return v;
+  }
+};
+
+std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
+  std::map<std::string, Setter> s;
+  FilterParams& f = c.filter;
+  s["filter.particles"] = [&](auto& n, auto& k) { f.particles = p.integer(n, k, 1); };
+  s["filter.seed"] = [&](auto& n, auto& k) { f.seed = static_cast<uint64_t>(p.integer(n, k, 0)); };
+  s["filter.sigma"] = [&](auto& n, auto& k) {
+    if (!n.isSeq() || n.size() != kStateDim) throwFileError(p.source, k, "expected 14 numbers");
+    for (int i = 0; i < kStateDim; ++i) {
+      f.sigma[i] = p.number(n[i], k);
+      if (f.sigma[i] < 0) throwFileError(p.source, k, "must not be negative");
+    }
+  };
+  s["filter.resampling"] = [&](auto& n, auto& k) {
+    const std::string v = static_cast<std::string>(n);
+    if (v == "partitioned") f.resampling = ResamplingMode::kPartitioned;
+    else if (v == "factored") f.resampling = ResamplingMode::kFactored;
+    else throwFileError(p.source, k, "must be 'partitioned' or 'factored'");
+  };
+  s["filter.pose_fraction"] = [&](auto& n, auto& k) { f.poseFraction = p.fraction(n, k); };
+  s["filter.iterations_per_frame"] = [&](auto& n, auto& k) { f.iterationsPerFrame = p.integer(n, k, 1); };
+  s["filter.interleave_views"] = [&](auto& n, auto& k) { f.interleaveViews = p.integer(n, k, 0) != 0; };
+  InitParams& i = c.init;
+  s["init.min_blob_pixels"] = [&](auto& n, auto& k) { i.minBlobPixels = p.integer(n, k, 1); };
+  s["init.iterations"] = [&](auto& n, auto& k) { i.iterations = p.integer(n, k, 0); };
+  s["init.sigma_scale"] = [&](auto& n, auto& k) { i.sigmaScale = p.positive(n, k); };
+  s["init.palm_centre_depth_mm"] = [&](auto& n, auto& k) { i.palmCentreDepthMm = p.number(n, k); };
+  s["init.loss_quality"] = [&](auto& n, auto& k) { i.lossQuality = p.fraction(n, k); };
+  s["init.loss_frames"] = [&](auto& n, auto& k) { i.lossFrames = p.integer(n, k, 1); };
+  RatingParams& r = c.rating;
+  s["rating.lambda"] = [&](auto& n, auto& k) { r.lambda = static_cast<float>(p.positive(n, k)); };
+  s["rating.weight_edge"] = [&](auto& n, auto& k) { r.weightEdge = static_cast<float>(p.fraction(n, k)); };
+  s["rating.weight_area"] = [&](auto& n, auto& k) { r.weightArea = static_cast<float>(p.fraction(n, k)); };
+  s["rating.weight_collision"] = [&](auto& n, auto& k) { r.weightCollision = static_cast<float>(p.fraction(n, k)); };
+  s["rating.edge_depth_gap_mm"] = [&](auto& n, auto& k) { r.zbuffer.edgeDepthGapMm = static_cast<float>(p.positive(n, k)); };
+  s["rating.collision_tolerance_mm"] = [&](auto& n, auto& k) { r.collision.toleranceMm = static_cast<float>(p.number(n, k)); };
+  s["rating.collision_scale_mm"] = [&](auto& n, auto& k) { r.collision.scaleMm = static_cast<float>(p.positive(n, k)); };
+  CueParams& q = c.cues;
+  s["cues.processing_width"] = [&](auto& n, auto& k) { q.processing.width = p.integer(n, k, 16); };
+  s["cues.processing_height"] = [&](auto& n, auto& k) { q.processing.height = p.integer(n, k, 16); };
+  auto hsv = [&](int& field, int hi) {
+    return [&field, &p, hi](const cv::FileNode& n, const std::string& k) {
+      field = p.integer(n, k, 0);
+      if (field > hi) throwFileError(p.source, k, "must be at most " + std::to_string(hi));
+    };
+  };
+  s["cues.hue_lo"] = hsv(q.skin.hueLo, 179);
+  s["cues.hue_hi"] = hsv(q.skin.hueHi, 179);
+  s["cues.sat_lo"] = hsv(q.skin.satLo, 255);
+  s["cues.sat_hi"] = hsv(q.skin.satHi, 255);
+  s["cues.val_lo"] = hsv(q.skin.valLo, 255);
+  s["cues.val_hi"] = hsv(q.skin.valHi, 255);
+  s["cues.morphology_radius"] = [&](auto& n, auto& k) { q.morphologyRadius = p.integer(n, k, 0); };
+  s["cues.edge_mask_dilation"] = [&](auto& n, auto& k) { q.edgeMaskDilation = p.integer(n, k, 0); };
+  return s;
+}
+
+}  // namespace
+
+TrackerConfig parseTrackerConfig(const std::string& yaml, const std::string& source,
+                                 TrackerConfig base) {
+  cv::FileStorage fs;
+  try {
+    fs.open(yaml, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  } catch (const cv::Exception& e) {
+    throwFileError(source, "", "not a valid YAML config (" + std::string(e.err) + ")");
+  }
+  if (!fs.isOpened()) throwFileError(source, "", "not a valid YAML config");
+  const Parser p{source};
+  const auto table = setters(base, p);
+  for (const cv::FileNode section : fs.root()) {
+    const std::string name = section.name();
+    if (!section.isMap()) throwFileError(source, name, "unknown section (expected filter, init, rating or cues)");
+    for (const cv::FileNode value : section) {
+      const std::string key = name + "." + value.name();
+      const auto it = table.find(key);
+      if (it == table.end()) throwFileError(source, key, "unknown key");
+      it->second(value, key);
+    }
+  }
+  const SkinThresholds& sk = base.cues.skin;
+  if (sk.satLo > sk.satHi) throwFileError(source, "cues.sat_lo", "above sat_hi");
+  if (sk.valLo > sk.valHi) throwFileError(source, "cues.val_lo", "above val_hi");
+  const RatingParams& r = base.rating;
+  if (!(r.weightEdge + r.weightArea + r.weightCollision > 0))
+    throwFileError(source, "rating.weight_*", "the weights must not all be zero");
+  return base;
+}
+
+TrackerConfig defaultTrackerConfig() {
+  return parseTrackerConfig(std::string(embedded::tracker_default_yml),
+                            "<embedded tracker_default.yml>", TrackerConfig{});
+}
+
+TrackerConfig loadTrackerConfig(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throwFileError(path, "", "cannot open config file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parseTrackerConfig(ss.str(), path, defaultTrackerConfig());
+}
+
+}  // namespace handtrack

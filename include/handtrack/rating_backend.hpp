@@ -78,6 +78,10 @@ class ReferenceBackend final : public RatingBackend {
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
             std::vector<ParticleRating>& out) override;
 
+  // Rates particles [begin, end) into out[begin, end); out must already be sized.
+  void rateRange(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+                 size_t begin, size_t end, std::vector<ParticleRating>& out);
+
   // The sums of one particle in one view, with its z-buffer (tests, overlays).
   CueSums rateView(const Segments& segs, const ViewCues& v, ZBuffer& zbuf) const;
 

@@ -1,0 +1,52 @@
+#include "handtrack/partitioned_resampler.hpp"
+
+#include <cmath>
+
+namespace handtrack {
+
+std::vector<size_t> systematicResample(const std::vector<double>& weights, size_t count,
+                                       std::mt19937_64& rng) {
+  std::vector<size_t> out;
+  out.reserve(count);
+  if (weights.empty() || count == 0) return out;
+  std::uniform_real_distribution<double> u(0.0, 1.0 / static_cast<double>(count));
+  double target = u(rng), cumulative = weights[0];
+  size_t i = 0;
+  for (size_t k = 0; k < count; ++k) {
+    while (cumulative < target && i + 1 < weights.size()) cumulative += weights[++i];
+    out.push_back(i);
+    target += 1.0 / static_cast<double>(count);
+  }
+  return out;
+}
+
+ResampledSet PartitionedResampler::resample(const ParticleSet& rated, const HandState& mean,
+                                            std::mt19937_64& rng) const {
+  const size_t n = rated.size();
+  ResampledSet out;
+  out.set.states.reserve(n);
+  out.set.weights.assign(n, n ? 1.0 / static_cast<double>(n) : 0.0);
+  if (mode_ == ResamplingMode::kFactored) {
+    for (size_t i : systematicResample(rated.weights, n, rng)) out.set.states.push_back(rated.states[i]);
+    out.explore.assign(n, Explore::kAll);
+    return out;
+  }
+  const size_t nPose = static_cast<size_t>(std::lround(poseFraction_ * static_cast<double>(n)));
+  // Set 1: pose drawn by weight, fingers at the mean.
+  for (size_t i : systematicResample(rated.weights, nPose, rng)) {
+    HandState s = mean;
+    s.head<kIndexFlex>() = rated.states[i].head<kIndexFlex>();
+    out.set.states.push_back(s);
+  }
+  // Set 2: fingers drawn by weight, pose at the mean.
+  for (size_t i : systematicResample(rated.weights, n - nPose, rng)) {
+    HandState s = rated.states[i];
+    s.head<kIndexFlex>() = mean.head<kIndexFlex>();
+    out.set.states.push_back(s);
+  }
+  out.explore.assign(nPose, Explore::kPose);
+  out.explore.resize(n, Explore::kFingers);
+  return out;
+}
+
+}  // namespace handtrack

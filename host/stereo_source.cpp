@@ -1,0 +1,156 @@
+#include "handtrack/stereo_source.hpp"
+
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+
+#include "handtrack/errors.hpp"
+#include "handtrack/sequence_io.hpp"
+
+namespace handtrack {
+namespace {
+
+cv::Mat readImage(const std::string& path) {
+  try {
+    return cv::imread(path, cv::IMREAD_COLOR);
+  } catch (const cv::Exception&) {
+    return {};
+  }
+}
+
+class SequenceDirSource final : public StereoSource {
+ public:
+  explicit SequenceDirSource(std::string dir) : dir_(std::move(dir)) {
+    if (!std::filesystem::is_directory(std::filesystem::path(dir_) / "left") ||
+        !std::filesystem::is_directory(std::filesystem::path(dir_) / "right"))
+      throw Error(dir_ + ": not a stereo sequence folder (needs left/ and right/)");
+    // The last frame number present in either view; gaps inside are unreadable frames.
+    for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(dir_) / "left")) {
+      const std::string stem = e.path().stem().string();
+      if (e.path().extension() == ".png" && !stem.empty() &&
+          stem.find_first_not_of("0123456789") == std::string::npos)
+        count_ = std::max(count_, std::stoi(stem) + 1);
+    }
+    if (count_ == 0) throw Error(dir_ + "/left: no frames (expected 000000.png, 000001.png, ...)");
+  }
+  ReadStatus read(StereoFrame& out) override {
+    if (next_ >= count_) return ReadStatus::kEnd;
+    out.index = next_++;
+    out.left = readImage(framePath(dir_, 0, out.index));
+    out.right = readImage(framePath(dir_, 1, out.index));
+    return out.left.empty() || out.right.empty() ? ReadStatus::kSkipped : ReadStatus::kFrame;
+  }
+  std::string describe() const override { return dir_; }
+  int frameCount() const override { return count_; }
+
+ private:
+  std::string dir_;
+  int count_ = 0;
+  int next_ = 0;
+};
+
+cv::VideoCapture openCapture(const std::string& what) {
+  cv::VideoCapture cap;
+  try {
+    cap.open(what);
+  } catch (const cv::Exception&) {
+  }
+  if (!cap.isOpened()) throw Error(what + ": cannot open as a video or image pattern");
+  return cap;
+}
+
+class VideoPairSource final : public StereoSource {
+ public:
+  VideoPairSource(const std::string& l, const std::string& r)
+      : names_(l + " + " + r), left_(openCapture(l)), right_(openCapture(r)) {
+    const double n = left_.get(cv::CAP_PROP_FRAME_COUNT);
+    count_ = n > 0 ? static_cast<int>(n) : -1;
+  }
+  ReadStatus read(StereoFrame& out) override {
+    const bool l = left_.grab(), r = right_.grab();
+    if (!l || !r) return ReadStatus::kEnd;
+    out.index = next_++;
+    left_.retrieve(out.left);
+    right_.retrieve(out.right);
+    return out.left.empty() || out.right.empty() ? ReadStatus::kSkipped : ReadStatus::kFrame;
+  }
+  std::string describe() const override { return names_; }
+  int frameCount() const override { return count_; }
+
+ private:
+  std::string names_;
+  cv::VideoCapture left_, right_;
+  int count_ = -1;
+  int next_ = 0;
+};
+
+class SideBySideSource final : public StereoSource {
+ public:
+  explicit SideBySideSource(const std::string& v) : name_(v), cap_(openCapture(v)) {
+    const double n = cap_.get(cv::CAP_PROP_FRAME_COUNT);
+    count_ = n > 0 ? static_cast<int>(n) : -1;
+  }
+  ReadStatus read(StereoFrame& out) override {
+    if (!cap_.read(frame_)) return ReadStatus::kEnd;
+    out.index = next_++;
+    if (frame_.empty() || frame_.cols % 2 != 0) return ReadStatus::kSkipped;
+    const int w = frame_.cols / 2;
+    out.left = frame_(cv::Rect(0, 0, w, frame_.rows)).clone();
+    out.right = frame_(cv::Rect(w, 0, w, frame_.rows)).clone();
+    return ReadStatus::kFrame;
+  }
+  std::string describe() const override { return name_ + " (side by side)"; }
+  int frameCount() const override { return count_; }
+
+ private:
+  std::string name_;
+  cv::VideoCapture cap_;
+  cv::Mat frame_;
+  int count_ = -1;
+  int next_ = 0;
+};
+
+class CameraPairSource final : public StereoSource {
+ public:
+  CameraPairSource(int l, int r) : l_(l), r_(r), left_(l), right_(r) {
+    if (!left_.isOpened()) throw Error("camera " + std::to_string(l) + ": cannot open");
+    if (!right_.isOpened()) throw Error("camera " + std::to_string(r) + ": cannot open");
+  }
+  ReadStatus read(StereoFrame& out) override {
+    // grab() both first so the two exposures are as close in time as the driver allows.
+    const bool gl = left_.grab(), gr = right_.grab();
+    out.index = next_++;
+    if (!gl || !gr) {
+      // A camera that stops delivering is the same as a bad frame until it happens too
+      // often in a row; the caller decides when that is fatal.
+      return ReadStatus::kSkipped;
+    }
+    left_.retrieve(out.left);
+    right_.retrieve(out.right);
+    return out.left.empty() || out.right.empty() ? ReadStatus::kSkipped : ReadStatus::kFrame;
+  }
+  std::string describe() const override {
+    return "cameras " + std::to_string(l_) + " and " + std::to_string(r_);
+  }
+
+ private:
+  int l_, r_;
+  cv::VideoCapture left_, right_;
+  int next_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<StereoSource> openSequenceDir(const std::string& dir) {
+  return std::make_unique<SequenceDirSource>(dir);
+}
+std::unique_ptr<StereoSource> openVideoPair(const std::string& l, const std::string& r) {
+  return std::make_unique<VideoPairSource>(l, r);
+}
+std::unique_ptr<StereoSource> openSideBySide(const std::string& v) {
+  return std::make_unique<SideBySideSource>(v);
+}
+std::unique_ptr<StereoSource> openCameraPair(int l, int r) {
+  return std::make_unique<CameraPairSource>(l, r);
+}
+
+}  // namespace handtrack

@@ -1,0 +1,140 @@
+#include "handtrack/track_session.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "handtrack/cue_images.hpp"
+#include "handtrack/errors.hpp"
+#include "handtrack/parallel_backend.hpp"
+#include "handtrack/sequence_io.hpp"
+#include "handtrack/tracker.hpp"
+
+namespace handtrack {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+cv::Rect parseRect(const std::string& text) {
+  cv::Rect r;
+  char c1 = 0, c2 = 0, c3 = 0;
+  std::istringstream in(text);
+  if (!(in >> r.x >> c1 >> r.y >> c2 >> r.width >> c3 >> r.height) || c1 != ',' || c2 != ',' ||
+      c3 != ',' || r.width <= 0 || r.height <= 0)
+    throw Error("--skin-sample: expected X,Y,W,H with positive W and H, got '" + text + "'");
+  return r;
+}
+
+void checkFrame(const StereoFrame& f, const StereoCamera& camera) {
+  if (f.left.size() != f.right.size())
+    throw Error("frame " + std::to_string(f.index) + ": left image is " +
+                std::to_string(f.left.cols) + "x" + std::to_string(f.left.rows) +
+                " but right image is " + std::to_string(f.right.cols) + "x" +
+                std::to_string(f.right.rows));
+  if (f.left.size() != camera.imageSize())
+    throw Error("frame " + std::to_string(f.index) + ": images are " + std::to_string(f.left.cols) +
+                "x" + std::to_string(f.left.rows) + " but the calibration is for " +
+                std::to_string(camera.imageSize().width) + "x" +
+                std::to_string(camera.imageSize().height));
+}
+
+nlohmann::json qualityJson(const FrameQuality& q) {
+  return {{"ess", q.ess},           {"best_pi", q.bestPi},     {"mean_pi", q.meanPi},
+          {"best_mix", q.bestMix},  {"area", q.bestArea},      {"edge", q.bestEdge},
+          {"collision", q.bestCollision}};
+}
+
+void printProgress(int done, int total, double fps) {
+  if (total > 0) {
+    const double eta = fps > 0 ? (total - done) / fps : 0;
+    std::fprintf(stderr, "\rframe %d/%d  %.1f fps  ETA %dm%02ds ", done, total, fps,
+                 static_cast<int>(eta) / 60, static_cast<int>(eta) % 60);
+  } else {
+    std::fprintf(stderr, "\rframe %d  %.1f fps ", done, fps);
+  }
+}
+
+}  // namespace
+
+double TrackSummary::latencyPercentile(double p) const {
+  if (latencyMs.empty()) return 0;
+  std::vector<double> v = latencyMs;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(p / 100.0 * static_cast<double>(v.size())));
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
+  return v[k];
+}
+
+std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandModel& model,
+                                           const RatingParams& params) {
+  if (name == "cpu") return std::make_unique<ParallelCpuBackend>(model, params);
+  if (name == "reference") return std::make_unique<ReferenceBackend>(model, params);
+  throw Error("--backend: unknown backend '" + name + "' (known: cpu, reference)");
+}
+
+TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
+                         const HandModel& model, TrackerConfig config, const TrackOptions& o) {
+  std::unique_ptr<RatingBackend> backend = makeBackend(o.backend, model, config.rating);
+  JsonLinesWriter out(o.outPath);
+  TrackSummary summary;
+  summary.backendName = backend->name();
+  std::unique_ptr<Tracker> tracker;
+  std::unique_ptr<CueExtractor> cues[2];
+  ViewCues views[2];
+  HandState last = HandState::Zero();
+  int badRun = 0;
+  const Clock::time_point start = Clock::now();
+  StereoFrame frame;
+  while (o.maxFrames < 0 || summary.frames < o.maxFrames) {
+    const Clock::time_point t0 = Clock::now();
+    const ReadStatus status = source.read(frame);
+    if (status == ReadStatus::kEnd) break;
+    if (status == ReadStatus::kSkipped) {
+      ++summary.skipped;
+      std::fprintf(stderr, "\nhandtrack: warning: frame %d of %s unreadable, skipped\n",
+                   frame.index, source.describe().c_str());
+      if (++badRun >= o.maxConsecutiveBadFrames)
+        throw Error(source.describe() + ": " + std::to_string(badRun) +
+                    " unreadable frames in a row (last: frame " + std::to_string(frame.index) +
+                    "); giving up. " + std::to_string(summary.frames) + " frames are in " + o.outPath);
+      continue;
+    }
+    badRun = 0;
+    checkFrame(frame, camera);
+    if (!tracker) {
+      // The skin colour model may be learnt from the first frame.
+      if (!o.skinSample.empty()) config.cues.skin = learnSkinThresholds(frame.left, parseRect(o.skinSample));
+      for (int v = 0; v < 2; ++v) cues[v] = std::make_unique<CueExtractor>(camera, v, config.cues);
+      tracker = std::make_unique<Tracker>(model, config, *backend);
+    }
+    cues[0]->extract(frame.left, views[0]);
+    cues[1]->extract(frame.right, views[1]);
+    const TrackResult r = tracker->track(views[0], views[1]);
+    if (r.valid) last = r.estimate;
+
+    FrameRecord rec;
+    rec.frame = frame.index;
+    rec.timeMs = source.frameCount() >= 0 ? frame.index * 1000.0 / o.fps : msSince(start);
+    rec.state = last;
+    rec.keypoints = model.keypoints(last);
+    rec.valid = r.valid;
+    rec.extra["quality"] = qualityJson(r.quality);
+    if (r.initialised) rec.extra["initialised"] = true;
+    out.write(toJson(rec));
+
+    ++summary.frames;
+    summary.invalid += r.valid ? 0 : 1;
+    summary.latencyMs.push_back(msSince(t0));
+    summary.seconds = msSince(start) / 1000.0;
+    if (o.progress) printProgress(summary.frames, source.frameCount(), summary.fps());
+  }
+  if (o.progress) std::fprintf(stderr, "\n");
+  return summary;
+}
+
+}  // namespace handtrack

@@ -1,0 +1,91 @@
+#include "handtrack/tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace handtrack {
+
+Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBackend& backend)
+    : model_(model),
+      config_(config),
+      backend_(backend),
+      resampler_(config.filter.resampling, config.filter.poseFraction),
+      // While the pose is still uncertain, searching fingers at the mean pose is futile:
+      // the first iterations after (re)initialisation resample whole states.
+      initResampler_(ResamplingMode::kFactored, 0.5),
+      rng_(config.filter.seed) {}
+
+void Tracker::initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right) {
+  const HandState start = initialState(model_, d, config_.init.palmCentreDepthMm);
+  const size_t n = static_cast<size_t>(config_.filter.particles);
+  set_.states.assign(n, start);
+  set_.weights.assign(n, 1.0 / static_cast<double>(n));
+  explore_.assign(n, Explore::kAll);
+  const int iters = std::max(1, config_.init.iterations);
+  // Anneal the spread from sigmaScale down to 1 over the initial iterations.
+  for (int k = 0; k < iters; ++k) {
+    const double f = iters == 1 ? 1.0 : double(k) / (iters - 1);
+    const double scale = config_.init.sigmaScale * (1.0 - f) + f;
+    lastEstimate_ = iterate(left, right, scale, initResampler_);
+  }
+}
+
+HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
+                           const PartitionedResampler& resampler) {
+  const HandState sigma = config_.filter.sigma * sigmaScale;
+  for (size_t i = 0; i < set_.size(); ++i) diffuse(set_.states[i], sigma, explore_[i], model_.limits(), rng_);
+
+  std::vector<const ViewCues*> views = {&left, &right};
+  if (config_.filter.interleaveViews) views = {iteration_ % 2 == 0 ? &left : &right};
+  ++iteration_;
+  backend_.rate(set_.states, views, ratings_);
+
+  pi_.resize(ratings_.size());
+  for (size_t i = 0; i < ratings_.size(); ++i) pi_[i] = ratings_[i].pi;
+  normaliseWeights(pi_, set_.weights);
+  const HandState mean = weightedMean(set_);
+
+  const auto best = std::max_element(pi_.begin(), pi_.end()) - pi_.begin();
+  const ParticleRating& b = ratings_[static_cast<size_t>(best)];
+  FrameQuality& q = lastQuality_;
+  q.ess = effectiveSampleSize(set_.weights);
+  q.bestPi = b.pi;
+  q.meanPi = pi_.empty() ? 0.f : static_cast<float>(std::accumulate(pi_.begin(), pi_.end(), 0.0) / pi_.size());
+  q.bestMix = 1.f + std::log(std::max(b.pi, 1e-30f)) / config_.rating.lambda;
+  q.bestArea = b.area;
+  q.bestEdge = b.edge;
+  q.bestCollision = b.collision;
+
+  ResampledSet next = resampler.resample(set_, mean, rng_);
+  set_ = std::move(next.set);
+  explore_ = std::move(next.explore);
+  return mean;
+}
+
+TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
+  TrackResult r;
+  if (!tracking_) {
+    const auto d = detectHand(left, right, config_.init.minBlobPixels);
+    if (!d) return r;  // no hand yet: not valid, nothing estimated
+    initialise(*d, left, right);
+    tracking_ = true;
+    lowQualityRun_ = 0;
+    r.initialised = true;
+  } else {
+    for (int k = 0; k < config_.filter.iterationsPerFrame; ++k)
+      lastEstimate_ = iterate(left, right, 1.0, resampler_);
+  }
+  r.estimate = lastEstimate_;
+  r.quality = lastQuality_;
+  lowQualityRun_ = r.quality.bestMix < config_.init.lossQuality ? lowQualityRun_ + 1 : 0;
+  r.valid = true;
+  if (lowQualityRun_ >= config_.init.lossFrames) {
+    // Lost: say so for this frame, and search afresh from the next.
+    tracking_ = false;
+    r.valid = false;
+  }
+  return r;
+}
+
+}  // namespace handtrack

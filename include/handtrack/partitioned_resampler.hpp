@@ -1,0 +1,38 @@
+// Resampling for the next iteration (paper IV.E). Partitioned: the set is split in two;
+// set 1 draws its global pose from all particles by weight and takes the last mean finger
+// configuration, set 2 draws its fingers by weight and takes the last mean pose; both then
+// merge. Factored (Isard and Blake's plain resampling) is kept for comparison.
+#pragma once
+#include <random>
+
+#include "handtrack/particle_set.hpp"
+
+namespace handtrack {
+
+enum class ResamplingMode { kPartitioned, kFactored };
+
+struct ResampledSet {
+  ParticleSet set;              // uniform weights
+  std::vector<Explore> explore; // which DOFs each new particle should diffuse
+};
+
+class PartitionedResampler {
+ public:
+  PartitionedResampler(ResamplingMode mode, double poseFraction)
+      : mode_(mode), poseFraction_(poseFraction) {}
+
+  // `mean` is the estimate of this iteration (eq. 6).
+  ResampledSet resample(const ParticleSet& rated, const HandState& mean, std::mt19937_64& rng) const;
+
+  ResamplingMode mode() const { return mode_; }
+
+ private:
+  ResamplingMode mode_;
+  double poseFraction_;  // share of particles in set 1 (pose)
+};
+
+// Systematic (low-variance) resampling: `count` indices drawn in proportion to `weights`.
+std::vector<size_t> systematicResample(const std::vector<double>& weights, size_t count,
+                                       std::mt19937_64& rng);
+
+}  // namespace handtrack

@@ -1,0 +1,37 @@
+// Where stereo frames come from: a sequence folder (DESIGN.md layout), two videos or image
+// patterns, one side-by-side video, or two live cameras. Unreadable frames are reported,
+// not fatal, until too many come in a row.
+#pragma once
+#include <memory>
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+#include <string>
+
+namespace handtrack {
+
+struct StereoFrame {
+  int index = 0;  // frame number in the source
+  cv::Mat left, right;
+};
+
+enum class ReadStatus { kFrame, kSkipped, kEnd };
+
+class StereoSource {
+ public:
+  virtual ~StereoSource() = default;
+  // kFrame: `out` holds a pair. kSkipped: frame `out.index` could not be read (the caller
+  // warns and counts). kEnd: no more frames. Throws handtrack::Error for fatal problems.
+  virtual ReadStatus read(StereoFrame& out) = 0;
+  virtual std::string describe() const = 0;
+  // Total frames when known (files), else -1 (live cameras).
+  virtual int frameCount() const { return -1; }
+};
+
+std::unique_ptr<StereoSource> openSequenceDir(const std::string& dir);
+// Two videos, or two image patterns such as "left/%06d.png" (cv::VideoCapture syntax).
+std::unique_ptr<StereoSource> openVideoPair(const std::string& left, const std::string& right);
+// One video whose frames hold the left view in their left half.
+std::unique_ptr<StereoSource> openSideBySide(const std::string& video);
+std::unique_ptr<StereoSource> openCameraPair(int left, int right);
+
+}  // namespace handtrack

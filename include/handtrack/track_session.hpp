@@ -1,0 +1,42 @@
+// One tracking run from a stereo source to JSON Lines: what `handtrack track` and
+// `handtrack demo` do. Kept out of the command line so tests can run it directly.
+#pragma once
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "handtrack/hand_model.hpp"
+#include "handtrack/stereo_camera.hpp"
+#include "handtrack/stereo_source.hpp"
+#include "handtrack/tracker_config.hpp"
+
+namespace handtrack {
+
+struct TrackOptions {
+  std::string outPath;             // JSON Lines, flushed per frame
+  std::string backend = "cpu";     // cpu | reference
+  int maxFrames = -1;              // stop after this many (-1: all)
+  int maxConsecutiveBadFrames = 5; // unreadable frames in a row before giving up
+  double fps = 30.0;               // frame rate of file sources, for time_ms
+  bool progress = true;            // progress line on stderr
+  std::string skinSample;          // "X,Y,W,H" in the first left frame, or empty
+};
+
+struct TrackSummary {
+  int frames = 0;          // frames tracked and written
+  int skipped = 0;         // unreadable frames
+  int invalid = 0;         // frames written with valid = false
+  double seconds = 0;      // wall time of the loop
+  std::vector<double> latencyMs;  // per frame: read to estimate written
+  std::string backendName;
+  double fps() const { return seconds > 0 ? frames / seconds : 0; }
+  double latencyPercentile(double p) const;
+};
+
+std::unique_ptr<class RatingBackend> makeBackend(const std::string& name, const HandModel& model,
+                                                 const RatingParams& params);
+
+TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
+                         const HandModel& model, TrackerConfig config, const TrackOptions& o);
+
+}  // namespace handtrack

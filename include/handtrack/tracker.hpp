@@ -1,0 +1,62 @@
+// The markerless tracker of paper IV: per frame, predict (diffuse), rate every particle on
+// both views, estimate by the weighted mean (eq. 6), and resample (IV.E). It finds the hand
+// by itself, notices when it has lost it, and finds it again.
+#pragma once
+#include <random>
+
+#include "handtrack/hand_detector.hpp"
+#include "handtrack/particle_set.hpp"
+#include "handtrack/partitioned_resampler.hpp"
+#include "handtrack/rating_backend.hpp"
+#include "handtrack/tracker_config.hpp"
+
+namespace handtrack {
+
+struct FrameQuality {
+  double ess = 0;        // effective sample size of the rated set
+  float bestPi = 0;      // best pi_n (eq. 5, before normalisation)
+  float meanPi = 0;
+  float bestMix = 0;     // best particle's weighted cue mix, in [0, 1]: the tracking quality
+  float bestArea = 0, bestEdge = 0, bestCollision = 0;
+};
+
+struct TrackResult {
+  HandState estimate = HandState::Zero();
+  bool valid = false;          // false while no hand is found or the hand is lost
+  bool initialised = false;    // the hand was (re)found in this frame
+  FrameQuality quality;
+};
+
+class Tracker {
+ public:
+  Tracker(const HandModel& model, const TrackerConfig& config, RatingBackend& backend);
+
+  TrackResult track(const ViewCues& left, const ViewCues& right);
+
+  const ParticleSet& particles() const { return set_; }
+  bool tracking() const { return tracking_; }
+
+ private:
+  void initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right);
+  // One particle-filter iteration; returns the weighted mean.
+  HandState iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
+                    const PartitionedResampler& resampler);
+
+  HandModel model_;
+  TrackerConfig config_;
+  RatingBackend& backend_;
+  PartitionedResampler resampler_;
+  PartitionedResampler initResampler_;
+  std::mt19937_64 rng_;
+  ParticleSet set_;
+  std::vector<Explore> explore_;
+  std::vector<ParticleRating> ratings_;
+  std::vector<float> pi_;
+  FrameQuality lastQuality_;
+  HandState lastEstimate_ = HandState::Zero();
+  bool tracking_ = false;
+  int lowQualityRun_ = 0;
+  int iteration_ = 0;
+};
+
+}  // namespace handtrack

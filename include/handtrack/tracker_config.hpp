@@ -1,0 +1,47 @@
+// Every tunable number of the tracker in one plain struct, read from a YAML file (the
+// embedded config/tracker_default.yml, or --config FILE, which need only name what it changes).
+#pragma once
+#include <cstdint>
+#include <string>
+
+#include "handtrack/cue_images.hpp"
+#include "handtrack/partitioned_resampler.hpp"
+#include "handtrack/rating_backend.hpp"
+
+namespace handtrack {
+
+struct FilterParams {
+  int particles = 3000;
+  uint64_t seed = 1;
+  HandState sigma = HandState::Zero();  // per-DOF diffusion per iteration
+  ResamplingMode resampling = ResamplingMode::kPartitioned;
+  double poseFraction = 0.5;  // share of set 1 (pose) in partitioned resampling
+  int iterationsPerFrame = 1;
+  bool interleaveViews = false;  // rate one view per iteration, alternating (IV.F)
+};
+
+struct InitParams {
+  int minBlobPixels = 150;          // at processing resolution, per view
+  int iterations = 12;              // filter iterations on the frame where the hand is found
+  double sigmaScale = 3.0;          // initial spread, in units of FilterParams::sigma, annealed to 1
+  double palmCentreDepthMm = 10.0;  // palm axis behind the skin seen at the palm centre
+  double lossQuality = 0.25;        // best particle's cue mix below this ...
+  int lossFrames = 5;               // ... for this many frames in a row: the hand is lost
+};
+
+struct TrackerConfig {
+  FilterParams filter;
+  InitParams init;
+  RatingParams rating;
+  CueParams cues;
+};
+
+// The embedded defaults.
+TrackerConfig defaultTrackerConfig();
+// Defaults overridden by the keys present in `path`. Unknown keys are errors (they are
+// usually typos). Throws handtrack::Error naming the file and key.
+TrackerConfig loadTrackerConfig(const std::string& path);
+TrackerConfig parseTrackerConfig(const std::string& yaml, const std::string& source,
+                                 TrackerConfig base);
+
+}  // namespace handtrack

@@ -1,0 +1,73 @@
+// The perf harness: rating throughput of each backend (particle-views per second), a whole
+// tracker frame (frames per second at 3000 particles, both views, 320x240), and the cue
+// images. Workloads come from handtrack::makeWorkload, the same ones the tests use.
+#include <benchmark/benchmark.h>
+
+#include "handtrack/cue_images.hpp"
+#include "handtrack/parallel_backend.hpp"
+#include "handtrack/track_session.hpp"
+#include "handtrack/tracker.hpp"
+#include "handtrack/workload.hpp"
+
+namespace {
+
+using namespace handtrack;
+
+const Workload& workload() {
+  static const Workload w = makeWorkload(WorkloadSpec{});
+  return w;
+}
+
+void rateBatch(benchmark::State& state, RatingBackend& backend) {
+  const Workload& w = workload();
+  std::vector<ParticleRating> out;
+  backend.rate(w.particles, w.views(), out);  // warm-up: buffers sized once
+  for (auto _ : state) {
+    backend.rate(w.particles, w.views(), out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  const double pv = static_cast<double>(w.particles.size() * 2);
+  state.counters["particle_views/s"] = benchmark::Counter(pv, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["stereo_frames/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_Rating_Reference(benchmark::State& state) {
+  ReferenceBackend b(workload().model, workload().config.rating);
+  rateBatch(state, b);
+}
+BENCHMARK(BM_Rating_Reference)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Rating_CpuParallel(benchmark::State& state) {
+  ParallelCpuBackend b(workload().model, workload().config.rating);
+  rateBatch(state, b);
+}
+BENCHMARK(BM_Rating_CpuParallel)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// One tracker iteration: diffuse, rate both views, weights, mean, resample.
+void BM_TrackerFrame_Cpu(benchmark::State& state) {
+  const Workload& w = workload();
+  ParallelCpuBackend b(w.model, w.config.rating);
+  TrackerConfig c = w.config;
+  c.init.iterations = 1;
+  Tracker t(w.model, c, b);
+  t.track(w.cues[0], w.cues[1]);  // initialisation
+  for (auto _ : state) benchmark::DoNotOptimize(t.track(w.cues[0], w.cues[1]));
+  state.counters["frames/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_TrackerFrame_Cpu)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_CueImages(benchmark::State& state) {
+  const Workload& w = workload();
+  CueExtractor e(w.camera, kLeft, w.config.cues);
+  ViewCues out;
+  for (auto _ : state) {
+    e.extract(w.frames[0], out);
+    benchmark::DoNotOptimize(out.skin.data);
+  }
+  state.counters["views/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_CueImages)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
