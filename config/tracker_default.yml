@@ -30,10 +30,10 @@ cues:
   processing_width: 320
   processing_height: 240
   # OpenCV HSV: hue 0..179 (wraps through red when hue_lo > hue_hi), sat and val 0..255
-  hue_lo: 165
+  hue_lo: 172
   hue_hi: 25
-  sat_lo: 30
-  sat_hi: 220
+  sat_lo: 40
+  sat_hi: 200
   val_lo: 25
   val_hi: 255
   morphology_radius: 1

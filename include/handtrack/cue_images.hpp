@@ -13,9 +13,12 @@ namespace handtrack {
 
 // OpenCV 8-bit HSV ranges: H in 0..179 (half degrees), S and V in 0..255. A hue range with
 // hueLo > hueHi wraps through red (e.g. 170..20).
+// Defaults: the literature's HSV skin box (H 0-50 deg, often with reds from 340 deg; S
+// 0.23-0.68), widened to S 0.16-0.78 and V from 0.1 so light and dark skin in shadow stay
+// in, and reds only from 344 deg: between the two lay mostly pink background (STB frame).
 struct SkinThresholds {
-  int hueLo = 165, hueHi = 25;
-  int satLo = 30, satHi = 220;
+  int hueLo = 172, hueHi = 25;
+  int satLo = 40, satHi = 200;
   int valLo = 25, valHi = 255;
 };
 
@@ -45,6 +48,7 @@ class CueExtractor {
   const cv::Mat& undistorted() const { return small_; }
 
  private:
+  int index_;  // kLeft or kRight, for messages
   PinholeView view_;
   CueParams params_;
   cv::Size fullSize_;
