@@ -56,54 +56,67 @@ void rasterise(const ProjectedSegments& segs, int width, int height, const ZBuff
   out.label.create(std::max(roi.height, 1), std::max(roi.width, 1));
   out.segment.create(out.label.size());
   out.depth.create(out.label.size());
-  out.label.setTo(kNothing);
   out.segment.setTo(kNoSegment);
   out.depth.setTo(std::numeric_limits<float>::infinity());
-  if (roi.empty()) return;
+  if (roi.empty()) {
+    out.label.setTo(kNothing);
+    return;
+  }
 
   // Depth pass: every segment over its own bounding box, keeping the nearest surface.
   for (size_t i = 0; i < segs.size(); ++i) {
     const ProjectedSegment& s = segs[i];
     if (!s.inFront) continue;
-    const cv::Rect box = outlineBounds(s.shape) & roi;
+    const RoundCone2D& c = s.shape;
+    const float reach = std::max(c.ra, c.rb);
+    const cv::Rect box = outlineBounds(c) & roi;
     for (int y = box.y; y < box.y + box.height; ++y) {
+      float* depthRow = out.depth.ptr<float>(y - roi.y);
+      uint8_t* segRow = out.segment.ptr<uint8_t>(y - roi.y);
+      const float fy = static_cast<float>(y) - c.ay;
       for (int x = box.x; x < box.x + box.width; ++x) {
+        // Pixel centres sit at integer coordinates (OpenCV convention). Pixels farther from
+        // the axis line than the larger radius are outside: skip them before any sqrt.
+        const float fx = static_cast<float>(x) - c.ax;
+        if (!c.degenerate && std::fabs(fx * c.ey - fy * c.ex) > reach) continue;
         float t = 0.f;
-        // Pixel centres sit at integer coordinates (OpenCV convention).
-        const float d = roundConeDistance2D(s.shape, static_cast<float>(x), static_cast<float>(y), t);
+        const float d = roundConeDistance2D(c, static_cast<float>(x), static_cast<float>(y), t);
         if (d > 0.f) continue;
         // Axis depth minus the bulge of the surface toward the camera at this pixel.
-        const float rPix = s.shape.ra + t * (s.shape.rb - s.shape.ra);
+        const float rPix = c.ra + t * (c.rb - c.ra);
         const float rMm = s.ra + t * (s.rb - s.ra);
-        const float inside = rPix > 0.f ? std::fmin(-d / rPix, 1.f) : 0.f;
-        const float bulge = rMm * std::sqrt(inside * (2.f - inside));
-        const float z = s.za + t * (s.zb - s.za) - bulge;
-        float& zb = out.depth(y - roi.y, x - roi.x);
-        if (z < zb) {
-          zb = z;
-          out.segment(y - roi.y, x - roi.x) = static_cast<uint8_t>(i);
+        const float inside = rPix > 0.f ? std::min(-d / rPix, 1.f) : 0.f;
+        const float z = s.za + t * (s.zb - s.za) - rMm * std::sqrt(inside * (2.f - inside));
+        if (z < depthRow[x - roi.x]) {
+          depthRow[x - roi.x] = z;
+          segRow[x - roi.x] = static_cast<uint8_t>(i);
         }
       }
     }
   }
 
   // Label pass: covered pixels are area, or edge on a silhouette or occluding contour.
+  // Neighbours outside the image do not make an edge (the hand just leaves the view);
+  // neighbours outside roi but inside the image are uncovered, so they do.
   const int w = roi.width, h = roi.height;
+  auto differs = [&](int nx, int ny, float z) {
+    if (nx + roi.x < 0 || ny + roi.y < 0 || nx + roi.x >= width || ny + roi.y >= height) return false;
+    if (nx < 0 || ny < 0 || nx >= w || ny >= h) return true;
+    return std::fabs(out.depth(ny, nx) - z) > p.edgeDepthGapMm;  // also true for +inf
+  };
   for (int y = 0; y < h; ++y) {
+    uint8_t* labelRow = out.label.ptr<uint8_t>(y);
+    const uint8_t* segRow = out.segment.ptr<uint8_t>(y);
+    const float* depthRow = out.depth.ptr<float>(y);
     for (int x = 0; x < w; ++x) {
-      if (out.segment(y, x) == kNoSegment) continue;
-      const float z = out.depth(y, x);
-      bool edge = false;
-      const int nx[4] = {x - 1, x + 1, x, x};
-      const int ny[4] = {y, y, y - 1, y + 1};
-      for (int k = 0; k < 4 && !edge; ++k) {
-        const int gx = nx[k] + roi.x, gy = ny[k] + roi.y;
-        if (gx < 0 || gy < 0 || gx >= width || gy >= height) continue;  // image border: no edge
-        if (nx[k] < 0 || ny[k] < 0 || nx[k] >= w || ny[k] >= h) { edge = true; continue; }
-        const float zn = out.depth(ny[k], nx[k]);
-        edge = std::fabs(zn - z) > p.edgeDepthGapMm;  // also true when zn is +inf
+      if (segRow[x] == kNoSegment) {
+        labelRow[x] = kNothing;
+        continue;
       }
-      out.label(y, x) = edge ? kEdge : kArea;
+      const float z = depthRow[x];
+      const bool edge = differs(x - 1, y, z) || differs(x + 1, y, z) || differs(x, y - 1, z) ||
+                        differs(x, y + 1, z);
+      labelRow[x] = edge ? kEdge : kArea;
     }
   }
 }

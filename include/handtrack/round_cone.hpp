@@ -4,6 +4,7 @@
 // synthetic renderer) and in 2D (the z-buffer rasteriser).
 #pragma once
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 
 namespace handtrack {
@@ -44,7 +45,7 @@ inline float roundConeDistance2D(const RoundCone2D& c, float x, float y, float& 
   }
   const float u = qx * c.ex + qy * c.ey;             // along the axis
   const float v = std::fabs(qx * c.ey - qy * c.ex);  // away from it
-  t = std::fmin(std::fmax(u / c.len, 0.f), 1.f);
+  t = std::min(std::max(u / c.len, 0.f), 1.f);
   const float side = u * c.cosA - v * c.sinA;  // position along the side line
   if (side < 0.f) return std::sqrt(u * u + v * v) - c.ra;
   if (side > c.len * c.cosA) {
