@@ -122,19 +122,11 @@ std::array<int, 2> percentiles(const cv::Mat& channel, double lo, double hi) {
 // BGRA frames are remapped first (remap keeps the channel count) and converted after, at the
 // small size. The BGRA case borrows `scratch32f` (a CV_32F buffer of the processing size,
 // the same 4 bytes a pixel) so that it needs no buffer of its own; its contents are spent.
-void toProcessing(const cv::Mat& frame, const cv::Mat& map1, const cv::Mat& map2,
-                  cv::Mat& small, cv::Mat& scratch8u, cv::Mat& scratch32f) {
-  if (frame.type() == CV_8UC3) {
-    cv::remap(frame, small, map1, map2, cv::INTER_LINEAR);
-  } else if (frame.type() == CV_8UC1) {
-    cv::remap(frame, scratch8u, map1, map2, cv::INTER_LINEAR);
-    cv::cvtColor(scratch8u, small, cv::COLOR_GRAY2BGR);
-  } else {
-    scratch32f.create(map1.size(), CV_32FC1);
-    cv::Mat bgra(map1.size(), CV_8UC4, scratch32f.data);
-    cv::remap(frame, bgra, map1, map2, cv::INTER_LINEAR);
-    cv::cvtColor(bgra, small, cv::COLOR_BGRA2BGR);
-  }
+// Any supported frame as 8-bit BGR; a BGR frame is used as it is, without a copy.
+const cv::Mat& asBgr(const cv::Mat& frame, cv::Mat& scratch) {
+  if (frame.type() == CV_8UC3) return frame;
+  cv::cvtColor(frame, scratch, frame.channels() == 1 ? cv::COLOR_GRAY2BGR : cv::COLOR_BGRA2BGR);
+  return scratch;
 }
 
 bool supportedType(const cv::Mat& frame) {
@@ -213,7 +205,10 @@ CueExtractor::CueExtractor(const StereoCamera& camera, int view, const CueParams
     throw Error("cue parameters: morphology radius and edge mask dilation must be >= 0, got " +
                 std::to_string(params.morphologyRadius) + " and " +
                 std::to_string(params.edgeMaskDilation));
-  camera.undistortMaps(view, params.processing, map1_, map2_);
+  // Undistort at full resolution: the gradient is taken there and then averaged down, so
+  // the faint contour of a finger lying over the palm stays where it is instead of being
+  // smeared by a gradient of an already downsampled image.
+  camera.undistortMaps(view, fullSize_, map1_, map2_);
   if (params.morphologyRadius > 0) openKernel_ = ellipseKernel(params.morphologyRadius);
   if (params.edgeMaskDilation > 0) edgeKernel_ = ellipseKernel(params.edgeMaskDilation);
 }
@@ -223,7 +218,8 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out) {
   if (!supportedType(frameBgr) || frameBgr.size() != fullSize_)
     throw Error(std::string(index_ == kLeft ? "left camera" : "right camera") + ": " + frameProblem(frameBgr, fullSize_));
 
-  toProcessing(frameBgr, map1_, map2_, small_, grey_, magnitude_);
+  cv::remap(asBgr(frameBgr, bgr_), undistortedFull_, map1_, map2_, cv::INTER_LINEAR);
+  cv::resize(undistortedFull_, small_, params_.processing, 0, 0, cv::INTER_AREA);
   cv::cvtColor(small_, hsv_, cv::COLOR_BGR2HSV);
   thresholdSkin(hsv_, params_.skin, out.skin);
   if (!openKernel_.empty()) {
@@ -235,11 +231,14 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out) {
 
   // The edge filter runs on the grey image and is then cut by the skin mask, dilated so the
   // hand's own outline (half of it lies just outside the mask) survives.
-  cv::cvtColor(small_, grey_, cv::COLOR_BGR2GRAY);
-  cv::GaussianBlur(grey_, grey_, cv::Size(3, 3), 0.8);  // tames sensor noise before Sobel
+  cv::cvtColor(undistortedFull_, grey_, cv::COLOR_BGR2GRAY);
+  // A light blur tames sensor noise; a stronger one (sigma 0.8) already moves the faint
+  // contour of a curled finger enough for a wrong little-finger pose to out-rate the truth.
+  cv::GaussianBlur(grey_, grey_, cv::Size(3, 3), 0.5);
   cv::Sobel(grey_, gradX_, CV_32F, 1, 0, 3);
   cv::Sobel(grey_, gradY_, CV_32F, 0, 1, 3);
-  cv::magnitude(gradX_, gradY_, magnitude_);
+  cv::magnitude(gradX_, gradY_, magnitudeFull_);
+  cv::resize(magnitudeFull_, magnitude_, params_.processing, 0, 0, cv::INTER_AREA);
   if (edgeKernel_.empty()) out.skin.copyTo(dilated_);
   else cv::dilate(out.skin, dilated_, edgeKernel_);
 

@@ -155,12 +155,13 @@ TEST(CueImagesEdge, OnlyNearTheEllipseBorder) {
   const cv::Mat1b farInside = shrunk(truth, 4), farOutside = ~within(truth, 4);
   EXPECT_EQ(cv::countNonZero(c.edge & farInside), 0);
   EXPECT_EQ(cv::countNonZero(c.edge & farOutside), 0);
-  // Almost the whole outline carries an edge, and the strongest reach MaxIntensity.
+  // Almost the whole outline carries an edge, and the strongest reach MaxIntensity (to the
+  // rounding of the percentile).
   const cv::Mat1b onBorder = (c.edge > 0) & border;
   EXPECT_GT(cv::countNonZero(onBorder), 0.95 * cv::countNonZero(border));
   double hi = 0;
   cv::minMaxLoc(c.edge, nullptr, &hi);
-  EXPECT_EQ(hi, 255.0);
+  EXPECT_GE(hi, 254.0);
   EXPECT_EQ(c.maxIntensity, 255);
 }
 
@@ -243,9 +244,11 @@ TEST(CueImagesInput, FrameIsUndistortedToTheProcessingView) {
   CueExtractor ex(cam, kLeft, {});
   ViewCues out;
   ex.extract(f, out);
-  cv::Mat map1, map2, expected;
-  cam.undistortMaps(kLeft, kSmall, map1, map2);
-  cv::remap(f, expected, map1, map2, cv::INTER_LINEAR);
+  // Undistorted at full resolution, then averaged down to the processing size.
+  cv::Mat map1, map2, full, expected;
+  cam.undistortMaps(kLeft, kFull, map1, map2);
+  cv::remap(f, full, map1, map2, cv::INTER_LINEAR);
+  cv::resize(full, expected, kSmall, 0, 0, cv::INTER_AREA);
   EXPECT_EQ(cv::norm(ex.undistorted(), expected, cv::NORM_INF), 0.0);
   EXPECT_EQ(out.view.width, 320);
   EXPECT_DOUBLE_EQ(out.view.fx, cam.pinholeView(kLeft, kSmall).fx);

@@ -11,6 +11,7 @@
 
 #include "handtrack/hand_model.hpp"
 #include "handtrack/motion.hpp"
+#include "handtrack/cue_images.hpp"
 #include "handtrack/rating_backend.hpp"
 #include "handtrack/renderer.hpp"
 #include "handtrack/stereo_camera.hpp"
@@ -77,7 +78,10 @@ struct Scene {
   std::vector<const ViewCues*> views() const { return {&cues[0], &cues[1]}; }
 };
 
-Scene renderScene(const HandModel& model, const HandState& truth) {
+// Cue images from the project's own preprocessing (HSV skin mask, mask-cut edge image).
+enum class Cues { kFromRendering, kFromExtractor };
+
+Scene renderScene(const HandModel& model, const HandState& truth, Cues cues = Cues::kFromRendering) {
   const StereoCamera cam = defaultSyntheticCamera();
   RenderOptions ro;
   ro.background = Background::kPlain;
@@ -86,7 +90,16 @@ Scene renderScene(const HandModel& model, const HandState& truth) {
   Scene s;
   s.truth = truth;
   const Segments segs = model.segments(truth);
-  for (int v = 0; v < 2; ++v) s.cues[v] = cuesFromRendering(renderer.render(segs, v, 0), cam, v);
+  for (int v = 0; v < 2; ++v) {
+    const RenderedView r = renderer.render(segs, v, 0);
+    if (cues == Cues::kFromRendering) {
+      s.cues[v] = cuesFromRendering(r, cam, v);
+    } else {
+      CueParams p;
+      p.processing = kProcessing;
+      CueExtractor(cam, v, p).extract(r.colour, s.cues[v]);
+    }
+  }
   return s;
 }
 
@@ -303,6 +316,15 @@ TEST(Rating, TruthBeatsSingleDofPerturbationsSweepFrames) {
     ASSERT_EQ(collisionCue(model.segments(truth), CollisionParams{}), 1.0) << frame;
     expectTruthBest(model, renderScene(model, truth), "sweep frame " + std::to_string(frame));
   }
+}
+
+// The same requirement through the real preprocessing, so the cue images the tracker sees
+// keep the truth on top too.
+TEST(Rating, TruthBeatsSingleDofPerturbationsWithCueExtractor) {
+  const HandModel model = HandModel::defaultModel();
+  for (int p = 1; p <= kNumPostures; ++p)
+    expectTruthBest(model, renderScene(model, posture(model, p, standingPose()), Cues::kFromExtractor),
+                    "posture " + std::to_string(p) + " (CueExtractor)");
 }
 
 TEST(Rating, ParticleOffTheHandRatesLower) {

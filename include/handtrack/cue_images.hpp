@@ -53,7 +53,8 @@ class CueExtractor {
   CueParams params_;
   cv::Size fullSize_;
   cv::Mat map1_, map2_;
-  cv::Mat small_, hsv_, grey_, gradX_, gradY_, magnitude_, dilated_;
+  cv::Mat bgr_, undistortedFull_, small_, hsv_, grey_, gradX_, gradY_, magnitudeFull_, magnitude_,
+      dilated_;
   cv::Mat openKernel_, edgeKernel_;
 };
 
