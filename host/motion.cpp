@@ -4,6 +4,7 @@
 #include <numbers>
 #include <random>
 
+#include "handtrack/collision.hpp"
 #include "handtrack/errors.hpp"
 
 namespace handtrack {
@@ -91,9 +92,21 @@ std::vector<MotionFrame> sweep(const HandModel& model, int frames, uint64_t seed
       const int fi = flexIndex(f), ai = abdIndex(f);
       const double flexMid = lim.lo[fi] + 0.475 * (lim.hi[fi] - lim.lo[fi]);
       s[fi] = flexMid + 0.425 * (lim.hi[fi] - lim.lo[fi]) * wave(fi, 70 + 17 * f);
-      s[ai] = 0.5 * (lim.lo[ai] + lim.hi[ai]) + 0.4 * (lim.hi[ai] - lim.lo[ai]) * wave(ai, 110 + 23 * f);
+      // Abduction: all fingers tilting together (which never makes them collide) plus one
+      // spreading wave (index toward the thumb, little away from it), as real hands move.
+      const double spreadDir[kNumFingers] = {1.0, 0.1, -0.5, -1.0};
+      const double tilt = wave(kMiddleAbd, 170);
+      const double spread = 0.35 + 0.65 * wave(kIndexAbd, 130);
+      s[ai] = 0.5 * (lim.lo[ai] + lim.hi[ai]) +
+              0.5 * (lim.hi[ai] - lim.lo[ai]) * (0.6 * tilt + 0.4 * spreadDir[f] * spread);
     }
-    out.push_back({lim.clamp(s), "", 0, 0});
+    s = lim.clamp(s);
+    // Fingers must not pass through one another: where the waves would push neighbours
+    // together, shrink all abductions toward zero until no two fingers overlap.
+    const CollisionParams strict{0.f, 1.f};
+    for (int k = 0; k < 20 && fingerPenetrationMm(model.segments(s), strict) > 0; ++k)
+      for (int f = 0; f < kNumFingers; ++f) s[abdIndex(f)] *= 0.8;
+    out.push_back({s, "", 0, 0});
   }
   return out;
 }

@@ -156,6 +156,18 @@ void expectTruthBest(const HandModel& model, const Scene& scene, const std::stri
   }
 }
 
+// How many single-DOF perturbations rate at least as high as the truth.
+int perturbationsBeatingTruth(const HandModel& model, const Scene& scene) {
+  ReferenceBackend backend(model, RatingParams{});
+  std::vector<HandState> particles = {scene.truth};
+  for (const Perturbation& p : perturbations(model, scene.truth)) particles.push_back(p.state);
+  std::vector<ParticleRating> out;
+  backend.rate(particles, scene.views(), out);
+  int n = 0;
+  for (size_t k = 1; k < out.size(); ++k) n += out[k].pi >= out[0].pi ? 1 : 0;
+  return n;
+}
+
 // A view whose cue images are blank: the arithmetic tests set the sums by hand.
 ViewCues blankCues(int skinPixels, int maxIntensity) {
   ViewCues v;
@@ -309,13 +321,27 @@ TEST(Rating, TruthBeatsSingleDofPerturbationsFistAndVSign) {
 TEST(Rating, TruthBeatsSingleDofPerturbationsSweepFrames) {
   const HandModel model = HandModel::defaultModel();
   const std::vector<MotionFrame> sweep = makeMotion("sweep", model, 300, 1);
-  // Frames whose truth is free of finger collisions (the sweep has others, where fingers
-  // pass through one another and the truth itself is penalised).
-  for (const int frame : {20, 60, 170}) {
+  for (const int frame : {20, 60, 100, 140, 200, 250}) {
     const HandState& truth = sweep[static_cast<size_t>(frame)].state;
     ASSERT_EQ(collisionCue(model.segments(truth), CollisionParams{}), 1.0) << frame;
     expectTruthBest(model, renderScene(model, truth), "sweep frame " + std::to_string(frame));
   }
+}
+
+// Over the whole sweep (every 10th frame, 30 frames, 28 perturbations each) the truth loses
+// to a perturbation only where a finger cannot be seen: at frame 170 the hand is turned
+// sideways and the curled little finger hides behind the ring finger, so its abduction
+// moves no visible pixel. This bounds such ties, so a rating change that makes them common
+// fails here.
+TEST(Rating, SweepTruthRarelyTiesWithAPerturbation) {
+  const HandModel model = HandModel::defaultModel();
+  const std::vector<MotionFrame> sweep = makeMotion("sweep", model, 300, 1);
+  int beaten = 0, total = 0;
+  for (int frame = 0; frame < 300; frame += 10) {
+    beaten += perturbationsBeatingTruth(model, renderScene(model, sweep[static_cast<size_t>(frame)].state));
+    total += 28;
+  }
+  EXPECT_LE(beaten, 3) << "of " << total << " perturbations";
 }
 
 // The same requirement through the real preprocessing, so the cue images the tracker sees
