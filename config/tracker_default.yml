@@ -10,11 +10,15 @@ filter:
   resampling: partitioned
   pose_fraction: 0.5
   iterations_per_frame: 1
+  finger_jump_fraction: 0.0
   interleave_views: 0
 init:
   min_blob_pixels: 150
   iterations: 12
   sigma_scale: 3.0
+  # Annealing (as in Deutscher's annealed particle filter): the first iterations on a new
+  # hand use a softer likelihood, so particles do not collapse onto a wrong pose.
+  lambda_scale: 0.25
   palm_centre_depth_mm: 10.
   loss_quality: 0.25
   loss_frames: 5

@@ -31,6 +31,7 @@ void combineRating(const std::vector<const ViewCues*>& views, const RatingParams
   const double wsum = double(p.weightEdge) + p.weightArea + p.weightCollision;
   const double mix = (p.weightEdge * r.edge + p.weightArea * r.area +
                       p.weightCollision * r.collision) / wsum;
+  r.mix = static_cast<float>(mix);
   r.pi = static_cast<float>(std::exp(-double(p.lambda) * (1.0 - mix)));  // eq. 5
 }
 

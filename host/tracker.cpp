@@ -23,18 +23,28 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& left, const Vie
   set_.weights.assign(n, 1.0 / static_cast<double>(n));
   explore_.assign(n, Explore::kAll);
   const int iters = std::max(1, config_.init.iterations);
-  // Anneal the spread from sigmaScale down to 1 over the initial iterations.
+  // Anneal the spread from sigmaScale and the likelihood from lambdaScale down to 1 over the
+  // initial iterations.
   for (int k = 0; k < iters; ++k) {
     const double f = iters == 1 ? 1.0 : double(k) / (iters - 1);
-    const double scale = config_.init.sigmaScale * (1.0 - f) + f;
-    lastEstimate_ = iterate(left, right, scale, initResampler_);
+    const double sigmaScale = config_.init.sigmaScale * (1.0 - f) + f;
+    const double lambdaScale = config_.init.lambdaScale * (1.0 - f) + f;
+    lastEstimate_ = iterate(left, right, sigmaScale, lambdaScale, initResampler_);
   }
 }
 
 HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
-                           const PartitionedResampler& resampler) {
+                           double lambdaScale, const PartitionedResampler& resampler) {
   const HandState sigma = config_.filter.sigma * sigmaScale;
-  for (size_t i = 0; i < set_.size(); ++i) diffuse(set_.states[i], sigma, explore_[i], model_.limits(), rng_);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const JointLimits& lim = model_.limits();
+  for (size_t i = 0; i < set_.size(); ++i) {
+    diffuse(set_.states[i], sigma, explore_[i], lim, rng_);
+    if (explore_[i] != Explore::kPose && u(rng_) < config_.filter.fingerJumpFraction) {
+      const int f = flexIndex(static_cast<int>(u(rng_) * kNumFingers) % kNumFingers);
+      set_.states[i][f] = lim.lo[f] + u(rng_) * (lim.hi[f] - lim.lo[f]);
+    }
+  }
 
   std::vector<const ViewCues*> views = {&left, &right};
   if (config_.filter.interleaveViews) views = {iteration_ % 2 == 0 ? &left : &right};
@@ -42,7 +52,10 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   backend_.rate(set_.states, views, ratings_);
 
   pi_.resize(ratings_.size());
-  for (size_t i = 0; i < ratings_.size(); ++i) pi_[i] = ratings_[i].pi;
+  const double lambda = lambdaScale * config_.rating.lambda;
+  for (size_t i = 0; i < ratings_.size(); ++i)
+    pi_[i] = lambdaScale == 1.0 ? ratings_[i].pi
+                                : static_cast<float>(std::exp(-lambda * (1.0 - ratings_[i].mix)));
   normaliseWeights(pi_, set_.weights);
   const HandState mean = weightedMean(set_);
 
@@ -52,7 +65,7 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   q.ess = effectiveSampleSize(set_.weights);
   q.bestPi = b.pi;
   q.meanPi = pi_.empty() ? 0.f : static_cast<float>(std::accumulate(pi_.begin(), pi_.end(), 0.0) / pi_.size());
-  q.bestMix = 1.f + std::log(std::max(b.pi, 1e-30f)) / config_.rating.lambda;
+  q.bestMix = b.mix;
   q.bestArea = b.area;
   q.bestEdge = b.edge;
   q.bestCollision = b.collision;
@@ -74,7 +87,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     r.initialised = true;
   } else {
     for (int k = 0; k < config_.filter.iterationsPerFrame; ++k)
-      lastEstimate_ = iterate(left, right, 1.0, resampler_);
+      lastEstimate_ = iterate(left, right, 1.0, 1.0, resampler_);
   }
   r.estimate = lastEstimate_;
   r.quality = lastQuality_;

@@ -60,12 +60,14 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
     else throwFileError(p.source, k, "must be 'partitioned' or 'factored'");
   };
   s["filter.pose_fraction"] = [&](auto& n, auto& k) { f.poseFraction = p.fraction(n, k); };
+  s["filter.finger_jump_fraction"] = [&](auto& n, auto& k) { f.fingerJumpFraction = p.fraction(n, k); };
   s["filter.iterations_per_frame"] = [&](auto& n, auto& k) { f.iterationsPerFrame = p.integer(n, k, 1); };
   s["filter.interleave_views"] = [&](auto& n, auto& k) { f.interleaveViews = p.integer(n, k, 0) != 0; };
   InitParams& i = c.init;
   s["init.min_blob_pixels"] = [&](auto& n, auto& k) { i.minBlobPixels = p.integer(n, k, 1); };
   s["init.iterations"] = [&](auto& n, auto& k) { i.iterations = p.integer(n, k, 0); };
   s["init.sigma_scale"] = [&](auto& n, auto& k) { i.sigmaScale = p.positive(n, k); };
+  s["init.lambda_scale"] = [&](auto& n, auto& k) { i.lambdaScale = p.positive(n, k); };
   s["init.palm_centre_depth_mm"] = [&](auto& n, auto& k) { i.palmCentreDepthMm = p.number(n, k); };
   s["init.loss_quality"] = [&](auto& n, auto& k) { i.lossQuality = p.fraction(n, k); };
   s["init.loss_frames"] = [&](auto& n, auto& k) { i.lossFrames = p.integer(n, k, 1); };

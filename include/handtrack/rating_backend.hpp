@@ -48,6 +48,7 @@ struct ParticleRating {
   float collision = 1.f;       // pi^coll
   float area = 0.f;            // pi^a, mean over the rated views
   float edge = 0.f;            // pi^e, mean over the rated views
+  float mix = 0.f;             // omega-weighted cue mix in [0, 1], the exponent of eq. 5
   float pi = 0.f;              // eq. 5 (not normalised)
 };
 

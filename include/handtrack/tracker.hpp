@@ -39,8 +39,9 @@ class Tracker {
  private:
   void initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right);
   // One particle-filter iteration; returns the weighted mean.
+  // lambdaScale softens the likelihood: weights are exp(-lambdaScale * lambda * (1 - mix)).
   HandState iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
-                    const PartitionedResampler& resampler);
+                    double lambdaScale, const PartitionedResampler& resampler);
 
   HandModel model_;
   TrackerConfig config_;

@@ -17,6 +17,9 @@ struct FilterParams {
   ResamplingMode resampling = ResamplingMode::kPartitioned;
   double poseFraction = 0.5;  // share of set 1 (pose) in partitioned resampling
   int iterationsPerFrame = 1;
+  // Share of the finger-exploring particles that redraw one finger's flexion uniformly over
+  // its range: diffusion alone follows a fast closing or opening of the hand only slowly.
+  double fingerJumpFraction = 0.0;
   bool interleaveViews = false;  // rate one view per iteration, alternating (IV.F)
 };
 
@@ -24,6 +27,7 @@ struct InitParams {
   int minBlobPixels = 150;          // at processing resolution, per view
   int iterations = 12;              // filter iterations on the frame where the hand is found
   double sigmaScale = 3.0;          // initial spread, in units of FilterParams::sigma, annealed to 1
+  double lambdaScale = 0.25;        // initial lambda, as a share of rating.lambda, annealed to 1
   double palmCentreDepthMm = 10.0;  // palm axis behind the skin seen at the palm centre
   double lossQuality = 0.25;        // best particle's cue mix below this ...
   int lossFrames = 5;               // ... for this many frames in a row: the hand is lost
