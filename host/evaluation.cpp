@@ -128,9 +128,13 @@ FrameError frameError(const FramePair& p) {
   }
   const HandState& e = p.estimate->state;
   const HandState& t = p.truth->state;
-  f.mcpMseRad2 = mcpMse(e, t);
-  f.wristMm = (e.segment<3>(kTx) - t.segment<3>(kTx)).norm();
-  f.orientationRad = orientationError(e, t);
+  if (p.estimate->hasState && p.truth->hasState) {
+    f.mcpMseRad2 = mcpMse(e, t);
+    f.wristMm = (e.segment<3>(kTx) - t.segment<3>(kTx)).norm();
+    f.orientationRad = orientationError(e, t);
+  } else {  // keypoint-only truth (real data): no state to compare
+    f.mcpMseRad2 = f.wristMm = f.orientationRad = kNaN;
+  }
   const auto kp = keypointErrors(p.estimate->keypoints, p.truth->keypoints);
   double sum = 0;
   for (double v : kp) sum += v;
@@ -216,6 +220,7 @@ void stateStats(const std::vector<FramePair>& pairs, EvalReport& r) {
   int n = 0;
   for (const FramePair& p : pairs) {
     if (p.estimate == nullptr || !p.estimate->valid) continue;
+    if (!p.estimate->hasState || !p.truth->hasState) continue;
     const HandState d = p.estimate->state - p.truth->state;
     for (int i = 0; i < kStateDim; ++i) sumSq[idx(i)] += d[i] * d[i];
     ++n;
@@ -231,7 +236,7 @@ void frameStats(EvalReport& r) {
   double holdSum = 0;
   r.holdMcpMseMax = kNaN;
   for (const FrameError& f : r.frames) {
-    if (!f.evaluated) continue;
+    if (!f.evaluated || std::isnan(f.mcpMseRad2)) continue;  // no state: keypoints only
     wrist.push_back(f.wristMm);
     orient.push_back(f.orientationRad);
     mcp.push_back(f.mcpMseRad2);

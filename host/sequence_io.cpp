@@ -31,7 +31,7 @@ nlohmann::json toJson(const FrameRecord& r) {
   j["frame"] = r.frame;
   j["time_ms"] = r.timeMs;
   j["valid"] = r.valid;
-  j["state"] = stateToJson(r.state);
+  if (r.hasState) j["state"] = stateToJson(r.state);
   nlohmann::json kp = nlohmann::json::array();
   for (const auto& p : r.keypoints) kp.push_back({p.x(), p.y(), p.z()});
   j["keypoints_mm"] = kp;
@@ -83,7 +83,7 @@ FrameRecord frameRecordFromJson(const nlohmann::json& j, const std::string& wher
   }
   if (!j.contains("frame")) throw Error(where + ": key 'frame': missing");
   if (!j.contains("keypoints_mm")) throw Error(where + ": key 'keypoints_mm': missing");
-  if (!j.contains("state")) throw Error(where + ": key 'state': missing");
+  r.hasState = j.contains("state");
   return r;
 }
 

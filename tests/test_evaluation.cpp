@@ -422,3 +422,21 @@ TEST(EvaluationPlots, DrawSeriesDrawsCurvesInTheirColour) {
 
 }  // namespace
 }  // namespace handtrack
+
+TEST(EvaluationMetrics, KeypointOnlyTruthScoresKeypointsAlone) {
+  using namespace handtrack;
+  std::vector<FrameRecord> truth(3), est(3);
+  for (int i = 0; i < 3; ++i) {
+    truth[i].frame = est[i].frame = i;
+    truth[i].hasState = false;
+    est[i].state[kIndexFlex] = 1.0;  // would be a large error if it were compared
+    for (int k = 0; k < kNumKeypoints; ++k) {
+      truth[i].keypoints[k] = {0.0, 0.0, 500.0};
+      est[i].keypoints[k] = {10.0, 0.0, 500.0};
+    }
+  }
+  const EvalReport r = evaluate(truth, est, EvalOptions{});
+  EXPECT_NEAR(r.keypoints.all.mean, 10.0, 1e-9);
+  EXPECT_TRUE(std::isnan(r.dofMse[kIndexFlex]));
+  EXPECT_EQ(r.mcpMseRad2.count, 0);
+}

@@ -67,3 +67,13 @@ TEST(SequenceIo, BadLinesNameFileLineAndKey) {
   EXPECT_NE(errorFor("").find(""), std::string::npos);
   EXPECT_THROW(readJsonLines("/nonexistent/x.jsonl"), Error);
 }
+
+TEST(SequenceIo, KeypointOnlyRecordsHaveNoState) {
+  // Real ground truth (e.g. the Stereo Hand Pose Benchmark) has keypoints but no model state.
+  nlohmann::json j = toJson(FrameRecord{});
+  j.erase("state");
+  const FrameRecord r = frameRecordFromJson(j, "stb.jsonl:1");
+  EXPECT_FALSE(r.hasState);
+  EXPECT_FALSE(toJson(r).contains("state"));
+  EXPECT_TRUE(frameRecordFromJson(toJson(FrameRecord{}), "x:1").hasState);
+}

@@ -16,6 +16,7 @@ struct FrameRecord {
   int frame = 0;
   double timeMs = 0;
   HandState state = HandState::Zero();
+  bool hasState = true;  // false: keypoints only (e.g. real ground truth, no model state)
   Keypoints keypoints{};
   bool valid = true;  // false: the tracker had lost the hand in this frame
   // Truth of the `transitions` motion only: "hold" or "change", and the posture pair
