@@ -5,16 +5,18 @@ filter:
   particles: 3000
   seed: 1
   # Diffusion per iteration, state order of DESIGN.md (mm for t, rad for the rest).
-  sigma: [6., 6., 8., 0.05, 0.05, 0.05, 0.15, 0.05, 0.15, 0.05, 0.15, 0.05, 0.15, 0.05]
+  sigma: [6., 6., 8., 0.06, 0.06, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06]
   # partitioned (paper IV.E) or factored (plain resampling, for comparison)
   resampling: partitioned
   pose_fraction: 0.5
-  iterations_per_frame: 1
-  finger_jump_fraction: 0.0
+  # Two iterations per frame follow a fast closing or opening of the hand within a frame or
+  # two; one iteration lags it by several.
+  iterations_per_frame: 2
+  finger_jump_fraction: 0.1
   interleave_views: 0
 init:
   min_blob_pixels: 150
-  iterations: 12
+  iterations: 40
   sigma_scale: 3.0
   # Annealing (as in Deutscher's annealed particle filter): the first iterations on a new
   # hand use a softer likelihood, so particles do not collapse onto a wrong pose.
@@ -23,7 +25,7 @@ init:
   loss_quality: 0.25
   loss_frames: 5
 rating:
-  lambda: 30.
+  lambda: 150.
   weight_edge: 0.35
   weight_area: 0.55
   weight_collision: 0.10

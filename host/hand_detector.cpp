@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -19,18 +20,7 @@ cv::Matx34d projection(const PinholeView& v) {
   return K * Rt;
 }
 
-}  // namespace
-
-std::optional<BlobObservation> largestSkinBlob(const ViewCues& cues, int minPixels) {
-  cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(cues.skin, labels, stats, centroids, 8, CV_32S);
-  int best = 0, bestArea = 0;
-  for (int i = 1; i < n; ++i) {
-    const int area = stats.at<int>(i, cv::CC_STAT_AREA);
-    if (area > bestArea) best = i, bestArea = area;
-  }
-  if (best == 0 || bestArea < minPixels) return std::nullopt;
-  cv::Mat1b blob = labels == best;
+BlobObservation observeBlob(const cv::Mat1b& blob, int pixels) {
   // The palm is the widest part of a hand: the blob's distance-transform peak.
   cv::Mat1f dist;
   cv::distanceTransform(blob, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
@@ -41,7 +31,7 @@ std::optional<BlobObservation> largestSkinBlob(const ViewCues& cues, int minPixe
   o.x = maxLoc.x;
   o.y = maxLoc.y;
   o.radiusPx = maxVal;
-  o.pixels = bestArea;
+  o.pixels = pixels;
   // Fingers: the mean direction to blob pixels well outside the palm circle, counting only
   // the image's upper half-plane around the palm (an arm usually enters from below).
   double sx = 0, sy = 0;
@@ -56,21 +46,78 @@ std::optional<BlobObservation> largestSkinBlob(const ViewCues& cues, int minPixe
   return o;
 }
 
-std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& right, int minPixels) {
-  const auto l = largestSkinBlob(left, minPixels);
-  const auto r = largestSkinBlob(right, minPixels);
-  if (!l || !r) return std::nullopt;
+}  // namespace
+
+std::vector<BlobObservation> skinBlobs(const ViewCues& cues, int minPixels, int count) {
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(cues.skin, labels, stats, centroids, 8, CV_32S);
+  std::vector<std::pair<int, int>> bySize;  // (area, label)
+  for (int i = 1; i < n; ++i) {
+    const int area = stats.at<int>(i, cv::CC_STAT_AREA);
+    if (area >= minPixels) bySize.emplace_back(area, i);
+  }
+  std::sort(bySize.rbegin(), bySize.rend());
+  if (static_cast<int>(bySize.size()) > count) bySize.resize(static_cast<size_t>(count));
+  std::vector<BlobObservation> out;
+  for (const auto& [area, label] : bySize) out.push_back(observeBlob(labels == label, area));
+  return out;
+}
+
+std::optional<BlobObservation> largestSkinBlob(const ViewCues& cues, int minPixels) {
+  const auto blobs = skinBlobs(cues, minPixels, 1);
+  if (blobs.empty()) return std::nullopt;
+  return blobs.front();
+}
+
+namespace {
+
+Eigen::Vector2d projectTo(const PinholeView& v, const Eigen::Vector3d& X) {
+  const Eigen::Vector3d c = v.R * X + v.t;
+  return {v.fx * c.x() / c.z() + v.cx, v.fy * c.y() / c.z() + v.cy};
+}
+
+std::optional<Eigen::Vector3d> triangulate(const PinholeView& lv, const BlobObservation& l,
+                                           const PinholeView& rv, const BlobObservation& r) {
   cv::Mat pts4;
-  const cv::Mat pl = (cv::Mat_<double>(2, 1) << l->x, l->y), pr = (cv::Mat_<double>(2, 1) << r->x, r->y);
-  cv::triangulatePoints(cv::Mat(projection(left.view)), cv::Mat(projection(right.view)), pl, pr, pts4);
+  const cv::Mat pl = (cv::Mat_<double>(2, 1) << l.x, l.y), pr = (cv::Mat_<double>(2, 1) << r.x, r.y);
+  cv::triangulatePoints(cv::Mat(projection(lv)), cv::Mat(projection(rv)), pl, pr, pts4);
   const double w = pts4.at<double>(3);
   if (std::fabs(w) < 1e-12) return std::nullopt;
-  HandDetection d;
-  d.palmCentre = Eigen::Vector3d(pts4.at<double>(0), pts4.at<double>(1), pts4.at<double>(2)) / w;
-  if (!(d.palmCentre.z() > 0)) return std::nullopt;  // blobs that do not correspond
-  d.left = *l;
-  d.right = *r;
-  return d;
+  return Eigen::Vector3d(pts4.at<double>(0), pts4.at<double>(1), pts4.at<double>(2)) / w;
+}
+
+}  // namespace
+
+std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& right,
+                                        const DetectorParams& p) {
+  const auto ls = skinBlobs(left, p.minPixels, p.candidates);
+  const auto rs = skinBlobs(right, p.minPixels, p.candidates);
+  std::optional<HandDetection> best;
+  double bestScore = 0;
+  for (const BlobObservation& l : ls) {
+    for (const BlobObservation& r : rs) {
+      const auto X = triangulate(left.view, l, right.view, r);
+      if (!X) continue;
+      const Eigen::Vector3d inRight = right.view.R * *X + right.view.t;
+      if (X->z() < p.minDepthMm || X->z() > p.maxDepthMm || inRight.z() < p.minDepthMm) continue;
+      const double err = std::max((projectTo(left.view, *X) - Eigen::Vector2d(l.x, l.y)).norm(),
+                                  (projectTo(right.view, *X) - Eigen::Vector2d(r.x, r.y)).norm());
+      if (err > p.maxReprojectionPx) continue;
+      const double radiusMm = 0.5 * (l.radiusPx * X->z() / left.view.fx +
+                                     r.radiusPx * inRight.z() / right.view.fx);
+      const double sizeMismatch = std::fabs(std::log(radiusMm / p.palmRadiusMm));
+      if (sizeMismatch > std::log(2.0)) continue;  // half or twice a palm: not a hand
+      // Both cameras see one palm alike; a blob cut by the image border in one view (a face
+      // at the edge, say) does not.
+      const double viewMismatch = std::fabs(std::log((l.radiusPx * X->z()) / (r.radiusPx * inRight.z())));
+      const double score = sizeMismatch + 2.0 * viewMismatch + err / p.maxReprojectionPx;
+      if (!best || score < bestScore) {
+        best = HandDetection{*X, l, r};
+        bestScore = score;
+      }
+    }
+  }
+  return best;
 }
 
 Eigen::Vector3d palmCentreInHand(const HandModel& model) {
@@ -79,6 +126,12 @@ Eigen::Vector3d palmCentreInHand(const HandModel& model) {
   Eigen::Vector3d c = 0.5 * g.fingers[1].mcp * g.scale;
   if (model.side() == HandSide::kLeft) c.x() = -c.x();
   return c;
+}
+
+double palmRadiusMm(const HandModel& model) {
+  const auto& f = model.geometry().fingers;
+  const double width = (f[0].mcp - f[3].mcp).norm() + f[0].palmRadii[1] + f[3].palmRadii[1];
+  return 0.5 * width * model.geometry().scale;
 }
 
 HandState initialState(const HandModel& model, const HandDetection& d, double palmDepthMm) {

@@ -79,7 +79,12 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
 TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
   TrackResult r;
   if (!tracking_) {
-    const auto d = detectHand(left, right, config_.init.minBlobPixels);
+    DetectorParams dp;
+    dp.minPixels = config_.init.minBlobPixels;
+    dp.palmRadiusMm = palmRadiusMm(model_);
+    dp.minDepthMm = model_.limits().lo[kTz];
+    dp.maxDepthMm = model_.limits().hi[kTz];
+    const auto d = detectHand(left, right, dp);
     if (!d) return r;  // no hand yet: not valid, nothing estimated
     initialise(*d, left, right);
     tracking_ = true;

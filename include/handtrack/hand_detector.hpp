@@ -4,6 +4,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <optional>
+#include <vector>
 
 #include "handtrack/hand_model.hpp"
 #include "handtrack/rating_backend.hpp"
@@ -22,10 +23,23 @@ struct HandDetection {
   BlobObservation left, right;
 };
 
+struct DetectorParams {
+  int minPixels = 150;         // smallest blob worth a look, processing pixels
+  int candidates = 5;          // largest blobs tried in each view
+  double palmRadiusMm = 42;    // expected distance-transform peak of a palm (about half its width)
+  double minDepthMm = 150, maxDepthMm = 1500;
+  double maxReprojectionPx = 6;  // a left and a right blob must be the same 3D thing
+};
+
+// The `count` largest skin blobs of at least minPixels, largest first.
+std::vector<BlobObservation> skinBlobs(const ViewCues& cues, int minPixels, int count);
 std::optional<BlobObservation> largestSkinBlob(const ViewCues& cues, int minPixels);
 
-// Both views must show a blob; their centres are triangulated with the views' projections.
-std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& right, int minPixels);
+// The hand is the pair of blobs, one per view, that triangulates consistently (small
+// reprojection error, depth in range) and whose palm has the size of a hand's at that depth:
+// a face or a skin-coloured object is usually larger, or not seen alike by both cameras.
+std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& right,
+                                        const DetectorParams& p);
 
 // An open hand, palm toward the camera, placed so that its palm centre lies palmDepthMm
 // behind the detected one, turned in the image plane toward the detected finger direction.
@@ -33,5 +47,7 @@ HandState initialState(const HandModel& model, const HandDetection& d, double pa
 
 // The hand-frame point the detector calls palm centre: the middle of the palm.
 Eigen::Vector3d palmCentreInHand(const HandModel& model);
+// The palm radius the detector should expect of this model: half its knuckle width.
+double palmRadiusMm(const HandModel& model);
 
 }  // namespace handtrack
