@@ -102,7 +102,10 @@ std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& ri
       if (X->z() < p.minDepthMm || X->z() > p.maxDepthMm || inRight.z() < p.minDepthMm) continue;
       const double err = std::max((projectTo(left.view, *X) - Eigen::Vector2d(l.x, l.y)).norm(),
                                   (projectTo(right.view, *X) - Eigen::Vector2d(r.x, r.y)).norm());
-      if (err > p.maxReprojectionPx) continue;
+      // The distance-transform peak can wander within the palm, differently in each view:
+      // allow for it in proportion to the palm's size.
+      const double allowed = std::max(p.maxReprojectionPx, p.palmWanderShare * 0.5 * (l.radiusPx + r.radiusPx));
+      if (err > allowed) continue;
       const double radiusMm = 0.5 * (l.radiusPx * X->z() / left.view.fx +
                                      r.radiusPx * inRight.z() / right.view.fx);
       const double sizeMismatch = std::fabs(std::log(radiusMm / p.palmRadiusMm));
@@ -110,7 +113,7 @@ std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& ri
       // Both cameras see one palm alike; a blob cut by the image border in one view (a face
       // at the edge, say) does not.
       const double viewMismatch = std::fabs(std::log((l.radiusPx * X->z()) / (r.radiusPx * inRight.z())));
-      const double score = sizeMismatch + 2.0 * viewMismatch + err / p.maxReprojectionPx;
+      const double score = sizeMismatch + 2.0 * viewMismatch + err / allowed;
       if (!best || score < bestScore) {
         best = HandDetection{*X, l, r};
         bestScore = score;

@@ -1,1 +1,302 @@
-// (being written)
+// End-to-end tracking: accuracy on synthetic and real frames, loss and recovery,
+// determinism, and what `handtrack track` does with bad input.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <iostream>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "handtrack/cue_images.hpp"
+#include "handtrack/evaluation.hpp"
+#include "handtrack/motion.hpp"
+#include "handtrack/parallel_backend.hpp"
+#include "handtrack/sequence_io.hpp"
+#include "handtrack/synthetic_sequence.hpp"
+#include "handtrack/tracker.hpp"
+
+using namespace handtrack;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Cue images of rendered frames, ready for the tracker.
+struct Clip {
+  std::vector<FrameRecord> truth;
+  std::vector<std::array<ViewCues, 2>> cues;
+};
+
+Clip renderClip(const HandModel& model, const std::vector<MotionFrame>& motion, size_t first,
+                size_t count, const RenderOptions& ro) {
+  const StereoCamera cam = defaultSyntheticCamera();
+  const Renderer renderer(cam, ro);
+  const TrackerConfig config = defaultTrackerConfig();
+  CueExtractor ex[2] = {CueExtractor(cam, kLeft, config.cues), CueExtractor(cam, kRight, config.cues)};
+  Clip c;
+  for (size_t i = first; i < first + count; ++i) {
+    const Segments segs = model.segments(motion[i].state);
+    std::array<ViewCues, 2> v;
+    for (int k = 0; k < 2; ++k) ex[k].extract(renderer.render(segs, k, static_cast<int>(i)).colour, v[static_cast<size_t>(k)]);
+    c.cues.push_back(v);
+    FrameRecord t;
+    t.frame = static_cast<int>(i - first);
+    t.state = motion[i].state;
+    t.keypoints = model.keypoints(motion[i].state);
+    t.phase = motion[i].phase;
+    t.fromPosture = motion[i].fromPosture;
+    t.toPosture = motion[i].toPosture;
+    c.truth.push_back(t);
+  }
+  return c;
+}
+
+std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& config, const Clip& clip) {
+  ParallelCpuBackend backend(model, config.rating);
+  Tracker tracker(model, config, backend);
+  std::vector<FrameRecord> out;
+  for (size_t i = 0; i < clip.cues.size(); ++i) {
+    const TrackResult r = tracker.track(clip.cues[i][0], clip.cues[i][1]);
+    FrameRecord e;
+    e.frame = static_cast<int>(i);
+    e.state = r.estimate;
+    e.keypoints = model.keypoints(r.estimate);
+    e.valid = r.valid;
+    out.push_back(e);
+  }
+  return out;
+}
+
+TrackerConfig smallConfig(int particles) {
+  TrackerConfig c = defaultTrackerConfig();
+  c.filter.particles = particles;
+  return c;
+}
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+fs::path tempDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("handtrack_tracking_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+// Runs the program; returns its exit status, with stderr in `err`.
+int run(const std::string& args, std::string& err, const fs::path& dir) {
+  const std::string errFile = (dir / "stderr.txt").string();
+  const int rc = std::system((std::string(HANDTRACK_BINARY) + " " + args + " 2> " + errFile).c_str());
+  err = readFile(errFile);
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+// A config that makes the program's own runs quick: few particles, short initialisation.
+fs::path quickConfig(const fs::path& dir) {
+  const fs::path p = dir / "quick.yml";
+  std::ofstream(p) << "%YAML:1.0\n---\nfilter:\n  particles: 60\n  iterations_per_frame: 1\ninit:\n  iterations: 2\n";
+  return p;
+}
+
+}  // namespace
+
+// The paper's experiment, shortened: the initial hold and the first three posture changes
+// (open -> fist -> open -> pointing) with 800 particles. Measured at the time of writing:
+// keypoint error 4.9 mm, wrist 3.4 mm, held theta_MCP MSE 0.011 rad^2, 0.7 frames to
+// converge; the bounds leave some room but fail when tracking degrades.
+TEST(Tracking, ShortTransitionsSequenceStaysAccurate) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  RenderOptions ro;
+  ro.seed = 1;
+  const Clip clip = renderClip(model, motion, 0, 56, ro);
+  const auto est = track(model, smallConfig(800), clip);
+  const EvalReport r = evaluate(clip.truth, est, EvalOptions{});
+  std::cout << "short transitions: keypoints " << r.keypoints.all.mean << " mm, wrist "
+            << r.wristMm.mean << " mm, held theta_MCP MSE " << r.holdMcpMseMean << " rad^2, converge "
+            << r.table.averageFrames << " frames\n";
+  EXPECT_EQ(r.invalidFrames, 0);
+  EXPECT_LT(r.keypoints.all.mean, 8.0);
+  EXPECT_LT(r.wristMm.mean, 6.0);
+  EXPECT_LT(r.holdMcpMseMean, 0.02);
+  EXPECT_LT(r.table.averageFrames, 4.65);  // the paper's Table I average
+}
+
+// The real frame of ../shared/data/stb_b1counting_frame0 (a left hand before a skin-coloured
+// floral background, the subject's face the largest skin blob in view), repeated 30 times,
+// from automatic initialisation. Its truth is keypoints only; keypoint 0 is STB's palm centre,
+// so fingers (5-20) are compared.
+TEST(Tracking, RealStbFrameFromAutomaticInitialisation) {
+  const std::string dir = std::string(HANDTRACK_SHARED_DATA_DIR) + "/stb_b1counting_frame0";
+  const StereoCamera cam = StereoCamera::load(dir + "/calib.yml");
+  const HandModel model = HandModel::defaultModel().withSide(HandSide::kLeft);
+  TrackerConfig config = smallConfig(1500);
+  std::array<ViewCues, 2> cues;
+  for (int v = 0; v < 2; ++v)
+    CueExtractor(cam, v, config.cues).extract(cv::imread(framePath(dir, v, 0)), cues[static_cast<size_t>(v)]);
+  const auto truth = readJsonLines(dir + "/truth.jsonl");
+  ASSERT_EQ(truth.size(), 1u);
+  ParallelCpuBackend backend(model, config.rating);
+  Tracker tracker(model, config, backend);
+  TrackResult r;
+  for (int i = 0; i < 30; ++i) r = tracker.track(cues[0], cues[1]);
+  ASSERT_TRUE(r.valid);
+  const Keypoints k = model.keypoints(r.estimate);
+  double sum = 0;
+  for (int i = 5; i < kNumKeypoints; ++i) sum += (k[static_cast<size_t>(i)] - truth[0].keypoints[static_cast<size_t>(i)]).norm();
+  std::cout << "STB frame: mean error over keypoints 5-20 " << sum / 16 << " mm\n";
+  EXPECT_LT(sum / 16, 20.0) << "mean error over keypoints 5-20, mm";
+}
+
+// The hand leaves the view (cue images with no skin) and comes back: the frames without it
+// are marked invalid, and the tracker finds the hand again by itself.
+TEST(Tracking, LosesAndFindsTheHandAgain) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  RenderOptions ro;
+  ro.seed = 2;
+  Clip clip = renderClip(model, motion, 0, 24, ro);
+  for (size_t i = 8; i < 16; ++i)
+    for (ViewCues& v : clip.cues[i]) {
+      v.skin.setTo(0);
+      v.edge.setTo(0);
+      v.skinPixels = 0;
+    }
+  const auto est = track(model, smallConfig(500), clip);
+  EXPECT_TRUE(est[7].valid);
+  int invalid = 0;
+  for (size_t i = 8; i < 16; ++i) invalid += est[i].valid ? 0 : 1;
+  EXPECT_GE(invalid, 3) << "blank frames must be reported as lost";
+  ASSERT_TRUE(est.back().valid) << "the hand must be found again";
+  const Keypoints& t = clip.truth.back().keypoints;
+  double sum = 0;
+  for (int k = 0; k < kNumKeypoints; ++k) sum += (est.back().keypoints[static_cast<size_t>(k)] - t[static_cast<size_t>(k)]).norm();
+  EXPECT_LT(sum / kNumKeypoints, 10.0);
+}
+
+TEST(Tracking, SameSeedSameEstimatesOtherSeedOther) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("sweep", model, 300, 1);
+  RenderOptions ro;
+  const Clip clip = renderClip(model, motion, 0, 4, ro);
+  TrackerConfig c = smallConfig(200);
+  c.init.iterations = 5;
+  const auto a = track(model, c, clip), b = track(model, c, clip);
+  c.filter.seed = 2;
+  const auto other = track(model, c, clip);
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].state, b[i].state) << i;
+  EXPECT_NE(a.back().state, other.back().state);
+}
+
+// Factored resampling and interleaved views (IV.E, IV.F) still track, if less precisely.
+TEST(Tracking, FactoredResamplingAndInterleavedViewsTrack) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  RenderOptions ro;
+  const Clip clip = renderClip(model, motion, 0, 12, ro);
+  for (int variant = 0; variant < 2; ++variant) {
+    TrackerConfig c = smallConfig(500);
+    if (variant == 0) c.filter.resampling = ResamplingMode::kFactored;
+    else c.filter.interleaveViews = true;
+    const EvalReport r = evaluate(clip.truth, track(model, c, clip), EvalOptions{});
+    EXPECT_LT(r.keypoints.all.mean, 15.0) << (variant == 0 ? "factored" : "interleaved");
+  }
+}
+
+// ---- the program on bad input ----
+
+class TrackCommand : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = tempDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    seq_ = dir_ / "seq";
+    std::string err;
+    ASSERT_EQ(run("synth --out " + seq_.string() + " --frames 10 --seed 3", err, dir_), 0) << err;
+    config_ = quickConfig(dir_);
+  }
+  int track(const std::string& extra, std::string& err) {
+    return run("track --sequence " + seq_.string() + " --out " + out().string() + " --config " +
+                   config_.string() + " --no-progress " + extra,
+               err, dir_);
+  }
+  fs::path out() const { return dir_ / "estimate.jsonl"; }
+  void corrupt(int view, int frame) {
+    std::ofstream(framePath(seq_.string(), view, frame), std::ios::trunc) << "not a png";
+  }
+
+  fs::path dir_, seq_, config_;
+};
+
+TEST_F(TrackCommand, WritesOneValidLinePerFrame) {
+  std::string err;
+  ASSERT_EQ(track("", err), 0) << err;
+  const auto est = readJsonLines(out().string());  // throws if any line is not valid
+  ASSERT_EQ(est.size(), 10u);
+  EXPECT_EQ(est[9].frame, 9);
+  EXPECT_TRUE(est[9].extra.contains("quality"));
+  EXPECT_NE(err.find("frames/s"), std::string::npos);
+  EXPECT_NE(err.find("p95"), std::string::npos);
+}
+
+TEST_F(TrackCommand, UnreadableFrameIsSkippedWithAWarning) {
+  corrupt(kRight, 4);
+  std::string err;
+  ASSERT_EQ(track("", err), 0) << err;
+  EXPECT_NE(err.find("frame 4"), std::string::npos) << err;
+  EXPECT_NE(err.find("1 unreadable"), std::string::npos) << err;
+  const auto est = readJsonLines(out().string());
+  ASSERT_EQ(est.size(), 9u);
+  for (const FrameRecord& r : est) EXPECT_NE(r.frame, 4);
+}
+
+TEST_F(TrackCommand, ManyUnreadableFramesInARowAreFatalAndKeepTheOutput) {
+  for (int f = 3; f < 9; ++f) corrupt(kLeft, f);
+  std::string err;
+  EXPECT_NE(track("", err), 0);
+  EXPECT_NE(err.find("unreadable frames in a row"), std::string::npos) << err;
+  const auto est = readJsonLines(out().string());  // what was written stays valid
+  EXPECT_EQ(est.size(), 3u);
+}
+
+TEST_F(TrackCommand, LeftRightSizeMismatchStops) {
+  cv::imwrite(framePath(seq_.string(), kRight, 2), cv::Mat3b(240, 320, cv::Vec3b(0, 0, 0)));
+  std::string err;
+  EXPECT_NE(track("", err), 0);
+  EXPECT_NE(err.find("frame 2: left image is 640x480 but right image is 320x240"), std::string::npos) << err;
+  EXPECT_EQ(readJsonLines(out().string()).size(), 2u);
+}
+
+TEST_F(TrackCommand, ImagesNotMatchingTheCalibrationStop) {
+  CameraIntrinsics in;
+  in.K = cv::Matx33d(400, 0, 399.5, 0, 400, 299.5, 0, 0, 1);
+  const fs::path calib = dir_ / "other.yml";
+  StereoCamera::fromParts({800, 600}, in, in, cv::Matx33d::eye(), cv::Vec3d(-90, 0, 0)).save(calib.string());
+  std::string err;
+  EXPECT_NE(track("--calib " + calib.string(), err), 0);
+  EXPECT_NE(err.find("images are 640x480 but the calibration is for 800x600"), std::string::npos) << err;
+}
+
+TEST_F(TrackCommand, MissingOrBadCalibrationIsNamed) {
+  std::string err;
+  EXPECT_NE(track("--calib " + (dir_ / "none.yml").string(), err), 0);
+  EXPECT_NE(err.find("none.yml"), std::string::npos) << err;
+  std::ofstream(dir_ / "bad.yml") << "%YAML:1.0\n---\nimage_width: 640\n";
+  EXPECT_NE(track("--calib " + (dir_ / "bad.yml").string(), err), 0);
+  EXPECT_NE(err.find("bad.yml"), std::string::npos) << err;
+  EXPECT_NE(err.find("image_height"), std::string::npos) << err;
+}
+
+TEST_F(TrackCommand, BadConfigIsNamed) {
+  std::ofstream(dir_ / "typo.yml") << "%YAML:1.0\n---\nfilter:\n  particle: 10\n";
+  std::string err;
+  EXPECT_NE(run("track --sequence " + seq_.string() + " --out " + out().string() + " --config " +
+                    (dir_ / "typo.yml").string(),
+                err, dir_),
+            0);
+  EXPECT_NE(err.find("typo.yml: key 'filter.particle': unknown key"), std::string::npos) << err;
+}

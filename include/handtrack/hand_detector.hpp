@@ -28,7 +28,8 @@ struct DetectorParams {
   int candidates = 5;          // largest blobs tried in each view
   double palmRadiusMm = 42;    // expected distance-transform peak of a palm (about half its width)
   double minDepthMm = 150, maxDepthMm = 1500;
-  double maxReprojectionPx = 6;  // a left and a right blob must be the same 3D thing
+  double maxReprojectionPx = 6;  // a left and a right blob must be the same 3D thing ...
+  double palmWanderShare = 0.6;  // ... to this share of the palm radius in pixels, if larger
 };
 
 // The `count` largest skin blobs of at least minPixels, largest first.
