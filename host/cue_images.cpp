@@ -251,6 +251,7 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out) {
   writeEdgeImage(magnitude_, dilated_, reference, out.edge);
   out.maxIntensity = 255;
   out.view = view_;
+  out.sequence = frames_++;
 }
 
 }  // namespace handtrack

@@ -3,6 +3,7 @@
 // binary map Phi^a), and the gradient of the grey image inside the (dilated) skin mask gives
 // the mask-cut edge image Phi^e.
 #pragma once
+#include <cstdint>
 #include <opencv2/core.hpp>
 #include <string>
 
@@ -49,6 +50,7 @@ class CueExtractor {
 
  private:
   int index_;  // kLeft or kRight, for messages
+  int64_t frames_ = 0;
   PinholeView view_;
   CueParams params_;
   cv::Size fullSize_;

@@ -22,6 +22,9 @@ struct ViewCues {
   cv::Mat1b edge;         // Phi^e: mask-cut gradient magnitude, 0..255
   int skinPixels = 0;     // |Phi^a|
   int maxIntensity = 255; // MaxIntensity of eq. 4
+  // Changes whenever the images do (CueExtractor counts its frames); -1 = unknown. Lets a
+  // device backend upload a frame's images once however often it rates them.
+  int64_t sequence = -1;
 };
 
 // Integer sums of one particle in one view. Integers, so that every backend must agree

@@ -1,0 +1,354 @@
+#include "handtrack/opencl_backend.hpp"
+
+#define CL_HPP_ENABLE_EXCEPTIONS
+#define CL_HPP_TARGET_OPENCL_VERSION 120
+#define CL_HPP_MINIMUM_OPENCL_VERSION 120
+#include <CL/opencl.hpp>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "handtrack_kernels.hpp"
+
+namespace handtrack {
+namespace {
+
+constexpr int kSegFloats = 16;
+
+std::string readKernel(const std::string& dir, const std::string& name, std::string_view embedded) {
+  if (dir.empty()) return std::string(embedded);
+  const std::string path = dir + "/" + name;
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot read kernel source");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Runs f, turning an OpenCL C++ binding error into an OpenClError naming the call.
+template <typename F>
+auto checked(F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const cl::Error& e) {
+    throw OpenClError(e.what(), e.err());
+  }
+}
+
+std::vector<double> packGeometry(const HandModel& model) {
+  const HandGeometry& g = model.geometry();
+  std::vector<double> p = {g.scale, model.side() == HandSide::kLeft ? -1.0 : 1.0};
+  for (const FingerGeometry& f : g.fingers) {
+    p.insert(p.end(), {f.palmBase.x(), f.palmBase.y(), f.palmBase.z(), f.mcp.x(), f.mcp.y(),
+                       f.mcp.z(), f.palmRadii[0], f.palmRadii[1]});
+  }
+  for (const auto& pt : g.thumb.points) p.insert(p.end(), {pt.x(), pt.y(), pt.z()});
+  p.insert(p.end(), g.thumb.radii.begin(), g.thumb.radii.end());
+  for (const FingerGeometry& f : g.fingers) {
+    p.insert(p.end(), {f.mcp.x(), f.mcp.y(), f.mcp.z(), f.splay, f.lengths[0], f.lengths[1],
+                       f.lengths[2], f.radii[0], f.radii[1], f.radii[2], f.radii[3]});
+  }
+  return p;  // 94 values, the layout documented in kernels/fk_project.cl
+}
+
+void packView(const PinholeView& v, std::vector<double>& out) {
+  out.insert(out.end(), {v.fx, v.fy, v.cx, v.cy});
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) out.push_back(v.R(r, c));
+  out.insert(out.end(), {v.t.x(), v.t.y(), v.t.z()});
+}
+
+std::string deviceType(cl_device_type t) {
+  if (t & CL_DEVICE_TYPE_GPU) return "GPU";
+  if (t & CL_DEVICE_TYPE_CPU) return "CPU";
+  if (t & CL_DEVICE_TYPE_ACCELERATOR) return "accelerator";
+  return "other";
+}
+
+struct Found {
+  OpenClDeviceInfo info;
+  cl::Device device;
+};
+
+std::vector<Found> discover() {
+  std::vector<cl::Platform> platforms;
+  try {
+    cl::Platform::get(&platforms);
+  } catch (const cl::Error& e) {
+    // The ICD loader reports "no platform" as an error from clGetPlatformIDs.
+    if (e.err() == CL_PLATFORM_NOT_FOUND_KHR || e.err() == CL_INVALID_VALUE) platforms.clear();
+    else throw OpenClError(e.what(), e.err());
+  }
+  if (platforms.empty())
+    throw Error("no OpenCL platform found (install an OpenCL driver, e.g. Debian's pocl-opencl-icd)");
+  std::vector<Found> out;
+  for (size_t p = 0; p < platforms.size(); ++p) {
+    std::vector<cl::Device> devices;
+    try {
+      platforms[p].getDevices(CL_DEVICE_TYPE_ALL, &devices);
+    } catch (const cl::Error&) {
+      continue;  // a platform without devices
+    }
+    for (size_t d = 0; d < devices.size(); ++d) {
+      OpenClDeviceInfo i;
+      i.platform = static_cast<int>(p);
+      i.device = static_cast<int>(d);
+      i.platformName = platforms[p].getInfo<CL_PLATFORM_NAME>();
+      i.deviceName = devices[d].getInfo<CL_DEVICE_NAME>();
+      i.version = devices[d].getInfo<CL_DEVICE_VERSION>();
+      i.type = deviceType(devices[d].getInfo<CL_DEVICE_TYPE>());
+      i.computeUnits = devices[d].getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>();
+      i.globalMemBytes = devices[d].getInfo<CL_DEVICE_GLOBAL_MEM_SIZE>();
+      i.fp64 = devices[d].getInfo<CL_DEVICE_EXTENSIONS>().find("cl_khr_fp64") != std::string::npos;
+      out.push_back({i, devices[d]});
+    }
+  }
+  if (out.empty()) throw Error("OpenCL platforms found, but no OpenCL device");
+  return out;
+}
+
+Found choose(const std::string& spec) {
+  const std::vector<Found> all = discover();
+  if (spec.empty()) return all.front();
+  const bool digits = spec.find_first_not_of("0123456789") == std::string::npos;
+  if (digits) {
+    const size_t n = std::stoul(spec);
+    if (n < all.size()) return all[n];
+  }
+  const size_t colon = spec.find(':');
+  if (colon != std::string::npos && spec.find_first_not_of("0123456789:") == std::string::npos) {
+    const int p = std::stoi(spec.substr(0, colon)), d = std::stoi(spec.substr(colon + 1));
+    for (const Found& f : all)
+      if (f.info.platform == p && f.info.device == d) return f;
+  }
+  for (const Found& f : all)
+    if (!digits && (f.info.deviceName.find(spec) != std::string::npos ||
+                    f.info.platformName.find(spec) != std::string::npos))
+      return f;
+  std::string known;
+  for (const Found& f : all)
+    known += "\n  " + std::to_string(f.info.platform) + ":" + std::to_string(f.info.device) + " " +
+             f.info.platformName + " / " + f.info.deviceName;
+  throw Error("--device '" + spec + "': no such OpenCL device; there are:" + known);
+}
+
+}  // namespace
+
+OpenClError::OpenClError(const std::string& call, int code)
+    : Error("OpenCL call " + call + " failed with " + openClErrorName(code) + " (" +
+            std::to_string(code) + ")"),
+      code_(code) {}
+
+std::string openClErrorName(int code) {
+  switch (code) {
+#define NAME(c) case c: return #c;
+    NAME(CL_SUCCESS) NAME(CL_DEVICE_NOT_FOUND) NAME(CL_DEVICE_NOT_AVAILABLE)
+    NAME(CL_COMPILER_NOT_AVAILABLE) NAME(CL_MEM_OBJECT_ALLOCATION_FAILURE)
+    NAME(CL_OUT_OF_RESOURCES) NAME(CL_OUT_OF_HOST_MEMORY) NAME(CL_BUILD_PROGRAM_FAILURE)
+    NAME(CL_INVALID_VALUE) NAME(CL_INVALID_DEVICE) NAME(CL_INVALID_CONTEXT)
+    NAME(CL_INVALID_COMMAND_QUEUE) NAME(CL_INVALID_MEM_OBJECT) NAME(CL_INVALID_BUILD_OPTIONS)
+    NAME(CL_INVALID_PROGRAM) NAME(CL_INVALID_PROGRAM_EXECUTABLE) NAME(CL_INVALID_KERNEL_NAME)
+    NAME(CL_INVALID_KERNEL) NAME(CL_INVALID_ARG_INDEX) NAME(CL_INVALID_ARG_VALUE)
+    NAME(CL_INVALID_ARG_SIZE) NAME(CL_INVALID_KERNEL_ARGS) NAME(CL_INVALID_WORK_DIMENSION)
+    NAME(CL_INVALID_WORK_GROUP_SIZE) NAME(CL_INVALID_WORK_ITEM_SIZE)
+    NAME(CL_INVALID_GLOBAL_OFFSET) NAME(CL_INVALID_BUFFER_SIZE) NAME(CL_INVALID_OPERATION)
+    NAME(CL_INVALID_GLOBAL_WORK_SIZE) NAME(CL_PLATFORM_NOT_FOUND_KHR)
+#undef NAME
+    default: return "OpenCL error";
+  }
+}
+
+std::vector<OpenClDeviceInfo> listOpenClDevices() {
+  std::vector<OpenClDeviceInfo> out;
+  for (const Found& f : checked([] { return discover(); })) out.push_back(f.info);
+  return out;
+}
+
+OpenClDeviceInfo chooseOpenClDevice(const std::string& spec) {
+  return checked([&] { return choose(spec); }).info;
+}
+
+struct OpenClBackend::Impl {
+  HandModel model;
+  RatingParams params;
+  OpenClOptions options;
+  OpenClDeviceInfo info;
+  cl::Context context;
+  cl::CommandQueue queue;
+  cl::Program program;
+  cl::Kernel fk, raster;
+  int wg = 64, groups = 8;
+  cl::Buffer geometry, views, particles, outlines, collision, skin, edge, scratchDepth, scratchSeg, sums;
+  size_t capacityParticles = 0, capacityViews = 0;
+  cv::Size imageSize;
+  // Which cue images are on the device: re-uploaded only when they change.
+  std::vector<const uchar*> uploadedSkin;
+  std::vector<int64_t> uploadedSequence;
+  std::vector<double> hostParticles, hostViews;
+  std::vector<uint32_t> hostSums;
+  std::vector<float> hostCollision;
+
+  Impl(const HandModel& m, const RatingParams& p, const OpenClOptions& o) : model(m), params(p), options(o) {
+    const Found f = checked([&] { return choose(o.device); });
+    info = f.info;
+    if (!info.fp64)
+      throw Error("OpenCL device '" + info.deviceName +
+                  "' lacks double precision (cl_khr_fp64), which fk_project.cl needs");
+    checked([&] {
+      context = cl::Context(f.device);
+      queue = cl::CommandQueue(context, f.device);
+      return 0;
+    });
+    wg = o.workGroupSize > 0 ? o.workGroupSize : (info.type == "CPU" ? 64 : 128);
+    groups = o.groups > 0 ? o.groups : static_cast<int>(4 * info.computeUnits);
+    build(f.device);
+    const std::vector<double> g = packGeometry(model);
+    geometry = checked([&] {
+      return cl::Buffer(context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, g.size() * sizeof(double),
+                        const_cast<double*>(g.data()));
+    });
+  }
+
+  void build(const cl::Device& device) {
+    const std::string source =
+        readKernel(options.kernelDir, "fk_project.cl", embedded::fk_project_cl) + "\n" +
+        readKernel(options.kernelDir, "rasterise_score.cl", embedded::rasterise_score_cl);
+    // Correctly rounded division and square root, no contraction: the float outlines and
+    // depths then match the C++ reference bit for bit, and so do the integer sums.
+    const std::string flags = "-cl-fp32-correctly-rounded-divide-sqrt -DWG_SIZE=" + std::to_string(wg);
+    if (options.verbose)
+      std::fprintf(stderr, "handtrack: OpenCL device %s / %s (%u compute units); building kernels...\n",
+                   info.platformName.c_str(), info.deviceName.c_str(), info.computeUnits);
+    program = checked([&] { return cl::Program(context, source); });
+    try {
+      program.build({device}, flags.c_str());
+    } catch (const cl::Error& e) {
+      const std::string log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device);
+      throw Error("OpenCL device '" + info.deviceName + "' failed to build the kernels (" +
+                  openClErrorName(e.err()) + "):\n" + log);
+    }
+    checked([&] {
+      fk = cl::Kernel(program, "fk_project");
+      raster = cl::Kernel(program, "rasterise_score");
+      return 0;
+    });
+  }
+
+  // Buffers grow to the largest batch seen and are then reused: no allocation per frame.
+  void reserve(size_t n, size_t nViews, cv::Size size) {
+    if (n <= capacityParticles && nViews <= capacityViews && size == imageSize) return;
+    capacityParticles = std::max(n, capacityParticles);
+    capacityViews = std::max(nViews, capacityViews);
+    const size_t pv = capacityParticles * capacityViews;
+    const size_t pixels = static_cast<size_t>(size.area());
+    checked([&] {
+      particles = cl::Buffer(context, CL_MEM_READ_ONLY, capacityParticles * kStateDim * sizeof(double));
+      views = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * 16 * sizeof(double));
+      outlines = cl::Buffer(context, CL_MEM_READ_WRITE, pv * kNumSegments * kSegFloats * sizeof(float));
+      collision = cl::Buffer(context, CL_MEM_WRITE_ONLY, capacityParticles * sizeof(float));
+      skin = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * pixels);
+      edge = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * pixels);
+      scratchDepth = cl::Buffer(context, CL_MEM_READ_WRITE, static_cast<size_t>(groups) * pixels * sizeof(float));
+      scratchSeg = cl::Buffer(context, CL_MEM_READ_WRITE, static_cast<size_t>(groups) * pixels);
+      sums = cl::Buffer(context, CL_MEM_WRITE_ONLY, pv * 4 * sizeof(uint32_t));
+      return 0;
+    });
+    imageSize = size;
+    uploadedSkin.assign(capacityViews, nullptr);
+    uploadedSequence.assign(capacityViews, -2);
+  }
+
+  void uploadCues(const std::vector<const ViewCues*>& vs) {
+    const size_t pixels = static_cast<size_t>(imageSize.area());
+    for (size_t v = 0; v < vs.size(); ++v) {
+      const ViewCues& c = *vs[v];
+      if (c.skin.size() != imageSize || c.edge.size() != imageSize || !c.skin.isContinuous() || !c.edge.isContinuous())
+        throw Error("OpenCL backend: all views' cue images must be continuous and of one size");
+      if (c.sequence >= 0 && uploadedSkin[v] == c.skin.data && uploadedSequence[v] == c.sequence) continue;
+      checked([&] {
+        queue.enqueueWriteBuffer(skin, CL_FALSE, v * pixels, pixels, c.skin.data);
+        queue.enqueueWriteBuffer(edge, CL_FALSE, v * pixels, pixels, c.edge.data);
+        return 0;
+      });
+      uploadedSkin[v] = c.skin.data;
+      uploadedSequence[v] = c.sequence;
+    }
+  }
+
+  void rate(const std::vector<HandState>& ps, const std::vector<const ViewCues*>& vs,
+            std::vector<ParticleRating>& out) {
+    out.resize(ps.size());
+    if (ps.empty() || vs.empty()) return;
+    reserve(ps.size(), vs.size(), vs[0]->skin.size());
+    hostParticles.resize(ps.size() * kStateDim);
+    for (size_t n = 0; n < ps.size(); ++n)
+      for (int i = 0; i < kStateDim; ++i) hostParticles[n * kStateDim + static_cast<size_t>(i)] = ps[n][i];
+    hostViews.clear();
+    for (const ViewCues* v : vs) packView(v->view, hostViews);
+    const int numViews = static_cast<int>(vs.size());
+    const int numPV = static_cast<int>(ps.size()) * numViews;
+    hostSums.resize(static_cast<size_t>(numPV) * 4);
+    hostCollision.resize(ps.size());
+    checked([&] {
+      queue.enqueueWriteBuffer(particles, CL_FALSE, 0, hostParticles.size() * sizeof(double), hostParticles.data());
+      queue.enqueueWriteBuffer(views, CL_FALSE, 0, hostViews.size() * sizeof(double), hostViews.data());
+      uploadCues(vs);
+      fk.setArg(0, particles);
+      fk.setArg(1, geometry);
+      fk.setArg(2, views);
+      fk.setArg(3, numViews);
+      fk.setArg(4, static_cast<double>(params.collision.toleranceMm));
+      fk.setArg(5, static_cast<double>(params.collision.scaleMm));
+      fk.setArg(6, outlines);
+      fk.setArg(7, collision);
+      queue.enqueueNDRangeKernel(fk, cl::NullRange, cl::NDRange(static_cast<size_t>(numPV)));
+      raster.setArg(0, outlines);
+      raster.setArg(1, skin);
+      raster.setArg(2, edge);
+      raster.setArg(3, imageSize.width);
+      raster.setArg(4, imageSize.height);
+      raster.setArg(5, numViews);
+      raster.setArg(6, numPV);
+      raster.setArg(7, params.zbuffer.edgeDepthGapMm);
+      raster.setArg(8, scratchDepth);
+      raster.setArg(9, scratchSeg);
+      raster.setArg(10, sums);
+      const size_t g = static_cast<size_t>(std::min(groups, numPV));
+      queue.enqueueNDRangeKernel(raster, cl::NullRange, cl::NDRange(g * static_cast<size_t>(wg)),
+                                 cl::NDRange(static_cast<size_t>(wg)));
+      queue.enqueueReadBuffer(sums, CL_FALSE, 0, hostSums.size() * sizeof(uint32_t), hostSums.data());
+      queue.enqueueReadBuffer(collision, CL_TRUE, 0, hostCollision.size() * sizeof(float), hostCollision.data());
+      return 0;
+    });
+    for (size_t n = 0; n < ps.size(); ++n) {
+      ParticleRating& r = out[n];
+      r.views.resize(vs.size());
+      for (size_t v = 0; v < vs.size(); ++v) {
+        const uint32_t* s = &hostSums[(n * vs.size() + v) * 4];
+        r.views[v] = {s[0], s[1], s[2], s[3]};
+      }
+      r.collision = hostCollision[n];
+      combineRating(vs, params, r);
+    }
+  }
+};
+
+OpenClBackend::OpenClBackend(const HandModel& model, const RatingParams& params,
+                             const OpenClOptions& options)
+    : impl_(std::make_unique<Impl>(model, params, options)) {}
+
+OpenClBackend::~OpenClBackend() = default;
+
+std::string OpenClBackend::name() const {
+  return "opencl (" + impl_->info.platformName + " / " + impl_->info.deviceName + ")";
+}
+
+void OpenClBackend::rate(const std::vector<HandState>& particles,
+                         const std::vector<const ViewCues*>& views, std::vector<ParticleRating>& out) {
+  impl_->rate(particles, views, out);
+}
+
+const std::vector<uint32_t>& OpenClBackend::lastSums() const { return impl_->hostSums; }
+
+}  // namespace handtrack

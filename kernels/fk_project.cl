@@ -1,0 +1,188 @@
+// Forward kinematics, cone projection and the collision cue, one work-item per
+// (particle, view). Double precision, and the same operations in the same order as the C++
+// reference (HandModel::segments, projectSegments, makeRoundCone2D), so that the float
+// outlines handed to the rasteriser are the reference's to the last bit.
+#pragma OPENCL EXTENSION cl_khr_fp64 : enable
+#pragma OPENCL FP_CONTRACT OFF
+
+#define NUM_SEGMENTS 19
+#define SEG_FLOATS 16   // ax ay ra bx by rb ex ey len sinA cosA degenerate za zb mra mrb
+#define MIN_DEPTH 1.0
+
+// Hand geometry (see host/opencl_backend.cpp, packGeometry):
+//  [0] scale, [1] mirror (-1 left hand, +1 right)
+//  [2 + 8f]  palm cone f: base xyz, mcp xyz, r0, r1            (f = 0..3)
+//  [34 + 3i] thumb point i xyz (i = 0..3), [46 + i] thumb radius i
+//  [50 + 11f] finger f: mcp xyz, splay, L0 L1 L2, r0 r1 r2 r3
+#define G_PALM 2
+#define G_THUMB 34
+#define G_THUMB_R 46
+#define G_FINGER 50
+#define G_FINGER_STRIDE 11
+
+// View: fx fy cx cy, R (row-major 9), t (3)
+typedef struct { double a[3]; double b[3]; double ra; double rb; } Seg;
+
+static void rotationMatrix(const double rv0, const double rv1, const double rv2, double mirror,
+                           double R[9]) {
+  const double angle = sqrt(rv0 * rv0 + rv1 * rv1 + rv2 * rv2);
+  if (angle > 1e-12) {
+    const double x = rv0 / angle, y = rv1 / angle, z = rv2 / angle;
+    const double s = sin(angle), c = cos(angle);
+    const double sx = s * x, sy = s * y, sz = s * z;
+    const double cx = (1.0 - c) * x, cy = (1.0 - c) * y, cz = (1.0 - c) * z;
+    double tmp;
+    tmp = cx * y; R[1] = tmp - sz; R[3] = tmp + sz;
+    tmp = cx * z; R[2] = tmp + sy; R[6] = tmp - sy;
+    tmp = cy * z; R[5] = tmp - sx; R[7] = tmp + sx;
+    R[0] = cx * x + c; R[4] = cy * y + c; R[8] = cz * z + c;
+  } else {
+    for (int i = 0; i < 9; ++i) R[i] = (i % 4 == 0) ? 1.0 : 0.0;
+  }
+  // A left hand is the mirror image: R * diag(mirror, 1, 1).
+  R[0] *= mirror; R[3] *= mirror; R[6] *= mirror;
+}
+
+static void toCamera(const double R[9], const double t[3], double k, const double* pt,
+                     double out[3]) {
+  const double v0 = k * pt[0], v1 = k * pt[1], v2 = k * pt[2];
+  for (int i = 0; i < 3; ++i) out[i] = R[3 * i] * v0 + R[3 * i + 1] * v1 + R[3 * i + 2] * v2 + t[i];
+}
+
+static void handSegments(__global const double* s, __constant double* g, Seg segs[NUM_SEGMENTS]) {
+  double R[9];
+  rotationMatrix(s[3], s[4], s[5], g[1], R);
+  const double t[3] = {s[0], s[1], s[2]};
+  const double k = g[0];
+  for (int f = 0; f < 4; ++f) {
+    __constant double* p = g + G_PALM + 8 * f;
+    double base[3] = {p[0], p[1], p[2]}, mcp[3] = {p[3], p[4], p[5]};
+    toCamera(R, t, k, base, segs[f].a);
+    toCamera(R, t, k, mcp, segs[f].b);
+    segs[f].ra = k * p[6];
+    segs[f].rb = k * p[7];
+  }
+  for (int i = 0; i < 3; ++i) {
+    double a[3] = {g[G_THUMB + 3 * i], g[G_THUMB + 3 * i + 1], g[G_THUMB + 3 * i + 2]};
+    double b[3] = {g[G_THUMB + 3 * i + 3], g[G_THUMB + 3 * i + 4], g[G_THUMB + 3 * i + 5]};
+    toCamera(R, t, k, a, segs[4 + i].a);
+    toCamera(R, t, k, b, segs[4 + i].b);
+    segs[4 + i].ra = k * g[G_THUMB_R + i];
+    segs[4 + i].rb = k * g[G_THUMB_R + i + 1];
+  }
+  for (int f = 0; f < 4; ++f) {
+    __constant double* q = g + G_FINGER + G_FINGER_STRIDE * f;
+    const double psi = q[3] + s[7 + 2 * f];
+    const double theta = s[6 + 2 * f];
+    const double d[3] = {sin(psi), -cos(psi), 0.0};
+    const double bend[3] = {theta, 2.0 * theta, theta * 8.0 / 3.0};
+    double p[4][3];
+    p[0][0] = q[0]; p[0][1] = q[1]; p[0][2] = q[2];
+    for (int j = 0; j < 3; ++j) {
+      const double c = cos(bend[j]), sn = sin(bend[j]);
+      const double palmward[3] = {0.0, 0.0, -1.0};
+      for (int i = 0; i < 3; ++i) p[j + 1][i] = p[j][i] + q[4 + j] * (c * d[i] + sn * palmward[i]);
+    }
+    for (int j = 0; j < 3; ++j) {
+      Seg* sg = &segs[7 + 3 * f + j];
+      toCamera(R, t, k, p[j], sg->a);
+      toCamera(R, t, k, p[j + 1], sg->b);
+      sg->ra = k * q[7 + j];
+      sg->rb = k * q[8 + j];
+    }
+  }
+}
+
+// Closest points between segments p0-p1 and q0-q1 (as collision.cpp).
+static void closestParams(const double* p0, const double* p1, const double* q0, const double* q1,
+                          double* s, double* t) {
+  double d1[3], d2[3], r[3];
+  for (int i = 0; i < 3; ++i) { d1[i] = p1[i] - p0[i]; d2[i] = q1[i] - q0[i]; r[i] = p0[i] - q0[i]; }
+  const double a = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2];
+  const double e = d2[0] * d2[0] + d2[1] * d2[1] + d2[2] * d2[2];
+  const double f = d2[0] * r[0] + d2[1] * r[1] + d2[2] * r[2];
+  const double c = d1[0] * r[0] + d1[1] * r[1] + d1[2] * r[2];
+  const double b = d1[0] * d2[0] + d1[1] * d2[1] + d1[2] * d2[2];
+  const double denom = a * e - b * b;
+  *s = denom > 1e-12 ? clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+  *t = e > 1e-12 ? (b * *s + f) / e : 0.0;
+  if (*t < 0.0) {
+    *t = 0.0;
+    *s = a > 1e-12 ? clamp(-c / a, 0.0, 1.0) : 0.0;
+  } else if (*t > 1.0) {
+    *t = 1.0;
+    *s = a > 1e-12 ? clamp((b - c) / a, 0.0, 1.0) : 0.0;
+  }
+}
+
+static float collisionCue(const Seg segs[NUM_SEGMENTS], double tolerance, double scale) {
+  double total = 0.0;
+  for (int f = 0; f < 4; ++f)
+    for (int g = f + 1; g < 4; ++g)
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+          const Seg* u = &segs[7 + 3 * f + i];
+          const Seg* v = &segs[7 + 3 * g + j];
+          double s, t;
+          closestParams(u->a, u->b, v->a, v->b, &s, &t);
+          double d2 = 0.0;
+          for (int k = 0; k < 3; ++k) {
+            const double x = (u->a[k] + s * (u->b[k] - u->a[k])) - (v->a[k] + t * (v->b[k] - v->a[k]));
+            d2 += x * x;
+          }
+          const double reach = u->ra + s * (u->rb - u->ra) + v->ra + t * (v->rb - v->ra);
+          total += fmax(0.0, reach - sqrt(d2) - tolerance);
+        }
+  return (float)fmax(0.0, 1.0 - total / scale);
+}
+
+// Same float operations as makeRoundCone2D and outlineBounds.
+static void makeOutline(float ax, float ay, float ra, float bx, float by, float rb,
+                        float za, float zb, float mra, float mrb, __global float* o) {
+  const float dx = bx - ax, dy = by - ay;
+  const float len = sqrt(dx * dx + dy * dy);
+  float ex = 1.f, ey = 0.f, sinA = 0.f, cosA = 1.f, deg = 0.f;
+  if (len <= fabs(ra - rb) + 1e-4f) {
+    deg = 1.f;
+    if (rb > ra) { ax = bx; ay = by; ra = rb; }
+  } else {
+    ex = dx / len;
+    ey = dy / len;
+    sinA = (ra - rb) / len;
+    cosA = sqrt(1.f - sinA * sinA);
+  }
+  o[0] = ax; o[1] = ay; o[2] = ra; o[3] = bx; o[4] = by; o[5] = rb;
+  o[6] = ex; o[7] = ey; o[8] = len; o[9] = sinA; o[10] = cosA; o[11] = deg;
+  o[12] = za; o[13] = zb; o[14] = mra; o[15] = mrb;
+}
+
+// particles: N x 14 doubles; views: V x 16 doubles; out: (N x V) x 19 x SEG_FLOATS floats,
+// with degenerate = -1 marking a segment not in front of the camera; collision: N floats.
+__kernel void fk_project(__global const double* particles, __constant double* geometry,
+                         __constant double* views, const int numViews, const double collisionTol,
+                         const double collisionScale, __global float* outlines,
+                         __global float* collision) {
+  const int pv = get_global_id(0);
+  const int n = pv / numViews, v = pv % numViews;
+  Seg segs[NUM_SEGMENTS];
+  handSegments(particles + 14 * n, geometry, segs);
+  if (v == 0) collision[n] = collisionCue(segs, collisionTol, collisionScale);
+  __constant double* w = views + 16 * v;
+  const double fx = w[0], fy = w[1], cx = w[2], cy = w[3];
+  const double f = 0.5 * (fx + fy);
+  for (int i = 0; i < NUM_SEGMENTS; ++i) {
+    __global float* o = outlines + ((size_t)pv * NUM_SEGMENTS + i) * SEG_FLOATS;
+    double a[3], b[3];
+    for (int r = 0; r < 3; ++r) {
+      a[r] = w[4 + 3 * r] * segs[i].a[0] + w[5 + 3 * r] * segs[i].a[1] + w[6 + 3 * r] * segs[i].a[2] + w[13 + r];
+      b[r] = w[4 + 3 * r] * segs[i].b[0] + w[5 + 3 * r] * segs[i].b[1] + w[6 + 3 * r] * segs[i].b[2] + w[13 + r];
+    }
+    if (!(a[2] > MIN_DEPTH && b[2] > MIN_DEPTH)) {
+      o[11] = -1.f;  // not in front of the camera: not drawn
+      continue;
+    }
+    makeOutline((float)(fx * a[0] / a[2] + cx), (float)(fy * a[1] / a[2] + cy), (float)(f * segs[i].ra / a[2]),
+                (float)(fx * b[0] / b[2] + cx), (float)(fy * b[1] / b[2] + cy), (float)(f * segs[i].rb / b[2]),
+                (float)a[2], (float)b[2], (float)segs[i].ra, (float)segs[i].rb, o);
+  }
+}

@@ -1,0 +1,156 @@
+// The OpenCL backend against the C++ reference: the same integer cue sums for every
+// (particle, view), the same collision cue and pi to 1e-4 relative, and the same tracker
+// estimates. Runs on whatever OpenCL device HANDTRACK_TEST_DEVICE names (PoCL by default).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "handtrack/opencl_backend.hpp"
+#include "handtrack/particle_set.hpp"
+#include "handtrack/tracker.hpp"
+#include "handtrack/workload.hpp"
+
+using namespace handtrack;
+
+namespace {
+
+OpenClOptions testOptions() {
+  OpenClOptions o;
+  const char* d = std::getenv("HANDTRACK_TEST_DEVICE");
+  o.device = d ? d : "";
+  o.verbose = false;
+  return o;
+}
+
+void expectSameRatings(const Workload& w, const HandModel& model, const std::vector<HandState>& ps,
+                       int minCoveredViews = -1) {
+  ReferenceBackend ref(model, w.config.rating);
+  OpenClBackend ocl(model, w.config.rating, testOptions());
+  std::vector<ParticleRating> a, b;
+  ref.rate(ps, w.views(), a);
+  ocl.rate(ps, w.views(), b);
+  ASSERT_EQ(a.size(), b.size());
+  int covered = 0;
+  for (size_t n = 0; n < a.size(); ++n) {
+    for (size_t v = 0; v < 2; ++v) {
+      EXPECT_EQ(a[n].views[v], b[n].views[v])
+          << "particle " << n << " view " << v << ": reference area " << a[n].views[v].areaPixels
+          << " hits " << a[n].views[v].skinHits << " edges " << a[n].views[v].edgePixels
+          << " energy " << a[n].views[v].edgeEnergy << ", OpenCL " << b[n].views[v].areaPixels << " "
+          << b[n].views[v].skinHits << " " << b[n].views[v].edgePixels << " " << b[n].views[v].edgeEnergy;
+      covered += a[n].views[v].areaPixels > 0 ? 1 : 0;
+    }
+    EXPECT_NEAR(a[n].collision, b[n].collision, 1e-4 * std::max(1.f, a[n].collision)) << n;
+    EXPECT_NEAR(a[n].pi, b[n].pi, 1e-4 * a[n].pi + 1e-30) << n;
+  }
+  // The batch really drew something (by default: on average more than one view a particle).
+  EXPECT_GE(covered, minCoveredViews >= 0 ? minCoveredViews : static_cast<int>(a.size()));
+}
+
+}  // namespace
+
+TEST(OpenCl, ListsDevices) {
+  const auto devices = listOpenClDevices();
+  ASSERT_FALSE(devices.empty());
+  EXPECT_FALSE(devices[0].deviceName.empty());
+  EXPECT_GT(devices[0].computeUnits, 0u);
+}
+
+TEST(OpenCl, UnknownDeviceIsNamed) {
+  try {
+    chooseOpenClDevice("no-such-device-xyz");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no-such-device-xyz"), std::string::npos) << e.what();
+  }
+}
+
+TEST(OpenCl, SameSumsAsReferenceForRandomBatches) {
+  WorkloadSpec spec;
+  spec.particles = 400;
+  spec.spread = 3.0;  // wide: many particles cross the image border or each other
+  const Workload w = makeWorkload(spec);
+  expectSameRatings(w, w.model, w.particles);
+}
+
+TEST(OpenCl, SameSumsForEveryPostureClutterAndALeftHand) {
+  for (int posture = 2; posture <= 5; ++posture) {
+    WorkloadSpec spec;
+    spec.particles = 120;
+    spec.posture = posture;
+    spec.background = Background::kClutter;
+    spec.noiseSigma = 3;
+    spec.seed = static_cast<uint64_t>(posture);
+    const Workload w = makeWorkload(spec);
+    expectSameRatings(w, w.model, w.particles);
+  }
+  const Workload w = makeWorkload(WorkloadSpec{});
+  const HandModel left = w.model.withSide(HandSide::kLeft).withScale(1.08);
+  std::vector<HandState> ps(w.particles.begin(), w.particles.begin() + 150);
+  expectSameRatings(w, left, ps);
+}
+
+TEST(OpenCl, ParticlesOffTheImageOrBehindTheCamera) {
+  const Workload w = makeWorkload(WorkloadSpec{});
+  std::vector<HandState> ps;
+  for (double tx : {-400.0, -150.0, 0.0, 200.0, 400.0})
+    for (double tz : {-100.0, 5.0, 150.0, 900.0}) {
+      HandState s = w.truth;
+      s[kTx] = tx;
+      s[kTz] = tz;
+      ps.push_back(s);
+    }
+  expectSameRatings(w, w.model, ps, 8);  // most of these are meant to miss the image
+}
+
+TEST(OpenCl, OneViewAsWhenInterleaving) {
+  WorkloadSpec spec;
+  spec.particles = 100;
+  const Workload w = makeWorkload(spec);
+  ReferenceBackend ref(w.model, w.config.rating);
+  OpenClBackend ocl(w.model, w.config.rating, testOptions());
+  std::vector<ParticleRating> a, b;
+  ref.rate(w.particles, {&w.cues[1]}, a);
+  ocl.rate(w.particles, {&w.cues[1]}, b);
+  for (size_t n = 0; n < a.size(); ++n) EXPECT_EQ(a[n].views[0], b[n].views[0]) << n;
+}
+
+TEST(OpenCl, TrackerGivesTheSameEstimatesOnBothBackends) {
+  WorkloadSpec spec;
+  spec.particles = 300;
+  const Workload w = makeWorkload(spec);
+  TrackerConfig c = w.config;
+  c.filter.particles = 300;
+  c.init.iterations = 6;
+  ReferenceBackend ref(w.model, c.rating);
+  OpenClBackend ocl(w.model, c.rating, testOptions());
+  Tracker a(w.model, c, ref), b(w.model, c, ocl);
+  for (int frame = 0; frame < 4; ++frame) {
+    const TrackResult ra = a.track(w.cues[0], w.cues[1]);
+    const TrackResult rb = b.track(w.cues[0], w.cues[1]);
+    // Identical sums, so identical weights up to the last bits of pi: the estimates agree
+    // to far below a millimetre or a milliradian.
+    EXPECT_LT((ra.estimate - rb.estimate).cwiseAbs().maxCoeff(), 1e-6) << "frame " << frame;
+  }
+}
+
+TEST(OpenCl, KernelThatFailsToBuildShowsTheLog) {
+  const auto dir = std::filesystem::temp_directory_path() / "handtrack_broken_kernels";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "fk_project.cl") << "__kernel void fk_project(__global float* x) { x[0] = nonsense; }\n";
+  std::ofstream(dir / "rasterise_score.cl") << "\n";
+  OpenClOptions o = testOptions();
+  o.kernelDir = dir.string();
+  const Workload w = makeWorkload(WorkloadSpec{1, 1});
+  try {
+    OpenClBackend b(w.model, w.config.rating, o);
+    FAIL() << "a broken kernel must not build";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("failed to build the kernels"), std::string::npos) << m;
+    EXPECT_NE(m.find("nonsense"), std::string::npos) << "the build log should name the error: " << m;
+  }
+}
