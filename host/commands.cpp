@@ -92,8 +92,11 @@ void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
   cmd->add_option("--out", o.track.outPath, "JSON Lines output, one object per frame")->required();
   cmd->add_option("--particles", o.particles, "number of particles (default 3000)");
   cmd->add_option("--seed", o.seed, "seed of the particle filter");
-  cmd->add_option("--backend", o.track.backend, "cpu (all cores) | reference (single-threaded oracle)")
+  cmd->add_option("--backend", o.track.backend,
+                  "cpu (all cores) | reference (single-threaded oracle) | opencl | auto (OpenCL if usable)")
       ->capture_default_str();
+  cmd->add_option("--device", o.track.opencl.device, "OpenCL device: index, P:D, or part of its name (see `handtrack devices`)");
+  cmd->add_option("--kernel-dir", o.track.opencl.kernelDir, "load the OpenCL kernels from this folder instead of the embedded ones");
   cmd->add_option("--config", o.config, "tracker config YAML (overrides the embedded defaults)");
   cmd->add_option("--max-frames", o.track.maxFrames, "stop after this many frames");
   cmd->add_option("--skin-sample", o.track.skinSample, "X,Y,W,H: learn the skin colour from this region of the first left frame");
@@ -154,6 +157,16 @@ void addTrackCommand(CLI::App& app) {
     if (!o->intrinsics.empty()) source = openSource(*o);  // rewind past the probe frame
     const TrackSummary s = runTracking(*source, camera, model, config, o->track);
     printTrackSummary(s, config);
+  });
+}
+
+void addDevicesCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("devices", "list the OpenCL platforms and devices");
+  cmd->callback([] {
+    for (const OpenClDeviceInfo& d : listOpenClDevices())
+      std::printf("%d:%d  %s / %s  (%s, %u compute units, %.1f GiB, %s%s)\n", d.platform, d.device,
+                  d.platformName.c_str(), d.deviceName.c_str(), d.type.c_str(), d.computeUnits,
+                  d.globalMemBytes / 1073741824.0, d.version.c_str(), d.fp64 ? ", fp64" : ", no fp64");
   });
 }
 

@@ -8,6 +8,7 @@ namespace handtrack::cli {
 void addSynthCommand(CLI::App& app);
 void addTrackCommand(CLI::App& app);
 void addEvalCommand(CLI::App& app);
+void addDevicesCommand(CLI::App& app);
 void addDemoCommand(CLI::App& app);
 
 }  // namespace handtrack::cli

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   handtrack::cli::addTrackCommand(app);
   handtrack::cli::addEvalCommand(app);
   handtrack::cli::addDemoCommand(app);
+  handtrack::cli::addDevicesCommand(app);
   // OpenCV's own log lines would interleave with ours; errors reach the user as exceptions.
   cv::setBreakOnError(false);
   try {

@@ -6,6 +6,7 @@
 #include <CL/opencl.hpp>
 
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -190,6 +191,8 @@ struct OpenClBackend::Impl {
   std::vector<float> hostCollision;
 
   Impl(const HandModel& m, const RatingParams& p, const OpenClOptions& o) : model(m), params(p), options(o) {
+    if (options.kernelDir.empty())
+      if (const char* dir = std::getenv("HANDTRACK_KERNEL_DIR")) options.kernelDir = dir;
     const Found f = checked([&] { return choose(o.device); });
     info = f.info;
     if (!info.fp64)
@@ -218,8 +221,9 @@ struct OpenClBackend::Impl {
     // depths then match the C++ reference bit for bit, and so do the integer sums.
     const std::string flags = "-cl-fp32-correctly-rounded-divide-sqrt -DWG_SIZE=" + std::to_string(wg);
     if (options.verbose)
-      std::fprintf(stderr, "handtrack: OpenCL device %s / %s (%u compute units); building kernels...\n",
-                   info.platformName.c_str(), info.deviceName.c_str(), info.computeUnits);
+      std::fprintf(stderr, "handtrack: OpenCL device %s / %s (%u compute units); building kernels%s%s...\n",
+                   info.platformName.c_str(), info.deviceName.c_str(), info.computeUnits,
+                   options.kernelDir.empty() ? "" : " from ", options.kernelDir.c_str());
     program = checked([&] { return cl::Program(context, source); });
     try {
       program.build({device}, flags.c_str());

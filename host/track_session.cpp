@@ -71,15 +71,24 @@ double TrackSummary::latencyPercentile(double p) const {
 }
 
 std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandModel& model,
-                                           const RatingParams& params) {
+                                           const RatingParams& params, const OpenClOptions& opencl) {
   if (name == "cpu") return std::make_unique<ParallelCpuBackend>(model, params);
   if (name == "reference") return std::make_unique<ReferenceBackend>(model, params);
-  throw Error("--backend: unknown backend '" + name + "' (known: cpu, reference)");
+  if (name == "opencl") return std::make_unique<OpenClBackend>(model, params, opencl);
+  if (name == "auto") {
+    try {
+      return std::make_unique<OpenClBackend>(model, params, opencl);
+    } catch (const Error& e) {
+      std::fprintf(stderr, "handtrack: --backend auto: OpenCL not usable (%s); rating on the CPU instead\n", e.what());
+      return std::make_unique<ParallelCpuBackend>(model, params);
+    }
+  }
+  throw Error("--backend: unknown backend '" + name + "' (known: cpu, reference, opencl, auto)");
 }
 
 TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
                          const HandModel& model, TrackerConfig config, const TrackOptions& o) {
-  std::unique_ptr<RatingBackend> backend = makeBackend(o.backend, model, config.rating);
+  std::unique_ptr<RatingBackend> backend = makeBackend(o.backend, model, config.rating, o.opencl);
   JsonLinesWriter out(o.outPath);
   TrackSummary summary;
   summary.backendName = backend->name();

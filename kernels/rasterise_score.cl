@@ -67,34 +67,26 @@ static float coneDistance(__global const float* o, float x, float y, float* t) {
   return u * sinA + v * cosA - o[2];
 }
 
-// Nearest surface at pixel (x, y): its depth and segment (the reference's depth pass).
-static void nearestSurface(__global const float* outlines, const Box* boxes, int x, int y,
-                           float* depth, uchar* seg) {
-  float best = INFINITY;
-  uchar which = NO_SEGMENT;
-  for (int i = 0; i < NUM_SEGMENTS; ++i) {
-    const Box b = boxes[i];
-    if (x < b.x0 || x >= b.x1 || y < b.y0 || y >= b.y1) continue;
-    __global const float* o = outlines + i * SEG_FLOATS;
-    const float fy = (float)y - o[1];
-    const float fx = (float)x - o[0];
-    const float reach = fmax(o[2], o[5]);
-    if (!(o[11] > 0.f) && fabs(fx * o[7] - fy * o[6]) > reach) continue;
-    float t = 0.f;
-    const float d = coneDistance(o, (float)x, (float)y, &t);
-    if (d > 0.f) continue;
-    const float rPix = o[2] + t * (o[5] - o[2]);
-    const float rMm = o[14] + t * (o[15] - o[14]);
-    const float ratio = -d / rPix;
-    const float inside = rPix > 0.f ? (1.f < ratio ? 1.f : ratio) : 0.f;
-    const float z = o[12] + t * (o[13] - o[12]) - rMm * sqrt(inside * (2.f - inside));
-    if (z < best) {
-      best = z;
-      which = (uchar)i;
-    }
+// Depth test of segment o at pixel (x, y) against the z-buffer entry (the reference's
+// depth pass, one segment at a time).
+static void drawPixel(__global const float* o, int i, int x, int y, __global float* depth,
+                      __global uchar* seg) {
+  const float fy = (float)y - o[1];
+  const float fx = (float)x - o[0];
+  const float reach = fmax(o[2], o[5]);
+  if (!(o[11] > 0.f) && fabs(fx * o[7] - fy * o[6]) > reach) return;
+  float t = 0.f;
+  const float d = coneDistance(o, (float)x, (float)y, &t);
+  if (d > 0.f) return;
+  const float rPix = o[2] + t * (o[5] - o[2]);
+  const float rMm = o[14] + t * (o[15] - o[14]);
+  const float ratio = -d / rPix;
+  const float inside = rPix > 0.f ? (1.f < ratio ? 1.f : ratio) : 0.f;
+  const float z = o[12] + t * (o[13] - o[12]) - rMm * sqrt(inside * (2.f - inside));
+  if (z < *depth) {
+    *depth = z;
+    *seg = (uchar)i;
   }
-  *depth = best;
-  *seg = which;
 }
 
 // outlines: (pv) x 19 x SEG_FLOATS; skin/edge: numViews images of width x height;
@@ -127,16 +119,25 @@ void rasterise_score(__global const float* outlines, __global const uchar* skin,
     const int w = roi.x1 - roi.x0, h = roi.y1 - roi.y0;
     if (lid < 4) total[lid] = 0;
 
-    // Depth pass: each work-item owns a fixed set of roi pixels.
     for (int idx = lid; idx < w * h; idx += WG_SIZE) {
-      const int x = roi.x0 + idx % w, y = roi.y0 + idx / w;
-      float z;
-      uchar s;
-      nearestSurface(o, boxes, x, y, &z, &s);
-      depth[idx] = z;
-      segment[idx] = s;
+      depth[idx] = INFINITY;
+      segment[idx] = NO_SEGMENT;
     }
-    barrier(CLK_GLOBAL_MEM_FENCE | CLK_LOCAL_MEM_FENCE);
+    barrier(CLK_GLOBAL_MEM_FENCE);
+    // Depth pass, segment by segment in the reference's order; within a segment every
+    // pixel of its box belongs to one work-item, and a barrier separates the segments.
+    for (int i = 0; i < NUM_SEGMENTS; ++i) {
+      const Box b = boxes[i];
+      const int bw = b.x1 - b.x0, bh = b.y1 - b.y0;
+      if (bw > 0 && bh > 0) {
+        for (int idx = lid; idx < bw * bh; idx += WG_SIZE) {
+          const int x = b.x0 + idx % bw, y = b.y0 + idx / bw;
+          const int at = (y - roi.y0) * w + (x - roi.x0);
+          drawPixel(o + i * SEG_FLOATS, i, x, y, depth + at, segment + at);
+        }
+      }
+      barrier(CLK_GLOBAL_MEM_FENCE);
+    }
 
     // Label and score pass: silhouette and occluding-contour pixels are edges.
     const int view = pv % numViews;

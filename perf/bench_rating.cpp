@@ -3,7 +3,10 @@
 // images. Workloads come from handtrack::makeWorkload, the same ones the tests use.
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
+
 #include "handtrack/cue_images.hpp"
+#include "handtrack/opencl_backend.hpp"
 #include "handtrack/parallel_backend.hpp"
 #include "handtrack/track_session.hpp"
 #include "handtrack/tracker.hpp"
@@ -42,6 +45,24 @@ void BM_Rating_CpuParallel(benchmark::State& state) {
   rateBatch(state, b);
 }
 BENCHMARK(BM_Rating_CpuParallel)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// OpenCL on the device named by HANDTRACK_BENCH_DEVICE (default: the first), one
+// benchmark per work-group size: the harness shows what each variant gives.
+void BM_Rating_OpenCl(benchmark::State& state) {
+  OpenClOptions o;
+  const char* d = std::getenv("HANDTRACK_BENCH_DEVICE");
+  o.device = d ? d : "";
+  o.workGroupSize = static_cast<int>(state.range(0));
+  o.groups = static_cast<int>(state.range(1));
+  o.verbose = false;
+  OpenClBackend b(workload().model, workload().config.rating, o);
+  state.SetLabel(b.name());
+  rateBatch(state, b);
+}
+BENCHMARK(BM_Rating_OpenCl)
+    ->ArgNames({"wg", "groups"})
+    ->Args({16, 0})->Args({32, 0})->Args({64, 0})->Args({128, 0})->Args({64, 64})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One tracker iteration: diffuse, rate both views, weights, mean, resample.
 void BM_TrackerFrame_Cpu(benchmark::State& state) {

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "handtrack/hand_model.hpp"
+#include "handtrack/opencl_backend.hpp"
 #include "handtrack/stereo_camera.hpp"
 #include "handtrack/stereo_source.hpp"
 #include "handtrack/tracker_config.hpp"
@@ -14,7 +15,8 @@ namespace handtrack {
 
 struct TrackOptions {
   std::string outPath;             // JSON Lines, flushed per frame
-  std::string backend = "cpu";     // cpu | reference
+  std::string backend = "cpu";     // cpu | reference | opencl | auto
+  OpenClOptions opencl;            // device and kernel options of the opencl backend
   int maxFrames = -1;              // stop after this many (-1: all)
   int maxConsecutiveBadFrames = 5; // unreadable frames in a row before giving up
   double fps = 30.0;               // frame rate of file sources, for time_ms
@@ -33,8 +35,10 @@ struct TrackSummary {
   double latencyPercentile(double p) const;
 };
 
-std::unique_ptr<class RatingBackend> makeBackend(const std::string& name, const HandModel& model,
-                                                 const RatingParams& params);
+// "auto" prefers OpenCL and says on stderr which device it uses; when OpenCL cannot be
+// used it says why and that it rates on the CPU instead (never silently).
+std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandModel& model,
+                                           const RatingParams& params, const OpenClOptions& opencl);
 
 TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
                          const HandModel& model, TrackerConfig config, const TrackOptions& o);
