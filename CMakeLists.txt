@@ -15,6 +15,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui c
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
+find_package(OpenCL REQUIRED)
 
 include(cmake/Warnings.cmake)
 include(cmake/EmbedFiles.cmake)
@@ -22,7 +23,13 @@ include(cmake/EmbedFiles.cmake)
 # Files the binary carries: the default hand model and configuration.
 embed_files(handtrack_embedded
   NAMESPACE handtrack::embedded
-  FILES config/hand_default.yml config/tracker_default.yml)
+  FILES config/hand_default.yml config/tracker_default.yml config/gifu_hand3.yml)
+
+# The OpenCL kernels, carried by the binary (HANDTRACK_KERNEL_DIR or --kernel-dir loads
+# them from kernels/ instead, while developing them).
+embed_files(handtrack_kernels
+  NAMESPACE handtrack::embedded
+  FILES kernels/fk_project.cl kernels/rasterise_score.cl)
 
 add_library(handtrack_core STATIC
   host/errors.cpp
@@ -48,11 +55,16 @@ add_library(handtrack_core STATIC
   host/parallel_backend.cpp
   host/track_session.cpp
   host/workload.cpp
+  host/robot_hand.cpp
+  host/one_euro_filter.cpp
+  host/output_sinks.cpp
+  host/overlay.cpp
+  host/opencl_backend.cpp
 )
 target_include_directories(handtrack_core PUBLIC include)
 target_link_libraries(handtrack_core
   PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE handtrack_embedded)
+  PRIVATE handtrack_embedded handtrack_kernels OpenCL::OpenCL)
 handtrack_warnings(handtrack_core)
 
 add_executable(handtrack host/main.cpp host/commands.cpp)

@@ -44,3 +44,10 @@ cues:
   val_hi: 255
   morphology_radius: 1
   edge_mask_dilation: 2
+output:
+  # One Euro filter (Casiez et al. 2012) on the robot joint angles, so jitter does not reach
+  # the motors: 1 to switch it on. Lower min_cutoff_hz smooths more; higher beta lags less.
+  smoothing: 0
+  min_cutoff_hz: 1.0
+  beta: 0.05
+  d_cutoff_hz: 1.0

@@ -102,6 +102,11 @@ void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
   cmd->add_option("--skin-sample", o.track.skinSample, "X,Y,W,H: learn the skin colour from this region of the first left frame");
   cmd->add_option("--fps", o.track.fps, "frame rate of file input, for time_ms")->capture_default_str();
   cmd->add_flag("!--no-progress", o.track.progress, "no progress line on stderr");
+  cmd->add_option("--robot", o.track.robotFile, "robot hand YAML (default: the embedded Gifu Hand III; see config/)");
+  cmd->add_option("--csv", o.track.csvPath, "also write a CSV file (state, keypoints, robot joints)");
+  cmd->add_option("--udp", o.track.udpTarget, "also stream one JSON datagram per frame to HOST:PORT");
+  cmd->add_option("--overlay", o.track.overlayPath, "overlay of the model on both views: FILE.mp4 / FILE.avi, or a folder for PNGs");
+  cmd->add_flag("--show", o.track.show, "show the overlay live (when a display exists)");
   addHandOptions(cmd, o.hand);
 }
 

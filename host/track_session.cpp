@@ -8,6 +8,11 @@
 
 #include "handtrack/cue_images.hpp"
 #include "handtrack/errors.hpp"
+#include "handtrack/one_euro_filter.hpp"
+#include "handtrack/output_sinks.hpp"
+#include "handtrack/overlay.hpp"
+#include "handtrack/robot_hand.hpp"
+#include "handtrack_embedded.hpp"
 #include "handtrack/parallel_backend.hpp"
 #include "handtrack/sequence_io.hpp"
 #include "handtrack/tracker.hpp"
@@ -60,6 +65,40 @@ void printProgress(int done, int total, double fps) {
   }
 }
 
+nlohmann::json jointsJson(const std::vector<std::string>& names, const std::vector<double>& deg) {
+  nlohmann::json j = nlohmann::json::object();
+  for (size_t i = 0; i < names.size(); ++i) j[names[i]] = deg[i];
+  return j;
+}
+
+// Everything a frame's estimate is written to besides the JSON Lines file.
+struct Outputs {
+  RobotHand gifu, robot;
+  bool otherRobot = false;
+  std::vector<std::unique_ptr<OutputSink>> sinks;
+  std::unique_ptr<OneEuroVectorFilter> smoother;
+  std::unique_ptr<OverlayWriter> overlay;
+  std::unique_ptr<LiveWindow> window;
+};
+
+Outputs makeOutputs(const TrackOptions& o, const TrackerConfig& c) {
+  const RobotHand gifu =
+      RobotHand::fromYaml(std::string(embedded::gifu_hand3_yml), "<embedded gifu_hand3.yml>");
+  Outputs out{gifu, gifu, false, {}, nullptr, nullptr, nullptr};
+  if (!o.robotFile.empty()) {
+    out.robot = RobotHand::load(o.robotFile);
+    out.otherRobot = true;
+  }
+  if (!o.csvPath.empty()) out.sinks.push_back(std::make_unique<CsvSink>(o.csvPath, out.robot.jointNames()));
+  if (!o.udpTarget.empty()) out.sinks.push_back(std::make_unique<UdpSink>(parseUdpTarget(o.udpTarget)));
+  if (c.output.smoothing)
+    out.smoother = std::make_unique<OneEuroVectorFilter>(
+        OneEuroParams{c.output.minCutoffHz, c.output.beta, c.output.dCutoffHz});
+  if (!o.overlayPath.empty()) out.overlay = std::make_unique<OverlayWriter>(o.overlayPath, o.fps);
+  if (o.show) out.window = std::make_unique<LiveWindow>("handtrack");
+  return out;
+}
+
 }  // namespace
 
 double TrackSummary::latencyPercentile(double p) const {
@@ -89,6 +128,7 @@ std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandMo
 TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
                          const HandModel& model, TrackerConfig config, const TrackOptions& o) {
   std::unique_ptr<RatingBackend> backend = makeBackend(o.backend, model, config.rating, o.opencl);
+  Outputs outputs = makeOutputs(o, config);
   JsonLinesWriter out(o.outPath);
   TrackSummary summary;
   summary.backendName = backend->name();
@@ -96,6 +136,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   std::unique_ptr<CueExtractor> cues[2];
   ViewCues views[2];
   HandState last = HandState::Zero();
+  std::vector<double> robotDeg, gifuDeg;  // empty until the first valid estimate
   int badRun = 0;
   const Clock::time_point start = Clock::now();
   StereoFrame frame;
@@ -124,7 +165,16 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     cues[0]->extract(frame.left, views[0]);
     cues[1]->extract(frame.right, views[1]);
     const TrackResult r = tracker->track(views[0], views[1]);
-    if (r.valid) last = r.estimate;
+    // Robot commands come from valid estimates only; while the hand is lost the last valid
+    // command is held (the UDP sink says so in each datagram).
+    if (r.valid) {
+      last = r.estimate;
+      robotDeg = outputs.robot.anglesDeg(last);
+      if (outputs.smoother) robotDeg = outputs.smoother->filter(robotDeg, frame.index / o.fps);
+      gifuDeg = outputs.otherRobot ? outputs.gifu.anglesDeg(last) : robotDeg;
+    } else if (outputs.smoother) {
+      outputs.smoother->reset();  // a re-found hand must not be blended with the lost one
+    }
 
     FrameRecord rec;
     rec.frame = frame.index;
@@ -133,8 +183,28 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     rec.keypoints = model.keypoints(last);
     rec.valid = r.valid;
     rec.extra["quality"] = qualityJson(r.quality);
+    if (!gifuDeg.empty()) rec.extra["gifu_deg"] = jointsJson(outputs.gifu.jointNames(), gifuDeg);
+    if (outputs.otherRobot && !robotDeg.empty()) {
+      rec.extra["robot"] = outputs.robot.name();
+      rec.extra["robot_deg"] = jointsJson(outputs.robot.jointNames(), robotDeg);
+    }
     if (r.initialised) rec.extra["initialised"] = true;
     out.write(toJson(rec));
+    if (!outputs.sinks.empty()) {
+      FrameOutput fo{rec.frame, rec.timeMs, rec.valid, rec.state, rec.keypoints,
+                     outputs.robot.name(), outputs.robot.jointNames(), robotDeg};
+      for (auto& sink : outputs.sinks) sink->write(fo);
+    }
+    if (outputs.overlay || outputs.window) {
+      cv::Mat l = frame.left.clone(), rr = frame.right.clone();
+      if (tracker->tracking() || r.valid) {
+        drawHandOverlay(l, model, last, camera, kLeft);
+        drawHandOverlay(rr, model, last, camera, kRight);
+      }
+      const cv::Mat both = sideBySide(l, rr);
+      if (outputs.overlay) outputs.overlay->write(both);
+      if (outputs.window) outputs.window->show(both);
+    }
 
     ++summary.frames;
     summary.invalid += r.valid ? 0 : 1;

@@ -96,6 +96,11 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["cues.val_hi"] = hsv(q.skin.valHi, 255);
   s["cues.morphology_radius"] = [&](auto& n, auto& k) { q.morphologyRadius = p.integer(n, k, 0); };
   s["cues.edge_mask_dilation"] = [&](auto& n, auto& k) { q.edgeMaskDilation = p.integer(n, k, 0); };
+  OutputParams& out = c.output;
+  s["output.smoothing"] = [&](auto& n, auto& k) { out.smoothing = p.integer(n, k, 0) != 0; };
+  s["output.min_cutoff_hz"] = [&](auto& n, auto& k) { out.minCutoffHz = p.positive(n, k); };
+  s["output.beta"] = [&](auto& n, auto& k) { out.beta = p.number(n, k); };
+  s["output.d_cutoff_hz"] = [&](auto& n, auto& k) { out.dCutoffHz = p.positive(n, k); };
   return s;
 }
 
@@ -114,7 +119,7 @@ TrackerConfig parseTrackerConfig(const std::string& yaml, const std::string& sou
   const auto table = setters(base, p);
   for (const cv::FileNode section : fs.root()) {
     const std::string name = section.name();
-    if (!section.isMap()) throwFileError(source, name, "unknown section (expected filter, init, rating or cues)");
+    if (!section.isMap()) throwFileError(source, name, "unknown section (expected filter, init, rating, cues or output)");
     for (const cv::FileNode value : section) {
       const std::string key = name + "." + value.name();
       const auto it = table.find(key);

@@ -12,6 +12,8 @@ add_executable(handtrack_tests
   test_cue_images.cpp
   test_particle_filter.cpp
   test_tracking.cpp
+  test_robot_output.cpp
+  test_opencl.cpp
 )
 target_link_libraries(handtrack_tests PRIVATE handtrack_core GTest::gtest GTest::gtest_main)
 # Tests find the project's files (shared sample data, configs) through these.

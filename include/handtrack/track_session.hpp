@@ -22,6 +22,11 @@ struct TrackOptions {
   double fps = 30.0;               // frame rate of file sources, for time_ms
   bool progress = true;            // progress line on stderr
   std::string skinSample;          // "X,Y,W,H" in the first left frame, or empty
+  std::string robotFile;           // robot hand YAML; empty: the embedded Gifu Hand III
+  std::string csvPath;             // also write a CSV file
+  std::string udpTarget;           // also stream to HOST:PORT
+  std::string overlayPath;         // overlay video (.mp4 / .avi) or PNG folder
+  bool show = false;               // live overlay window, when a display exists
 };
 
 struct TrackSummary {

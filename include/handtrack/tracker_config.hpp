@@ -33,11 +33,18 @@ struct InitParams {
   int lossFrames = 5;               // ... for this many frames in a row: the hand is lost
 };
 
+// What reaches a robot: optional One Euro smoothing of its joint angles.
+struct OutputParams {
+  bool smoothing = false;
+  double minCutoffHz = 1.0, beta = 0.05, dCutoffHz = 1.0;
+};
+
 struct TrackerConfig {
   FilterParams filter;
   InitParams init;
   RatingParams rating;
   CueParams cues;
+  OutputParams output;
 };
 
 // The embedded defaults.
