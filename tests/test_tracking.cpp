@@ -2,6 +2,11 @@
 // determinism, and what `handtrack track` does with bad input.
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <cstdlib>
 #include <iostream>
 #include <filesystem>
@@ -299,4 +304,52 @@ TEST_F(TrackCommand, BadConfigIsNamed) {
                 err, dir_),
             0);
   EXPECT_NE(err.find("typo.yml: key 'filter.particle': unknown key"), std::string::npos) << err;
+}
+
+// The robot stream end to end: every tracked frame reaches a receiver on loopback as one
+// JSON datagram naming the Gifu joints; the CSV and overlay outputs are written alongside.
+TEST_F(TrackCommand, StreamsEveryFrameToARobotOverUdp) {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;  // any free port
+  ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  socklen_t len = sizeof(addr);
+  ASSERT_EQ(getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len), 0);
+  const int port = ntohs(addr.sin_port);
+  std::string err;
+  const fs::path csv = dir_ / "out.csv", overlay = dir_ / "overlay";
+  ASSERT_EQ(track("--udp 127.0.0.1:" + std::to_string(port) + " --csv " + csv.string() +
+                      " --overlay " + overlay.string(),
+                  err),
+            0)
+      << err;
+  std::vector<nlohmann::json> got;
+  char buf[65536];
+  for (;;) {
+    const ssize_t n = recv(fd, buf, sizeof(buf), MSG_DONTWAIT);
+    if (n <= 0) break;
+    got.push_back(nlohmann::json::parse(std::string(buf, static_cast<size_t>(n))));
+  }
+  close(fd);
+  ASSERT_EQ(got.size(), 10u);
+  for (size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i]["frame"].get<int>(), static_cast<int>(i));
+    EXPECT_EQ(got[i]["robot"], "gifu_hand3");
+    if (got[i]["valid"].get<bool>()) {
+      EXPECT_EQ(got[i]["joints"].size(), 20u);
+      EXPECT_TRUE(got[i]["joints"].contains("little_J4"));
+    }
+  }
+  EXPECT_TRUE(got.back()["valid"].get<bool>());
+  const auto est = readJsonLines(out().string());
+  EXPECT_TRUE(est.back().extra.contains("gifu_deg"));
+  std::ifstream in(csv);
+  int lines = 0;
+  for (std::string line; std::getline(in, line);) ++lines;
+  EXPECT_EQ(lines, 11);  // header and one row a frame
+  EXPECT_TRUE(fs::exists(overlay / "000009.png"));
+  EXPECT_EQ(std::distance(fs::directory_iterator(overlay), fs::directory_iterator{}), 10);
 }
