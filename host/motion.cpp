@@ -10,19 +10,6 @@
 namespace handtrack {
 namespace {
 
-// Where the hand stands during `transitions`: upright, 45 cm away, turned a little so that
-// flexion is seen partly from the side.
-HandState transitionsPose() {
-  HandState s = HandState::Zero();
-  s[kTx] = 10;
-  s[kTy] = 70;
-  s[kTz] = 450;
-  s[kRx] = 0.30;
-  s[kRy] = -0.45;
-  s[kRz] = 0.10;
-  return s;
-}
-
 double smoothStep(double x) { return x * x * (3.0 - 2.0 * x); }
 
 // Hierholzer's algorithm on the complete directed graph of n postures from node 0.
@@ -112,6 +99,17 @@ std::vector<MotionFrame> sweep(const HandModel& model, int frames, uint64_t seed
 }
 
 }  // namespace
+
+HandState transitionsPose() {
+  HandState s = HandState::Zero();
+  s[kTx] = 10;
+  s[kTy] = 70;
+  s[kTz] = 450;
+  s[kRx] = 0.30;
+  s[kRy] = -0.45;
+  s[kRz] = 0.10;
+  return s;
+}
 
 HandState posture(const HandModel& model, int number, const HandState& globalPose) {
   if (number < 1 || number > kNumPostures) throw Error("posture number must be 1..5");

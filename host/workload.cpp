@@ -14,9 +14,7 @@ Workload makeWorkload(const WorkloadSpec& spec) {
   w.camera = defaultSyntheticCamera();
   w.config = defaultTrackerConfig();
   w.config.filter.particles = spec.particles;
-  HandState pose = HandState::Zero();
-  pose[kTx] = 10, pose[kTy] = 70, pose[kTz] = 450, pose[kRx] = 0.3, pose[kRy] = -0.45, pose[kRz] = 0.1;
-  w.truth = posture(w.model, spec.posture, pose);
+  w.truth = posture(w.model, spec.posture, transitionsPose());
   RenderOptions ro;
   ro.background = spec.background;
   ro.noiseSigma = spec.noiseSigma;

@@ -24,16 +24,7 @@ namespace {
 const cv::Size kProcessing(320, 240);
 
 // The global pose of the `transitions` motion: upright, 45 cm away, turned a little.
-HandState standingPose() {
-  HandState s = HandState::Zero();
-  s[kTx] = 10;
-  s[kTy] = 70;
-  s[kTz] = 450;
-  s[kRx] = 0.30;
-  s[kRy] = -0.45;
-  s[kRz] = 0.10;
-  return s;
-}
+HandState standingPose() { return transitionsPose(); }
 
 // Cue images of one rendered view, built without the project's skin detector: Phi^a is
 // where the renderer hit the hand, Phi^e the grey-level Sobel magnitude inside the dilated

@@ -17,6 +17,9 @@ struct MotionFrame {
 // The five postures of the `transitions` motion (1-based as in the paper's Table I):
 // 1 open hand, 2 fist, 3 pointing index, 4 V sign, 5 half-closed hand.
 inline constexpr int kNumPostures = 5;
+// Where the hand stands during `transitions`: upright, 45 cm away, turned a little so that
+// flexion is seen partly from the side.
+HandState transitionsPose();
 HandState posture(const HandModel& model, int number, const HandState& globalPose);
 
 // `transitions`: the paper's experiment (V.A). An initial hold of posture 1, then every
