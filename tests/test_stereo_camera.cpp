@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "temp_dir.hpp"
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -31,27 +33,7 @@ const std::string kIntr46 = kGen46 + "/intrinsics.yml";
 const std::string kExtr46 = kGen46 + "/extrinsics.yml";
 const std::string kIntrOld = kData + "/opencv_stereo_calib/intrinsics.yml";
 
-// A fresh directory under the system temp dir, removed with everything in it at scope end.
-class TempDir {
- public:
-  TempDir() {
-    std::random_device rd;
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = fs::temp_directory_path() /
-            ("handtrack_stereo_camera_" + std::to_string(stamp) + "_" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
+using TempDir = handtrack::testing::TempDir;
 
 // Runs fn, expects a handtrack::Error (nothing else) whose message holds every part.
 void expectError(const std::function<void()>& fn, std::initializer_list<std::string> parts) {
