@@ -42,6 +42,8 @@ int writeSyntheticSequence(const SynthOptions& o, const HandModel& model,
                            const StereoCamera& camera) {
   namespace fs = std::filesystem;
   if (o.outDir.empty()) throw Error("--out: an output folder is required");
+  if (!(o.render.noiseSigma >= 0))
+    throw Error("--noise: must be zero or positive (got " + std::to_string(o.render.noiseSigma) + ")");
   const std::vector<MotionFrame> motion = makeMotion(o.motion, model, o.frames, o.seed);
   std::error_code ec;
   for (const char* sub : {"left", "right"}) {

@@ -310,6 +310,7 @@ TEST(Synthetic, BadOptionsFailNamingTheOption) {
       {"--frames 0", "--frames"},
       {"--frames -5", "--frames"},
       {"--background x", "--background"},
+      {"--noise -1", "--noise"},
       {"--hand /nonexistent.yml", "/nonexistent.yml"},
   };
   for (const Case& c : cases) {
