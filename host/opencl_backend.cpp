@@ -203,7 +203,9 @@ struct OpenClBackend::Impl {
       queue = cl::CommandQueue(context, f.device);
       return 0;
     });
-    wg = o.workGroupSize > 0 ? o.workGroupSize : (info.type == "CPU" ? 64 : 128);
+    // On a CPU (PoCL) a work-group's items run in one thread: small groups measured fastest
+    // (perf/RESULTS.md); a GPU wants many items per group.
+    wg = o.workGroupSize > 0 ? o.workGroupSize : (info.type == "CPU" ? 4 : 128);
     groups = o.groups > 0 ? o.groups : static_cast<int>(4 * info.computeUnits);
     build(f.device);
     const std::vector<double> g = packGeometry(model);

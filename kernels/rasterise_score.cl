@@ -129,11 +129,13 @@ void rasterise_score(__global const float* outlines, __global const uchar* skin,
     for (int i = 0; i < NUM_SEGMENTS; ++i) {
       const Box b = boxes[i];
       const int bw = b.x1 - b.x0, bh = b.y1 - b.y0;
+      // Rows are dealt out to the work-items; each walks its rows left to right (no
+      // division per pixel, and on a CPU one row stays in cache).
       if (bw > 0 && bh > 0) {
-        for (int idx = lid; idx < bw * bh; idx += WG_SIZE) {
-          const int x = b.x0 + idx % bw, y = b.y0 + idx / bw;
-          const int at = (y - roi.y0) * w + (x - roi.x0);
-          drawPixel(o + i * SEG_FLOATS, i, x, y, depth + at, segment + at);
+        for (int y = b.y0 + lid; y < b.y1; y += WG_SIZE) {
+          const int rowAt = (y - roi.y0) * w - roi.x0;
+          for (int x = b.x0; x < b.x1; ++x)
+            drawPixel(o + i * SEG_FLOATS, i, x, y, depth + rowAt + x, segment + rowAt + x);
         }
       }
       barrier(CLK_GLOBAL_MEM_FENCE);
@@ -144,9 +146,10 @@ void rasterise_score(__global const float* outlines, __global const uchar* skin,
     __global const uchar* skinV = skin + (size_t)view * width * height;
     __global const uchar* edgeV = edge + (size_t)view * width * height;
     uint area = 0, hits = 0, edges = 0, energy = 0;
-    for (int idx = lid; idx < w * h; idx += WG_SIZE) {
+    for (int ly = lid; ly < h; ly += WG_SIZE)
+    for (int lx = 0; lx < w; ++lx) {
+      const int idx = ly * w + lx;
       if (segment[idx] == NO_SEGMENT) continue;
-      const int lx = idx % w, ly = idx / w;
       const float z = depth[idx];
       bool isEdge = false;
       const int nx[4] = {lx - 1, lx + 1, lx, lx};

@@ -61,13 +61,13 @@ void BM_Rating_OpenCl(benchmark::State& state) {
 }
 BENCHMARK(BM_Rating_OpenCl)
     ->ArgNames({"wg", "groups"})
-    ->Args({16, 0})->Args({32, 0})->Args({64, 0})->Args({128, 0})->Args({64, 64})
+    ->Args({4, 0})->Args({8, 0})->Args({16, 0})->Args({32, 0})->Args({64, 0})->Args({16, 32})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// One tracker iteration: diffuse, rate both views, weights, mean, resample.
-void BM_TrackerFrame_Cpu(benchmark::State& state) {
+// One tracker frame with the default config (two iterations: diffuse, rate both views,
+// weights, mean, resample).
+void trackerFrame(benchmark::State& state, RatingBackend& b) {
   const Workload& w = workload();
-  ParallelCpuBackend b(w.model, w.config.rating);
   TrackerConfig c = w.config;
   c.init.iterations = 1;
   Tracker t(w.model, c, b);
@@ -75,7 +75,23 @@ void BM_TrackerFrame_Cpu(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(t.track(w.cues[0], w.cues[1]));
   state.counters["frames/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
 }
+
+void BM_TrackerFrame_Cpu(benchmark::State& state) {
+  ParallelCpuBackend b(workload().model, workload().config.rating);
+  trackerFrame(state, b);
+}
 BENCHMARK(BM_TrackerFrame_Cpu)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_TrackerFrame_OpenCl(benchmark::State& state) {
+  OpenClOptions o;
+  const char* d = std::getenv("HANDTRACK_BENCH_DEVICE");
+  o.device = d ? d : "";
+  o.verbose = false;
+  OpenClBackend b(workload().model, workload().config.rating, o);
+  state.SetLabel(b.name());
+  trackerFrame(state, b);
+}
+BENCHMARK(BM_TrackerFrame_OpenCl)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_CueImages(benchmark::State& state) {
   const Workload& w = workload();

@@ -44,7 +44,7 @@ OpenClDeviceInfo chooseOpenClDevice(const std::string& spec);
 struct OpenClOptions {
   std::string device;     // see chooseOpenClDevice
   std::string kernelDir;  // load kernels/*.cl from here instead of the embedded copies
-  int workGroupSize = 0;  // 0: 64 on CPUs, 128 elsewhere
+  int workGroupSize = 0;  // 0: 4 on CPUs, 128 elsewhere
   int groups = 0;         // persistent work-groups of the rasteriser; 0: 4 per compute unit
   bool verbose = true;    // say on stderr which device is used and that kernels are built
 };
