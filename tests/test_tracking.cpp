@@ -353,3 +353,24 @@ TEST_F(TrackCommand, StreamsEveryFrameToARobotOverUdp) {
   EXPECT_TRUE(fs::exists(overlay / "000009.png"));
   EXPECT_EQ(std::distance(fs::directory_iterator(overlay), fs::directory_iterator{}), 10);
 }
+
+// Without any OpenCL platform (the ICD loader pointed at an empty vendor folder): the opencl
+// backend stops with a plain message and a non-zero exit, and auto says that it rates on
+// the CPU instead rather than falling back silently.
+TEST_F(TrackCommand, NoOpenClPlatformIsSaidPlainly) {
+  const fs::path empty = dir_ / "no-icd";
+  fs::create_directories(empty);
+  const std::string env = "OCL_ICD_VENDORS=" + empty.string() + " ";
+  std::string err;
+  EXPECT_EQ(run("devices", err, dir_), 0) << "with the real loader there is a device: " << err;
+  const std::string base = std::string(HANDTRACK_BINARY) + " track --sequence " + seq_.string() +
+                           " --out " + out().string() + " --config " + config_.string() +
+                           " --no-progress --max-frames 2 ";
+  const std::string errFile = (dir_ / "err.txt").string();
+  int rc = std::system((env + base + "--backend opencl 2> " + errFile).c_str());
+  EXPECT_NE(WEXITSTATUS(rc), 0);
+  EXPECT_NE(readFile(errFile).find("no OpenCL platform found"), std::string::npos) << readFile(errFile);
+  rc = std::system((env + base + "--backend auto 2> " + errFile).c_str());
+  EXPECT_EQ(WEXITSTATUS(rc), 0) << readFile(errFile);
+  EXPECT_NE(readFile(errFile).find("rating on the CPU instead"), std::string::npos) << readFile(errFile);
+}

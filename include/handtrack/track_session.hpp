@@ -15,7 +15,7 @@ namespace handtrack {
 
 struct TrackOptions {
   std::string outPath;             // JSON Lines, flushed per frame
-  std::string backend = "cpu";     // cpu | reference | opencl | auto
+  std::string backend = "auto";    // cpu | reference | opencl | auto
   OpenClOptions opencl;            // device and kernel options of the opencl backend
   int maxFrames = -1;              // stop after this many (-1: all)
   int maxConsecutiveBadFrames = 5; // unreadable frames in a row before giving up
