@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <iostream>
 #include <sstream>
+#include <unistd.h>
 
 #include "handtrack/cue_images.hpp"
 #include "handtrack/errors.hpp"
@@ -55,7 +56,10 @@ nlohmann::json qualityJson(const FrameQuality& q) {
           {"collision", q.bestCollision}};
 }
 
-void printProgress(int done, int total, double fps) {
+// A terminal gets one line updated in place; a log file a line every 30 frames.
+void printProgress(int done, int total, double fps, bool tty) {
+  if (!tty && done % 30 != 0 && done != total) return;
+  if (!tty) std::fputc('\n', stderr);
   if (total > 0) {
     const double eta = fps > 0 ? (total - done) / fps : 0;
     std::fprintf(stderr, "\rframe %d/%d  %.1f fps  ETA %dm%02ds ", done, total, fps,
@@ -139,6 +143,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   std::vector<double> robotDeg, gifuDeg;  // empty until the first valid estimate
   int badRun = 0;
   const Clock::time_point start = Clock::now();
+  const bool tty = isatty(fileno(stderr)) != 0;
   StereoFrame frame;
   while (o.maxFrames < 0 || summary.frames < o.maxFrames) {
     const Clock::time_point t0 = Clock::now();
@@ -210,7 +215,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     summary.invalid += r.valid ? 0 : 1;
     summary.latencyMs.push_back(msSince(t0));
     summary.seconds = msSince(start) / 1000.0;
-    if (o.progress) printProgress(summary.frames, source.frameCount(), summary.fps());
+    if (o.progress) printProgress(summary.frames, source.frameCount(), summary.fps(), tty);
   }
   if (o.progress) std::fprintf(stderr, "\n");
   return summary;
