@@ -61,7 +61,7 @@ void BM_Rating_OpenCl(benchmark::State& state) {
 }
 BENCHMARK(BM_Rating_OpenCl)
     ->ArgNames({"wg", "groups"})
-    ->Args({4, 0})->Args({8, 0})->Args({16, 0})->Args({32, 0})->Args({64, 0})->Args({16, 32})
+    ->Args({1, 0})->Args({2, 0})->Args({4, 0})->Args({8, 0})->Args({16, 0})->Args({32, 0})->Args({64, 0})->Args({16, 32})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One tracker frame with the default config (two iterations: diffuse, rate both views,
