@@ -33,6 +33,7 @@ embed_files(handtrack_kernels
 
 add_library(handtrack_core STATIC
   host/errors.cpp
+  host/text_files.cpp
   host/hand_state.cpp
   host/hand_model.cpp
   host/stereo_camera.cpp

@@ -2,11 +2,10 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
-#include <fstream>
 #include <opencv2/core.hpp>
-#include <sstream>
 
 #include "handtrack/errors.hpp"
+#include "handtrack/text_files.hpp"
 #include "handtrack_embedded.hpp"
 
 namespace handtrack {
@@ -92,13 +91,7 @@ void validate(const HandGeometry& g, const std::string& source) {
 }
 
 HandGeometry parse(const std::string& text, const std::string& source) {
-  cv::FileStorage fs;
-  try {
-    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    throwFileError(source, "", "not a valid YAML hand file (" + std::string(e.err) + ")");
-  }
-  if (!fs.isOpened()) throwFileError(source, "", "not a valid YAML hand file");
+  const cv::FileStorage fs = openYamlText(text, source, "hand file");
   const Reader r{source};
   const cv::FileNode root = fs.root();
   HandGeometry g;
@@ -182,11 +175,7 @@ HandModel HandModel::fromYaml(const std::string& text, const std::string& source
 }
 
 HandModel HandModel::load(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throwFileError(path, "", "cannot open hand file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return fromYaml(ss.str(), path);
+  return fromYaml(readTextFile(path, "hand file"), path);
 }
 
 HandModel HandModel::withSide(HandSide side) const {

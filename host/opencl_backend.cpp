@@ -7,9 +7,8 @@
 
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 
+#include "handtrack/text_files.hpp"
 #include "handtrack_kernels.hpp"
 
 namespace handtrack {
@@ -19,12 +18,7 @@ constexpr int kSegFloats = 16;
 
 std::string readKernel(const std::string& dir, const std::string& name, std::string_view embedded) {
   if (dir.empty()) return std::string(embedded);
-  const std::string path = dir + "/" + name;
-  std::ifstream in(path);
-  if (!in) throw Error(path + ": cannot read kernel source");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  return readTextFile(dir + "/" + name, "kernel source");
 }
 
 // Runs f, turning an OpenCL C++ binding error into an OpenClError naming the call.

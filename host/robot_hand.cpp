@@ -2,12 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <numbers>
 #include <opencv2/core.hpp>
-#include <sstream>
 
 #include "handtrack/errors.hpp"
+#include "handtrack/text_files.hpp"
 
 namespace handtrack {
 namespace {
@@ -124,21 +123,10 @@ RobotJoint readJoint(const Reader& r, const cv::FileNode& n, int index,
   return j;
 }
 
-cv::FileStorage openYaml(const std::string& text, const std::string& source) {
-  cv::FileStorage fs;
-  try {
-    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    throwFileError(source, "", "not a valid YAML robot-hand file (" + std::string(e.err) + ")");
-  }
-  if (!fs.isOpened()) throwFileError(source, "", "not a valid YAML robot-hand file");
-  return fs;
-}
-
 }  // namespace
 
 RobotHand RobotHand::fromYaml(const std::string& text, const std::string& source) {
-  const cv::FileStorage fs = openYaml(text, source);
+  const cv::FileStorage fs = openYamlText(text, source, "robot-hand file");
   const Reader r{source};
   const cv::FileNode root = fs.root();
   RobotHand hand;
@@ -152,11 +140,7 @@ RobotHand RobotHand::fromYaml(const std::string& text, const std::string& source
 }
 
 RobotHand RobotHand::load(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throwFileError(path, "", "cannot open robot-hand file");
-  std::stringstream ss;  // not istreambuf_iterator: GCC 12 warns falsely on it
-  ss << in.rdbuf();
-  return fromYaml(ss.str(), path);
+  return fromYaml(readTextFile(path, "robot-hand file"), path);
 }
 
 std::vector<std::string> RobotHand::jointNames() const {

@@ -1,12 +1,11 @@
 #include "handtrack/tracker_config.hpp"
 
-#include <fstream>
 #include <functional>
 #include <map>
 #include <opencv2/core.hpp>
-#include <sstream>
 
 #include "handtrack/errors.hpp"
+#include "handtrack/text_files.hpp"
 #include "handtrack_embedded.hpp"
 
 namespace handtrack {
@@ -108,13 +107,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
 
 TrackerConfig parseTrackerConfig(const std::string& yaml, const std::string& source,
                                  TrackerConfig base) {
-  cv::FileStorage fs;
-  try {
-    fs.open(yaml, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    throwFileError(source, "", "not a valid YAML config (" + std::string(e.err) + ")");
-  }
-  if (!fs.isOpened()) throwFileError(source, "", "not a valid YAML config");
+  const cv::FileStorage fs = openYamlText(yaml, source, "config");
   const Parser p{source};
   const auto table = setters(base, p);
   for (const cv::FileNode section : fs.root()) {
@@ -142,11 +135,7 @@ TrackerConfig defaultTrackerConfig() {
 }
 
 TrackerConfig loadTrackerConfig(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throwFileError(path, "", "cannot open config file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parseTrackerConfig(ss.str(), path, defaultTrackerConfig());
+  return parseTrackerConfig(readTextFile(path, "config file"), path, defaultTrackerConfig());
 }
 
 }  // namespace handtrack

@@ -21,6 +21,15 @@ const Workload& workload() {
   return w;
 }
 
+// The OpenCL device named by HANDTRACK_BENCH_DEVICE (default: the first), quietly.
+OpenClOptions benchDevice() {
+  OpenClOptions o;
+  const char* d = std::getenv("HANDTRACK_BENCH_DEVICE");
+  o.device = d ? d : "";
+  o.verbose = false;
+  return o;
+}
+
 void rateBatch(benchmark::State& state, RatingBackend& backend) {
   const Workload& w = workload();
   std::vector<ParticleRating> out;
@@ -49,12 +58,9 @@ BENCHMARK(BM_Rating_CpuParallel)->Unit(benchmark::kMillisecond)->UseRealTime();
 // OpenCL on the device named by HANDTRACK_BENCH_DEVICE (default: the first), one
 // benchmark per work-group size: the harness shows what each variant gives.
 void BM_Rating_OpenCl(benchmark::State& state) {
-  OpenClOptions o;
-  const char* d = std::getenv("HANDTRACK_BENCH_DEVICE");
-  o.device = d ? d : "";
+  OpenClOptions o = benchDevice();
   o.workGroupSize = static_cast<int>(state.range(0));
   o.groups = static_cast<int>(state.range(1));
-  o.verbose = false;
   OpenClBackend b(workload().model, workload().config.rating, o);
   state.SetLabel(b.name());
   rateBatch(state, b);
@@ -83,11 +89,7 @@ void BM_TrackerFrame_Cpu(benchmark::State& state) {
 BENCHMARK(BM_TrackerFrame_Cpu)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_TrackerFrame_OpenCl(benchmark::State& state) {
-  OpenClOptions o;
-  const char* d = std::getenv("HANDTRACK_BENCH_DEVICE");
-  o.device = d ? d : "";
-  o.verbose = false;
-  OpenClBackend b(workload().model, workload().config.rating, o);
+  OpenClBackend b(workload().model, workload().config.rating, benchDevice());
   state.SetLabel(b.name());
   trackerFrame(state, b);
 }
