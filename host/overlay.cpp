@@ -94,14 +94,10 @@ Projector distortedProjector(const StereoCamera& cam, int view) {
   const cv::Size size = cam.imageSize();
   const double maxX = 1.5 * std::max(K(0, 2), size.width - K(0, 2)) / K(0, 0);
   const double maxY = 1.5 * std::max(K(1, 2), size.height - K(1, 2)) / K(1, 1);
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d T = Eigen::Vector3d::Zero();
-  if (view == kRight) {
-    for (int i = 0; i < 3; ++i) {
-      T[i] = cam.T()[i];
-      for (int j = 0; j < 3; ++j) R(i, j) = cam.R()(i, j);
-    }
-  }
+  // This camera's extrinsics (identity for the left one), as the pinhole view carries them.
+  const PinholeView pv = cam.pinholeView(view, size);
+  const Eigen::Matrix3d R = pv.R;
+  const Eigen::Vector3d T = pv.t;
   return [&cam, view, maxX, maxY, R, T](const Eigen::Vector3d& w,
                                         double r) -> std::optional<Projected> {
     const Eigen::Vector3d c = R * w + T;

@@ -136,14 +136,10 @@ Renderer::Renderer(const StereoCamera& camera, const RenderOptions& options)
 
 RenderedView Renderer::render(const Segments& segs, int view, int frame) const {
   const cv::Size size = camera_.imageSize();
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d t = Eigen::Vector3d::Zero();
-  if (view == kRight) {
-    for (int i = 0; i < 3; ++i) {
-      t[i] = camera_.T()[i];
-      for (int j = 0; j < 3; ++j) R(i, j) = camera_.R()(i, j);
-    }
-  }
+  // This camera's extrinsics (identity for the left one), as the pinhole view carries them.
+  const PinholeView pv = camera_.pinholeView(view, size);
+  const Eigen::Matrix3d& R = pv.R;
+  const Eigen::Vector3d& t = pv.t;
   // Each segment in this camera's frame, with the image box it can cover (its projected
   // ends widened by 1.5x its largest projected radius); a pixel traces only the segments
   // whose box holds it.
