@@ -29,7 +29,7 @@ embed_files(handtrack_embedded
 # them from kernels/ instead, while developing them).
 embed_files(handtrack_kernels
   NAMESPACE handtrack::embedded
-  FILES kernels/fk_project.cl kernels/rasterise_score.cl)
+  FILES kernels/z_buffer_rows.h kernels/fk_project.cl kernels/rate_rows.cl)
 
 add_library(handtrack_core STATIC
   host/errors.cpp
@@ -39,6 +39,7 @@ add_library(handtrack_core STATIC
   host/stereo_camera.cpp
   host/round_cone.cpp
   host/z_buffer.cpp
+  host/row_masks.cpp
   host/collision.cpp
   host/rating_backend.cpp
   host/renderer.cpp
@@ -62,7 +63,7 @@ add_library(handtrack_core STATIC
   host/overlay.cpp
   host/opencl_backend.cpp
 )
-target_include_directories(handtrack_core PUBLIC include)
+target_include_directories(handtrack_core PUBLIC include PRIVATE kernels)
 target_link_libraries(handtrack_core
   PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE handtrack_embedded handtrack_kernels OpenCL::OpenCL)

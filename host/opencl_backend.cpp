@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "handtrack/row_masks.hpp"
 #include "handtrack/text_files.hpp"
 #include "handtrack_kernels.hpp"
 
@@ -173,8 +174,9 @@ struct OpenClBackend::Impl {
   cl::CommandQueue queue;
   cl::Program program;
   cl::Kernel fk, raster;
-  int wg = 64, groups = 8;
-  cl::Buffer geometry, views, particles, outlines, collision, skin, edge, scratchDepth, scratchSeg, sums;
+  int wg = 64;
+  int bandRows = 0;  // 0: the image height, one work-item per (particle, view)
+  cl::Buffer geometry, views, particles, outlines, collision, skinBits, edgeEnergy, sums;
   size_t capacityParticles = 0, capacityViews = 0;
   cv::Size imageSize;
   // Which cue images are on the device: re-uploaded only when they change.
@@ -183,6 +185,7 @@ struct OpenClBackend::Impl {
   std::vector<double> hostParticles, hostViews;
   std::vector<uint32_t> hostSums;
   std::vector<float> hostCollision;
+  std::vector<RowCues> hostRowCues;  // kept alive until the non-blocking writes finish
 
   Impl(const HandModel& m, const RatingParams& p, const OpenClOptions& o) : model(m), params(p), options(o) {
     if (options.kernelDir.empty())
@@ -197,10 +200,10 @@ struct OpenClBackend::Impl {
       queue = cl::CommandQueue(context, f.device);
       return 0;
     });
-    // On a CPU (PoCL) a work-group's items run in one thread: small groups measured fastest
-    // (perf/RESULTS.md); a GPU wants many items per group.
-    wg = o.workGroupSize > 0 ? o.workGroupSize : (info.type == "CPU" ? 4 : 128);
-    groups = o.groups > 0 ? o.groups : static_cast<int>(4 * info.computeUnits);
+    // A CPU has few cores, each rating whole views (no atomics); a GPU wants thousands of
+    // work-items, so each rates a band of rows (perf/RESULTS.md).
+    wg = o.workGroupSize > 0 ? o.workGroupSize : (info.type == "CPU" ? 8 : 64);
+    bandRows = o.bandRows > 0 ? o.bandRows : (info.type == "CPU" ? 0 : 8);
     build(f.device);
     const std::vector<double> g = packGeometry(model);
     geometry = checked([&] {
@@ -211,11 +214,12 @@ struct OpenClBackend::Impl {
 
   void build(const cl::Device& device) {
     const std::string source =
+        readKernel(options.kernelDir, "z_buffer_rows.h", embedded::z_buffer_rows_h) + "\n" +
         readKernel(options.kernelDir, "fk_project.cl", embedded::fk_project_cl) + "\n" +
-        readKernel(options.kernelDir, "rasterise_score.cl", embedded::rasterise_score_cl);
+        readKernel(options.kernelDir, "rate_rows.cl", embedded::rate_rows_cl);
     // Correctly rounded division and square root, no contraction: the float outlines and
     // depths then match the C++ reference bit for bit, and so do the integer sums.
-    const std::string flags = "-cl-fp32-correctly-rounded-divide-sqrt -DWG_SIZE=" + std::to_string(wg);
+    const std::string flags = "-cl-fp32-correctly-rounded-divide-sqrt";
     if (options.verbose)
       std::fprintf(stderr, "handtrack: OpenCL device %s / %s (%u compute units); building kernels%s%s...\n",
                    info.platformName.c_str(), info.deviceName.c_str(), info.computeUnits,
@@ -230,7 +234,7 @@ struct OpenClBackend::Impl {
     }
     checked([&] {
       fk = cl::Kernel(program, "fk_project");
-      raster = cl::Kernel(program, "rasterise_score");
+      raster = cl::Kernel(program, "rate_rows");
       return 0;
     });
   }
@@ -241,34 +245,36 @@ struct OpenClBackend::Impl {
     capacityParticles = std::max(n, capacityParticles);
     capacityViews = std::max(nViews, capacityViews);
     const size_t pv = capacityParticles * capacityViews;
-    const size_t pixels = static_cast<size_t>(size.area());
     checked([&] {
       particles = cl::Buffer(context, CL_MEM_READ_ONLY, capacityParticles * kStateDim * sizeof(double));
       views = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * 16 * sizeof(double));
       outlines = cl::Buffer(context, CL_MEM_READ_WRITE, pv * kNumSegments * kSegFloats * sizeof(float));
       collision = cl::Buffer(context, CL_MEM_WRITE_ONLY, capacityParticles * sizeof(float));
-      skin = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * pixels);
-      edge = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * pixels);
-      scratchDepth = cl::Buffer(context, CL_MEM_READ_WRITE, static_cast<size_t>(groups) * pixels * sizeof(float));
-      scratchSeg = cl::Buffer(context, CL_MEM_READ_WRITE, static_cast<size_t>(groups) * pixels);
+      const size_t rows = static_cast<size_t>(size.height);
+      skinBits = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * rows * 16 * sizeof(uint64_t));
+      edgeEnergy = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * rows * static_cast<size_t>(size.width) * sizeof(uint16_t));
       sums = cl::Buffer(context, CL_MEM_WRITE_ONLY, pv * 4 * sizeof(uint32_t));
       return 0;
     });
     imageSize = size;
     uploadedSkin.assign(capacityViews, nullptr);
+    hostRowCues.assign(capacityViews, {});
     uploadedSequence.assign(capacityViews, -2);
   }
 
+  // The kernel reads the cue images as row masks (row_masks.hpp), built here once per frame.
   void uploadCues(const std::vector<const ViewCues*>& vs) {
-    const size_t pixels = static_cast<size_t>(imageSize.area());
     for (size_t v = 0; v < vs.size(); ++v) {
       const ViewCues& c = *vs[v];
-      if (c.skin.size() != imageSize || c.edge.size() != imageSize || !c.skin.isContinuous() || !c.edge.isContinuous())
-        throw Error("OpenCL backend: all views' cue images must be continuous and of one size");
+      if (c.skin.size() != imageSize || c.edge.size() != imageSize)
+        throw Error("OpenCL backend: all views' cue images must be of one size");
       if (c.sequence >= 0 && uploadedSkin[v] == c.skin.data && uploadedSequence[v] == c.sequence) continue;
+      RowCues& r = hostRowCues[v];
+      computeRowCues(c, r);
+      const size_t bits = r.skinBits.size() * sizeof(uint64_t), e2 = r.edgeEnergy.size() * sizeof(uint16_t);
       checked([&] {
-        queue.enqueueWriteBuffer(skin, CL_FALSE, v * pixels, pixels, c.skin.data);
-        queue.enqueueWriteBuffer(edge, CL_FALSE, v * pixels, pixels, c.edge.data);
+        queue.enqueueWriteBuffer(skinBits, CL_FALSE, v * bits, bits, r.skinBits.data());
+        queue.enqueueWriteBuffer(edgeEnergy, CL_FALSE, v * e2, e2, r.edgeEnergy.data());
         return 0;
       });
       uploadedSkin[v] = c.skin.data;
@@ -303,20 +309,23 @@ struct OpenClBackend::Impl {
       fk.setArg(6, outlines);
       fk.setArg(7, collision);
       queue.enqueueNDRangeKernel(fk, cl::NullRange, cl::NDRange(static_cast<size_t>(numPV)));
+      const int band = bandRows > 0 ? bandRows : imageSize.height;
+      const size_t bands = static_cast<size_t>((imageSize.height + band - 1) / band);
+      if (bands > 1) queue.enqueueFillBuffer(sums, 0u, 0, hostSums.size() * sizeof(uint32_t));
       raster.setArg(0, outlines);
-      raster.setArg(1, skin);
-      raster.setArg(2, edge);
+      raster.setArg(1, skinBits);
+      raster.setArg(2, edgeEnergy);
       raster.setArg(3, imageSize.width);
       raster.setArg(4, imageSize.height);
       raster.setArg(5, numViews);
       raster.setArg(6, numPV);
       raster.setArg(7, params.zbuffer.edgeDepthGapMm);
-      raster.setArg(8, scratchDepth);
-      raster.setArg(9, scratchSeg);
-      raster.setArg(10, sums);
-      const size_t g = static_cast<size_t>(std::min(groups, numPV));
-      queue.enqueueNDRangeKernel(raster, cl::NullRange, cl::NDRange(g * static_cast<size_t>(wg)),
-                                 cl::NDRange(static_cast<size_t>(wg)));
+      raster.setArg(8, band);
+      raster.setArg(9, sums);
+      const size_t items = static_cast<size_t>(numPV) * bands;
+      const size_t local = static_cast<size_t>(wg);
+      queue.enqueueNDRangeKernel(raster, cl::NullRange, cl::NDRange((items + local - 1) / local * local),
+                                 cl::NDRange(local));
       queue.enqueueReadBuffer(sums, CL_FALSE, 0, hostSums.size() * sizeof(uint32_t), hostSums.data());
       queue.enqueueReadBuffer(collision, CL_TRUE, 0, hostCollision.size() * sizeof(float), hostCollision.data());
       return 0;

@@ -5,27 +5,45 @@
 
 namespace handtrack {
 
-ParallelCpuBackend::ParallelCpuBackend(const HandModel& model, const RatingParams& params,
-                                       int threads) {
-  const int n = threads > 0 ? threads : std::max(1, cv::getNumThreads());
-  for (int i = 0; i < n; ++i) workers_.push_back(std::make_unique<ReferenceBackend>(model, params));
-}
+ParallelCpuBackend::ParallelCpuBackend(HandModel model, RatingParams params, int threads)
+    : model_(std::move(model)),
+      params_(params),
+      threads_(threads > 0 ? threads : std::max(1, cv::getNumThreads())) {}
 
 std::string ParallelCpuBackend::name() const {
-  return "cpu (" + std::to_string(workers_.size()) + " threads)";
+  return "cpu (" + std::to_string(threads_) + " threads, row masks)";
 }
 
 void ParallelCpuBackend::rate(const std::vector<HandState>& particles,
                               const std::vector<const ViewCues*>& views,
                               std::vector<ParticleRating>& out) {
   out.resize(particles.size());
-  const int chunks = static_cast<int>(workers_.size());
-  const size_t per = (particles.size() + workers_.size() - 1) / workers_.size();
+  // Row cues once per frame and view (ViewCues::sequence says when images change).
+  rowCues_.resize(views.size());
+  rowCuesOf_.resize(views.size(), nullptr);
+  rowCuesSequence_.resize(views.size(), -2);
+  for (size_t v = 0; v < views.size(); ++v) {
+    const ViewCues& c = *views[v];
+    if (c.sequence >= 0 && rowCuesOf_[v] == c.skin.data && rowCuesSequence_[v] == c.sequence) continue;
+    computeRowCues(c, rowCues_[v]);
+    rowCuesOf_[v] = c.skin.data;
+    rowCuesSequence_[v] = c.sequence;
+  }
+  const int chunks = threads_;
+  const size_t per = (particles.size() + static_cast<size_t>(chunks) - 1) / static_cast<size_t>(chunks);
   cv::parallel_for_(cv::Range(0, chunks), [&](const cv::Range& r) {
     for (int c = r.start; c < r.end; ++c) {
       const size_t begin = std::min(particles.size(), static_cast<size_t>(c) * per);
       const size_t end = std::min(particles.size(), begin + per);
-      workers_[static_cast<size_t>(c)]->rateRange(particles, views, begin, end, out);
+      for (size_t n = begin; n < end; ++n) {
+        const Segments segs = model_.segments(particles[n]);
+        ParticleRating& pr = out[n];
+        pr.views.resize(views.size());
+        for (size_t v = 0; v < views.size(); ++v)
+          pr.views[v] = rateViewByRows(projectSegments(segs, views[v]->view), rowCues_[v], params_.zbuffer);
+        pr.collision = static_cast<float>(collisionCue(segs, params_.collision));
+        combineRating(views, params_, pr);
+      }
     }
   }, chunks);
 }

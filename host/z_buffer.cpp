@@ -4,19 +4,13 @@
 #include <cmath>
 #include <limits>
 
+#include "z_buffer_rows.hpp"
+
 namespace handtrack {
 namespace {
 
 // Segments whose ends come closer than this to the camera plane are not drawn.
 constexpr double kMinDepthMm = 1.0;
-
-cv::Rect outlineBounds(const RoundCone2D& c) {
-  const float x0 = std::min(c.ax - c.ra, c.bx - c.rb), x1 = std::max(c.ax + c.ra, c.bx + c.rb);
-  const float y0 = std::min(c.ay - c.ra, c.by - c.rb), y1 = std::max(c.ay + c.ra, c.by + c.rb);
-  const int ix0 = static_cast<int>(std::floor(x0)), iy0 = static_cast<int>(std::floor(y0));
-  return {ix0, iy0, static_cast<int>(std::ceil(x1)) - ix0 + 1,
-          static_cast<int>(std::ceil(y1)) - iy0 + 1};
-}
 
 }  // namespace
 
@@ -47,76 +41,66 @@ ProjectedSegments projectSegments(const Segments& segs, const PinholeView& view)
 
 void rasterise(const ProjectedSegments& segs, int width, int height, const ZBufferParams& p,
                ZBuffer& out) {
-  const cv::Rect image(0, 0, width, height);
-  cv::Rect roi;
-  for (const ProjectedSegment& s : segs)
-    if (s.inFront) roi |= outlineBounds(s.shape);
-  roi &= image;
+  rows::HtShape shapes[kNumSegments];
+  for (int i = 0; i < kNumSegments; ++i) shapes[i] = rows::shapeOf(segs[i], height);
+  int order[kNumSegments];
+  const int n = rows::ht_draw_order(shapes, order);
+  unsigned int mask[kNumSegments];
+  rows::ht_edge_masks(shapes, p.edgeDepthGapMm, mask);
+
+  // roi: the bounding box of every drawn pixel.
+  int x0 = width, y0 = height, x1 = -1, y1 = -1;
+  for (int k = 0; k < n; ++k) {
+    const rows::HtShape& s = shapes[order[k]];
+    for (int y = s.y0; y <= s.y1; ++y) {
+      int l = 0, r = 0;
+      if (!rows::ht_row_span(&s, y, width, &l, &r)) continue;
+      x0 = std::min(x0, l); x1 = std::max(x1, r);
+      y0 = std::min(y0, y); y1 = std::max(y1, y);
+    }
+  }
+  const cv::Rect roi = x1 < 0 ? cv::Rect() : cv::Rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
   out.roi = roi;
   out.label.create(std::max(roi.height, 1), std::max(roi.width, 1));
   out.segment.create(out.label.size());
   out.depth.create(out.label.size());
+  out.label.setTo(kNothing);
   out.segment.setTo(kNoSegment);
   out.depth.setTo(std::numeric_limits<float>::infinity());
-  if (roi.empty()) {
-    out.label.setTo(kNothing);
-    return;
-  }
+  if (roi.empty()) return;
 
-  // Depth pass: every segment over its own bounding box, keeping the nearest surface.
-  for (size_t i = 0; i < segs.size(); ++i) {
-    const ProjectedSegment& s = segs[i];
-    if (!s.inFront) continue;
-    const RoundCone2D& c = s.shape;
-    const float reach = std::max(c.ra, c.rb);
-    const cv::Rect box = outlineBounds(c) & roi;
-    for (int y = box.y; y < box.y + box.height; ++y) {
-      float* depthRow = out.depth.ptr<float>(y - roi.y);
-      uint8_t* segRow = out.segment.ptr<uint8_t>(y - roi.y);
-      const float fy = static_cast<float>(y) - c.ay;
-      for (int x = box.x; x < box.x + box.width; ++x) {
-        // Pixel centres sit at integer coordinates (OpenCV convention). Pixels farther from
-        // the axis line than the larger radius are outside: skip them before any sqrt.
-        const float fx = static_cast<float>(x) - c.ax;
-        if (!c.degenerate && std::fabs(fx * c.ey - fy * c.ex) > reach) continue;
-        float t = 0.f;
-        const float d = roundConeDistance2D(c, static_cast<float>(x), static_cast<float>(y), t);
-        if (d > 0.f) continue;
-        // Axis depth minus the bulge of the surface toward the camera at this pixel.
-        const float rPix = c.ra + t * (c.rb - c.ra);
-        const float rMm = s.ra + t * (s.rb - s.ra);
-        const float inside = rPix > 0.f ? std::min(-d / rPix, 1.f) : 0.f;
-        const float z = s.za + t * (s.zb - s.za) - rMm * std::sqrt(inside * (2.f - inside));
-        if (z < depthRow[x - roi.x]) {
-          depthRow[x - roi.x] = z;
-          segRow[x - roi.x] = static_cast<uint8_t>(i);
-        }
+  // Painter's pass: far to near, every pixel of a segment's span overwritten.
+  for (int k = 0; k < n; ++k) {
+    const int i = order[k];
+    const rows::HtShape& s = shapes[i];
+    for (int y = s.y0; y <= s.y1; ++y) {
+      int l = 0, r = 0;
+      if (!rows::ht_row_span(&s, y, width, &l, &r)) continue;
+      for (int x = l; x <= r; ++x) {
+        out.segment(y - roi.y, x - roi.x) = static_cast<uint8_t>(i);
+        out.depth(y - roi.y, x - roi.x) = s.zc;
       }
     }
   }
 
-  // Label pass: covered pixels are area, or edge on a silhouette or occluding contour.
-  // Neighbours outside the image do not make an edge (the hand just leaves the view);
-  // neighbours outside roi but inside the image are uncovered, so they do.
-  const int w = roi.width, h = roi.height;
-  auto differs = [&](int nx, int ny, float z) {
-    if (nx + roi.x < 0 || ny + roi.y < 0 || nx + roi.x >= width || ny + roi.y >= height) return false;
-    if (nx < 0 || ny < 0 || nx >= w || ny >= h) return true;
-    return std::fabs(out.depth(ny, nx) - z) > p.edgeDepthGapMm;  // also true for +inf
+  // Label pass: a drawn pixel is an edge where a neighbour inside the image is undrawn
+  // (outside roi counts as undrawn) or belongs to a segment that makes a contour with it.
+  auto owner = [&](int gx, int gy) -> int {
+    if (!roi.contains({gx, gy})) return kNoSegment;
+    return out.segment(gy - roi.y, gx - roi.x);
   };
-  for (int y = 0; y < h; ++y) {
-    uint8_t* labelRow = out.label.ptr<uint8_t>(y);
-    const uint8_t* segRow = out.segment.ptr<uint8_t>(y);
-    const float* depthRow = out.depth.ptr<float>(y);
-    for (int x = 0; x < w; ++x) {
-      if (segRow[x] == kNoSegment) {
-        labelRow[x] = kNothing;
-        continue;
+  for (int y = 0; y < roi.height; ++y) {
+    for (int x = 0; x < roi.width; ++x) {
+      const int c = out.segment(y, x);
+      if (c == kNoSegment) continue;
+      const int gx = x + roi.x, gy = y + roi.y;
+      bool edge = false;
+      const int nx[4] = {gx - 1, gx + 1, gx, gx}, ny[4] = {gy, gy, gy - 1, gy + 1};
+      for (int k = 0; k < 4; ++k) {
+        if (nx[k] < 0 || ny[k] < 0 || nx[k] >= width || ny[k] >= height) continue;
+        edge = edge || rows::ht_edge_between(mask, c, owner(nx[k], ny[k]));
       }
-      const float z = depthRow[x];
-      const bool edge = differs(x - 1, y, z) || differs(x + 1, y, z) || differs(x, y - 1, z) ||
-                        differs(x, y + 1, z);
-      labelRow[x] = edge ? kEdge : kArea;
+      out.label(y, x) = edge ? kEdge : kArea;
     }
   }
 }

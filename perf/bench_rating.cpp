@@ -49,25 +49,27 @@ void BM_Rating_Reference(benchmark::State& state) {
 }
 BENCHMARK(BM_Rating_Reference)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-void BM_Rating_CpuParallel(benchmark::State& state) {
-  ParallelCpuBackend b(workload().model, workload().config.rating);
+// The C++ row-mask rater (the kernel's algorithm, compiled by the host compiler) on one
+// thread and on all: the CPU speed reference the kernels are compared with.
+void BM_Rating_CpuRows(benchmark::State& state) {
+  ParallelCpuBackend b(workload().model, workload().config.rating, static_cast<int>(state.range(0)));
   rateBatch(state, b);
 }
-BENCHMARK(BM_Rating_CpuParallel)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Rating_CpuRows)->ArgName("threads")->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // OpenCL on the device named by HANDTRACK_BENCH_DEVICE (default: the first), one
-// benchmark per work-group size: the harness shows what each variant gives.
+// benchmark per work-group size and band height (rows per work-item; 0: whole views).
 void BM_Rating_OpenCl(benchmark::State& state) {
   OpenClOptions o = benchDevice();
   o.workGroupSize = static_cast<int>(state.range(0));
-  o.groups = static_cast<int>(state.range(1));
+  o.bandRows = static_cast<int>(state.range(1));
   OpenClBackend b(workload().model, workload().config.rating, o);
   state.SetLabel(b.name());
   rateBatch(state, b);
 }
 BENCHMARK(BM_Rating_OpenCl)
-    ->ArgNames({"wg", "groups"})
-    ->Args({1, 0})->Args({2, 0})->Args({4, 0})->Args({8, 0})->Args({16, 0})->Args({32, 0})->Args({64, 0})->Args({16, 32})
+    ->ArgNames({"wg", "band"})
+    ->Args({1, 0})->Args({8, 0})->Args({32, 0})->Args({8, 8})->Args({8, 32})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One tracker frame with the default config (two iterations: diffuse, rate both views,

@@ -1,6 +1,8 @@
-// The OpenCL backend against the C++ reference: the same integer cue sums for every
+// The fast backends against the C++ reference: the same integer cue sums for every
 // (particle, view), the same collision cue and pi to 1e-4 relative, and the same tracker
-// estimates. Runs on whatever OpenCL device HANDTRACK_TEST_DEVICE names (PoCL by default).
+// estimates. Checked for the CPU row backend and for both OpenCL kernel set-ups (whole views
+// per work-item, the CPU default; bands of rows, the GPU default) on whatever OpenCL device
+// HANDTRACK_TEST_DEVICE names (PoCL by default).
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -9,6 +11,7 @@
 #include <random>
 
 #include "handtrack/opencl_backend.hpp"
+#include "handtrack/parallel_backend.hpp"
 #include "handtrack/particle_set.hpp"
 #include "handtrack/tracker.hpp"
 #include "handtrack/workload.hpp"
@@ -25,29 +28,48 @@ OpenClOptions testOptions() {
   return o;
 }
 
+// The backends every batch is checked on, by name.
+std::vector<std::pair<std::string, std::unique_ptr<RatingBackend>>> fastBackends(
+    const HandModel& model, const RatingParams& rating) {
+  std::vector<std::pair<std::string, std::unique_ptr<RatingBackend>>> out;
+  out.emplace_back("cpu rows", std::make_unique<ParallelCpuBackend>(model, rating, 2));
+  out.emplace_back("opencl", std::make_unique<OpenClBackend>(model, rating, testOptions()));
+  OpenClOptions banded = testOptions();
+  banded.bandRows = 8;
+  banded.workGroupSize = 16;
+  out.emplace_back("opencl bands of 8 rows", std::make_unique<OpenClBackend>(model, rating, banded));
+  return out;
+}
+
 void expectSameRatings(const Workload& w, const HandModel& model, const std::vector<HandState>& ps,
                        int minCoveredViews = -1) {
   ReferenceBackend ref(model, w.config.rating);
-  OpenClBackend ocl(model, w.config.rating, testOptions());
-  std::vector<ParticleRating> a, b;
+  std::vector<ParticleRating> a;
   ref.rate(ps, w.views(), a);
-  ocl.rate(ps, w.views(), b);
-  ASSERT_EQ(a.size(), b.size());
   int covered = 0;
-  for (size_t n = 0; n < a.size(); ++n) {
-    for (size_t v = 0; v < 2; ++v) {
-      EXPECT_EQ(a[n].views[v], b[n].views[v])
-          << "particle " << n << " view " << v << ": reference area " << a[n].views[v].areaPixels
-          << " hits " << a[n].views[v].skinHits << " edges " << a[n].views[v].edgePixels
-          << " energy " << a[n].views[v].edgeEnergy << ", OpenCL " << b[n].views[v].areaPixels << " "
-          << b[n].views[v].skinHits << " " << b[n].views[v].edgePixels << " " << b[n].views[v].edgeEnergy;
-      covered += a[n].views[v].areaPixels > 0 ? 1 : 0;
-    }
-    EXPECT_NEAR(a[n].collision, b[n].collision, 1e-4 * std::max(1.f, a[n].collision)) << n;
-    EXPECT_NEAR(a[n].pi, b[n].pi, 1e-4 * a[n].pi + 1e-30) << n;
-  }
+  for (const ParticleRating& r : a)
+    for (const CueSums& v : r.views) covered += v.areaPixels > 0 ? 1 : 0;
   // The batch really drew something (by default: on average more than one view a particle).
   EXPECT_GE(covered, minCoveredViews >= 0 ? minCoveredViews : static_cast<int>(a.size()));
+  for (auto& [name, backend] : fastBackends(model, w.config.rating)) {
+    std::vector<ParticleRating> b;
+    backend->rate(ps, w.views(), b);
+    ASSERT_EQ(a.size(), b.size()) << name;
+    int wrong = 0;
+    for (size_t n = 0; n < a.size(); ++n) {
+      for (size_t v = 0; v < 2; ++v) {
+        if (a[n].views[v] == b[n].views[v] || ++wrong > 5) continue;
+        ADD_FAILURE() << name << ", particle " << n << " view " << v << ": reference area "
+                      << a[n].views[v].areaPixels << " hits " << a[n].views[v].skinHits << " edges "
+                      << a[n].views[v].edgePixels << " energy " << a[n].views[v].edgeEnergy << ", got "
+                      << b[n].views[v].areaPixels << " " << b[n].views[v].skinHits << " "
+                      << b[n].views[v].edgePixels << " " << b[n].views[v].edgeEnergy;
+      }
+      EXPECT_NEAR(a[n].collision, b[n].collision, 1e-4 * std::max(1.f, a[n].collision)) << name << " " << n;
+      EXPECT_NEAR(a[n].pi, b[n].pi, 1e-4 * a[n].pi + 1e-30) << name << " " << n;
+    }
+    EXPECT_EQ(wrong, 0) << name;
+  }
 }
 
 }  // namespace
@@ -111,11 +133,13 @@ TEST(OpenCl, OneViewAsWhenInterleaving) {
   spec.particles = 100;
   const Workload w = makeWorkload(spec);
   ReferenceBackend ref(w.model, w.config.rating);
-  OpenClBackend ocl(w.model, w.config.rating, testOptions());
-  std::vector<ParticleRating> a, b;
+  std::vector<ParticleRating> a;
   ref.rate(w.particles, {&w.cues[1]}, a);
-  ocl.rate(w.particles, {&w.cues[1]}, b);
-  for (size_t n = 0; n < a.size(); ++n) EXPECT_EQ(a[n].views[0], b[n].views[0]) << n;
+  for (auto& [name, backend] : fastBackends(w.model, w.config.rating)) {
+    std::vector<ParticleRating> b;
+    backend->rate(w.particles, {&w.cues[1]}, b);
+    for (size_t n = 0; n < a.size(); ++n) EXPECT_EQ(a[n].views[0], b[n].views[0]) << name << " " << n;
+  }
 }
 
 TEST(OpenCl, TrackerGivesTheSameEstimatesOnBothBackends) {
@@ -141,7 +165,8 @@ TEST(OpenCl, KernelThatFailsToBuildShowsTheLog) {
   const auto dir = std::filesystem::temp_directory_path() / "handtrack_broken_kernels";
   std::filesystem::create_directories(dir);
   std::ofstream(dir / "fk_project.cl") << "__kernel void fk_project(__global float* x) { x[0] = nonsense; }\n";
-  std::ofstream(dir / "rasterise_score.cl") << "\n";
+  std::ofstream(dir / "rate_rows.cl") << "\n";
+  std::ofstream(dir / "z_buffer_rows.h") << "\n";
   OpenClOptions o = testOptions();
   o.kernelDir = dir.string();
   const Workload w = makeWorkload(WorkloadSpec{1, 1});

@@ -205,10 +205,11 @@ TEST(Tracking, FactoredResamplingAndInterleavedViewsTrack) {
   RenderOptions ro;
   const Clip clip = renderClip(model, motion, 0, 12, ro);
   for (int variant = 0; variant < 2; ++variant) {
-    TrackerConfig c = smallConfig(500);
+    TrackerConfig c = smallConfig(800);
     if (variant == 0) c.filter.resampling = ResamplingMode::kFactored;
     else c.filter.interleaveViews = true;
     const EvalReport r = evaluate(clip.truth, track(model, c, clip), EvalOptions{});
+    std::printf("variant %d: %.2f mm\n", variant, r.keypoints.all.mean);
     EXPECT_LT(r.keypoints.all.mean, 15.0) << (variant == 0 ? "factored" : "interleaved");
   }
 }

@@ -65,6 +65,7 @@ constexpr int kW = 320, kH = 240;
 constexpr int kPalm = 0;
 constexpr int kFinger = fingerSegment(0, 0);
 constexpr int kFinger2 = fingerSegment(0, 1);
+constexpr int kTip = fingerSegment(0, 2);
 constexpr int kHidden = fingerSegment(2, 1);
 
 // Every segment behind the camera, so that a test places only the ones it needs.
@@ -120,45 +121,68 @@ bool nextToSegment(const ZBuffer& z, int x, int y, int s) {
   return false;
 }
 
+// Joined by a joint in the HandModel's layout (palm cones 0-3, thumb 4-6, finger f at
+// 7 + 3 f + k): the test's own statement of which boundaries are never a contour.
+bool joinedOracle(int i, int j) {
+  auto chain = [](int q) { return q < 4 ? -1 : q < 7 ? 0 : 1 + (q - 7) / 3; };
+  auto level = [](int q) { return q < 4 ? 0 : q < 7 ? q - 3 : (q - 7) % 3 + 1; };
+  if (i == j || (chain(i) == -1 && chain(j) == -1)) return true;
+  if (chain(i) == -1) return level(j) == 1;
+  if (chain(j) == -1) return level(i) == 1;
+  return chain(i) == chain(j) && std::abs(level(i) - level(j)) == 1;
+}
+
+float centreDepth(const ProjectedSegment& q) { return 0.5f * (q.za + q.zb); }
+
 // The z-buffer's contract, checked pixel by pixel over the whole image: a pixel is covered
-// exactly where some segment in front of the camera has it inside its outline; the segment
-// seen there is the nearest surface; labels are edge exactly on the silhouette and where the
-// neighbouring surface lies more than the depth gap away, area elsewhere.
+// exactly where some segment in front of the camera has it inside its outline (to 1e-3 px:
+// spans are cut in closed form); the segment seen there is, of those, the one whose centre
+// is nearest (painter's order: equal depths, the higher index); its depth is that centre
+// depth; labels are edge exactly next to an uncovered pixel inside the image or next to a
+// segment not joined to it whose centre lies more than the depth gap away, area elsewhere.
 void expectConsistent(const Segments& s, const ZBuffer& z, const ZBufferParams& p = {}) {
   const ProjectedSegments proj = projectSegments(s, testView());
   EXPECT_EQ(z.roi & cv::Rect(0, 0, kW, kH), z.roi) << "roi leaves the image";
+  constexpr float kTol = 1e-3f;
   int mismatches = 0;
+  auto fail = [&](const std::string& what, int x, int y) {
+    if (++mismatches < 5) ADD_FAILURE() << what << " at " << x << "," << y;
+  };
   for (int y = 0; y < kH; ++y) {
     for (int x = 0; x < kW; ++x) {
-      bool inside = false;
-      for (const ProjectedSegment& q : proj)
-        if (q.inFront && dist2D(q.shape, float(x), float(y)) <= 0.f) inside = true;
+      bool strict = false, loose = false;
+      for (const ProjectedSegment& q : proj) {
+        if (!q.inFront) continue;
+        const float d = dist2D(q.shape, float(x), float(y));
+        strict = strict || d <= -kTol;
+        loose = loose || d <= kTol;
+      }
       const bool cov = covered(z, x, y);
-      if (inside != cov) {
-        if (++mismatches < 5) ADD_FAILURE() << "coverage at " << x << "," << y << ": " << cov;
+      if ((strict && !cov) || (cov && !loose)) {
+        fail("coverage " + std::to_string(cov), x, y);
         continue;
       }
       if (!cov) {
-        if (labelAt(z, x, y) != kNothing || std::isfinite(depthAt(z, x, y))) {
-          if (++mismatches < 5) ADD_FAILURE() << "uncovered pixel labelled at " << x << "," << y;
-        }
+        if (labelAt(z, x, y) != kNothing || std::isfinite(depthAt(z, x, y))) fail("uncovered pixel labelled", x, y);
         continue;
       }
-      const ProjectedSegment& q = proj[segmentAt(z, x, y)];
-      EXPECT_TRUE(q.inFront && dist2D(q.shape, float(x), float(y)) <= 0.f) << x << "," << y;
-      const float zc = depthAt(z, x, y);
-      EXPECT_GT(zc, std::min(q.za, q.zb) - std::max(q.ra, q.rb) - 1e-3f);
-      EXPECT_LE(zc, std::max(q.za, q.zb) + 1e-3f);
+      const int seen = segmentAt(z, x, y);
+      const ProjectedSegment& q = proj[seen];
+      if (!q.inFront || dist2D(q.shape, float(x), float(y)) > kTol) fail("seen segment not there", x, y);
+      for (int o = 0; o < kNumSegments; ++o) {
+        if (o == seen || !proj[o].inFront || dist2D(proj[o].shape, float(x), float(y)) > -kTol) continue;
+        const float zo = centreDepth(proj[o]), zs = centreDepth(q);
+        if (zo < zs || (zo == zs && o > seen)) fail("a nearer segment " + std::to_string(o) + " is hidden", x, y);
+      }
+      if (depthAt(z, x, y) != centreDepth(q)) fail("depth", x, y);
       bool edge = nextToBackground(z, x, y);
       for (int k = 0; k < 4 && !edge; ++k) {
         const int nx = x + kDx[k], ny = y + kDy[k];
         if (nx < 0 || ny < 0 || nx >= kW || ny >= kH || !covered(z, nx, ny)) continue;
-        edge = std::fabs(depthAt(z, nx, ny) - zc) > p.edgeDepthGapMm;
+        const int t = segmentAt(z, nx, ny);
+        edge = !joinedOracle(seen, t) && std::fabs(centreDepth(proj[t]) - centreDepth(q)) > p.edgeDepthGapMm;
       }
-      if (labelAt(z, x, y) != (edge ? kEdge : kArea)) {
-        if (++mismatches < 5)
-          ADD_FAILURE() << "label at " << x << "," << y << ": " << int(labelAt(z, x, y));
-      }
+      if (labelAt(z, x, y) != (edge ? kEdge : kArea)) fail("label " + std::to_string(labelAt(z, x, y)), x, y);
     }
   }
   EXPECT_EQ(mismatches, 0);
@@ -425,8 +449,8 @@ TEST(ZBuffer, SilhouetteIsEdgeInteriorIsArea) {
   const int mx = int(std::lround(0.5 * (q.shape.ax + q.shape.bx)));
   const int my = int(std::lround(0.5 * (q.shape.ay + q.shape.by)));
   EXPECT_EQ(labelAt(z, mx, my), kArea);
-  // Its depth: the axis depth there minus (about) the radius, the surface facing the camera.
-  EXPECT_NEAR(depthAt(z, mx, my), 450 - 7.5, 1.0);
+  // Its depth: the centre of the axis, the painter's sort key.
+  EXPECT_FLOAT_EQ(depthAt(z, mx, my), 450.f);
 }
 
 TEST(ZBuffer, FingerInFrontOfPalmOwnsItsOutline) {
@@ -473,22 +497,23 @@ TEST(ZBuffer, FingerInFrontOfPalmOwnsItsOutline) {
 }
 
 TEST(ZBuffer, OccludingContourOverThePalmIsEdge) {
+  // A fingertip (not joined to the palm) lying across it.
   Segments both = emptyScene();
   both[kPalm] = palmSegment();
-  both[kFinger] = fingerAcross();
+  both[kTip] = fingerAcross();
   const ZBuffer z = rasterised(both);
   int contour = 0, palmSide = 0, fingerInterior = 0;
   for (int y = 0; y < kH; ++y) {
     for (int x = 0; x < kW; ++x) {
       const uint8_t s = segmentAt(z, x, y);
-      if (s == kFinger && nextToSegment(z, x, y, kPalm)) {
-        // About 40 mm between the finger's surface and the palm's.
+      if (s == kTip && nextToSegment(z, x, y, kPalm)) {
+        // 70 mm between the centres.
         EXPECT_EQ(labelAt(z, x, y), kEdge) << x << "," << y;
         ++contour;
-      } else if (s == kPalm && nextToSegment(z, x, y, kFinger)) {
+      } else if (s == kPalm && nextToSegment(z, x, y, kTip)) {
         EXPECT_EQ(labelAt(z, x, y), kEdge) << x << "," << y;
         ++palmSide;
-      } else if (s == kFinger && !nextToBackground(z, x, y)) {
+      } else if (s == kTip && !nextToBackground(z, x, y)) {
         EXPECT_EQ(labelAt(z, x, y), kArea) << x << "," << y;
         ++fingerInterior;
       }
@@ -506,12 +531,28 @@ TEST(ZBuffer, OccludingContourOverThePalmIsEdge) {
   int nowArea = 0;
   for (int y = 0; y < kH; ++y)
     for (int x = 0; x < kW; ++x)
-      if (segmentAt(n, x, y) == kFinger && nextToSegment(n, x, y, kPalm) &&
+      if (segmentAt(n, x, y) == kTip && nextToSegment(n, x, y, kPalm) &&
           !nextToBackground(n, x, y)) {
         EXPECT_EQ(labelAt(n, x, y), kArea) << x << "," << y;
         ++nowArea;
       }
   EXPECT_GT(nowArea, 50);
+
+  // The proximal phalanx is joined to the palm: where it crosses the palm, no contour, at
+  // whatever depth (the joint's two sides are one surface).
+  Segments proximal = emptyScene();
+  proximal[kPalm] = palmSegment();
+  proximal[kFinger] = fingerAcross();
+  const ZBuffer j = rasterised(proximal);
+  expectConsistent(proximal, j);
+  int jointArea = 0;
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x)
+      if (segmentAt(j, x, y) == kFinger && nextToSegment(j, x, y, kPalm) && !nextToBackground(j, x, y)) {
+        EXPECT_EQ(labelAt(j, x, y), kArea) << x << "," << y;
+        ++jointArea;
+      }
+  EXPECT_GT(jointArea, 50);
 }
 
 TEST(ZBuffer, JointBetweenSegmentsOfOneDepthDrawsNoEdge) {

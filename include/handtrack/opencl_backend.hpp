@@ -1,7 +1,7 @@
 // The OpenCL rating backend: the host batches every particle of an iteration and launches
 // two kernels (kernels/fk_project.cl: forward kinematics, cone projection and collision;
-// kernels/rasterise_score.cl: per-camera z-buffer and cue sums), then reduces the sums to pi
-// (eq. 5) with the same host code as every backend. Runs on PoCL on any multicore CPU and on
+// kernels/rate_rows.cl with kernels/z_buffer_rows.h: per-camera z-buffer and cue sums, row by
+// row), then reduces the sums to pi (eq. 5) with the same host code as every backend. Runs on PoCL on any multicore CPU and on
 // any other OpenCL device unchanged.
 #pragma once
 #include <memory>
@@ -44,8 +44,8 @@ OpenClDeviceInfo chooseOpenClDevice(const std::string& spec);
 struct OpenClOptions {
   std::string device;     // see chooseOpenClDevice
   std::string kernelDir;  // load kernels/*.cl from here instead of the embedded copies
-  int workGroupSize = 0;  // 0: 4 on CPUs, 128 elsewhere
-  int groups = 0;         // persistent work-groups of the rasteriser; 0: 4 per compute unit
+  int workGroupSize = 0;  // rate_rows work-group size; 0: 8 on CPUs, 64 elsewhere
+  int bandRows = 0;       // rows rated per work-item; 0: whole views on CPUs, 8 elsewhere
   bool verbose = true;    // say on stderr which device is used and that kernels are built
 };
 

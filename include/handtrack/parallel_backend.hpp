@@ -1,24 +1,29 @@
-// Parallel rating (paper IV.F, "multiple rating threads on each node"): the reference
-// rating split over the cores, one chunk of particles per thread. Each particle is rated
-// exactly as by the reference, so results are identical to it whatever the thread count.
+// Parallel rating (paper IV.F, "multiple rating threads on each node") on the CPU: particles
+// split over the cores, each view rated by the row algorithm (row_masks.hpp) instead of a
+// pixel buffer. Its sums equal the reference's exactly, whatever the thread count.
 #pragma once
-#include <memory>
 #include <vector>
 
 #include "handtrack/rating_backend.hpp"
+#include "handtrack/row_masks.hpp"
 
 namespace handtrack {
 
 class ParallelCpuBackend final : public RatingBackend {
  public:
   // threads <= 0: as many as OpenCV's thread pool has.
-  ParallelCpuBackend(const HandModel& model, const RatingParams& params, int threads = 0);
+  ParallelCpuBackend(HandModel model, RatingParams params, int threads = 0);
   std::string name() const override;
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
             std::vector<ParticleRating>& out) override;
 
  private:
-  std::vector<std::unique_ptr<ReferenceBackend>> workers_;
+  HandModel model_;
+  RatingParams params_;
+  int threads_ = 1;
+  std::vector<RowCues> rowCues_;  // one per view, rebuilt when the view's images change
+  std::vector<const uint8_t*> rowCuesOf_;
+  std::vector<int64_t> rowCuesSequence_;
 };
 
 }  // namespace handtrack

@@ -1,6 +1,8 @@
 // The per-camera z-buffer of paper IV.C: the model projected into one view, every pixel
-// labelled nothing, area or edge together with the segment seen there. Nearer surfaces
-// overwrite farther ones, so self-occluded parts are never rated.
+// labelled nothing, area or edge together with the segment seen there. Segments are sorted
+// by the depth of their centre and drawn far to near, so nearer ones overwrite farther ones
+// and self-occluded parts are never rated. The rules (outline, order, edges) live in
+// kernels/z_buffer_rows.h, shared with the OpenCL kernel; this is their per-pixel oracle.
 #pragma once
 #include <array>
 #include <cstdint>
@@ -30,21 +32,21 @@ struct ZBuffer {
   cv::Rect roi;
   cv::Mat1b label;    // PixelLabel
   cv::Mat1b segment;  // index into Segments, kNoSegment where nothing
-  cv::Mat1f depth;    // surface depth in mm, +inf where nothing
+  cv::Mat1f depth;    // centre depth (mm) of the segment seen there, +inf where nothing
 };
 
 // Pinhole projection of the segments into `view` (undistorted processing image).
 ProjectedSegments projectSegments(const Segments& segs, const PinholeView& view);
 
-// Where a covered pixel is an edge: next to an uncovered pixel, or next to a pixel whose
-// surface lies more than edgeDepthGapMm nearer or farther (an occluding contour). Joints
-// inside a finger and the finger-palm junction are continuous in depth and draw no edge.
+// Where a covered pixel is an edge: next to an uncovered pixel inside the image, or next to
+// a pixel of a segment that is not joined to its own and whose centre lies more than
+// edgeDepthGapMm nearer or farther (an occluding contour). Joints draw no edge.
 struct ZBufferParams {
   float edgeDepthGapMm = 12.f;
 };
 
-// Rasterises every segment with a depth test (nearer overwrites farther, the paper's
-// painter's rule done per pixel), then marks edges. Reuses `out`'s memory.
+// Paints every segment far to near, pixel by pixel, then labels every pixel. Reuses `out`'s
+// memory. roi is the bounding box of the drawn pixels.
 void rasterise(const ProjectedSegments& segs, int width, int height, const ZBufferParams& p,
                ZBuffer& out);
 

@@ -1,0 +1,41 @@
+#include "handtrack/row_masks.hpp"
+
+#include <string>
+
+#include "handtrack/errors.hpp"
+#include "z_buffer_rows.hpp"
+
+namespace handtrack {
+
+void computeRowCues(const ViewCues& v, RowCues& out) {
+  if (v.skin.cols > kMaxRowMaskWidth)
+    throw Error("processing images of " + std::to_string(v.skin.cols) + " pixels width are wider than the " +
+                std::to_string(kMaxRowMaskWidth) + " the rating supports; lower the processing resolution");
+  out.width = v.skin.cols;
+  out.height = v.skin.rows;
+  out.skinBits.assign(static_cast<size_t>(out.height) * HT_MAX_WORDS, 0);
+  out.edgeEnergy.resize(static_cast<size_t>(out.height) * static_cast<size_t>(out.width));
+  for (int y = 0; y < out.height; ++y) {
+    const uint8_t* skin = v.skin.ptr<uint8_t>(y);
+    const uint8_t* edge = v.edge.ptr<uint8_t>(y);
+    uint64_t* bits = &out.skinBits[static_cast<size_t>(y) * HT_MAX_WORDS];
+    uint16_t* e2 = &out.edgeEnergy[static_cast<size_t>(y) * static_cast<size_t>(out.width)];
+    for (int x = 0; x < out.width; ++x) {
+      if (skin[x]) bits[x / 64] |= uint64_t(1) << (x % 64);
+      e2[x] = static_cast<uint16_t>(edge[x] * edge[x]);
+    }
+  }
+}
+
+// A population count instruction where the CPU has one (chosen at load time); same sums.
+__attribute__((target_clones("popcnt", "default")))
+CueSums rateViewByRows(const ProjectedSegments& segs, const RowCues& cues, const ZBufferParams& p) {
+  rows::HtShape shapes[kNumSegments];
+  for (int i = 0; i < kNumSegments; ++i) shapes[i] = rows::shapeOf(segs[i], cues.height);
+  unsigned int s[4];
+  rows::ht_rate_rows(shapes, p.edgeDepthGapMm, cues.width, cues.height, 0, cues.height,
+                     cues.skinBits.data(), cues.edgeEnergy.data(), s);
+  return {s[0], s[1], s[2], s[3]};
+}
+
+}  // namespace handtrack

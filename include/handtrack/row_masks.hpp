@@ -1,0 +1,32 @@
+// The z-buffer's cue sums without a pixel buffer: each image row is painted as bit masks
+// (64 pixels a word: what each segment shows, what is drawn at all), silhouettes and
+// contours are found by shifting and combining masks, and the sums are population counts.
+// The same code (kernels/z_buffer_rows.h) runs in the OpenCL kernel; host/z_buffer.cpp is
+// the per-pixel oracle both are tested against.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "handtrack/rating_backend.hpp"
+#include "handtrack/z_buffer.hpp"
+
+namespace handtrack {
+
+// Widest processing image the row masks hold (64 pixels x 16 words).
+inline constexpr int kMaxRowMaskWidth = 1024;
+
+// One view's cue images as the row algorithm reads them: Phi^a as bits (16 words a row,
+// bit x % 64 of word x / 64) and Phi^e squared per pixel.
+struct RowCues {
+  int width = 0, height = 0;
+  std::vector<uint64_t> skinBits;
+  std::vector<uint16_t> edgeEnergy;
+};
+
+// Throws handtrack::Error for images wider than kMaxRowMaskWidth.
+void computeRowCues(const ViewCues& v, RowCues& out);
+
+// The cue sums of one particle in one view; equal to ReferenceBackend::rateView's.
+CueSums rateViewByRows(const ProjectedSegments& segs, const RowCues& cues, const ZBufferParams& p);
+
+}  // namespace handtrack

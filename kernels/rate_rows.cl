@@ -1,0 +1,39 @@
+// Cue sums of every (particle, view) from its outlines (fk_project), by the row algorithm of
+// kernels/z_buffer_rows.h, which the host prepends to this file. One work-item rates one
+// band of rows of one (particle, view): with a band as tall as the image (the CPU default)
+// a work-item rates a whole view and needs no synchronisation; shorter bands give a GPU
+// more work-items, and their sums meet through atomics.
+#pragma OPENCL FP_CONTRACT OFF
+
+#define OUTLINE_FLOATS 16
+
+// outlines: numPV x 19 x OUTLINE_FLOATS (fk_project's layout; field 11 < 0: not drawn);
+// skinBits: numViews x height x HT_MAX_WORDS words of Phi^a bits; edgeEnergy: numViews x
+// height x width Phi^e squared; sums: numPV x 4, zeroed by the host (area pixels, skin hits, edge pixels, energy).
+__kernel void rate_rows(__global const float* outlines, __global const ulong* skinBits,
+                        __global const ushort* edgeEnergy, const int width, const int height,
+                        const int numViews, const int numPV, const float edgeGap,
+                        const int bandRows, __global uint* sums) {
+  const int bands = (height + bandRows - 1) / bandRows;
+  const int item = get_global_id(0);
+  if (item >= numPV * bands) return;
+  const int pv = item / bands, band = item % bands;
+  const int view = pv % numViews;
+  __global const float* o = outlines + (size_t)pv * HT_NUM_SEGMENTS * OUTLINE_FLOATS;
+  HtShape shapes[HT_NUM_SEGMENTS];
+  for (int i = 0; i < HT_NUM_SEGMENTS; ++i) {
+    __global const float* g = o + i * OUTLINE_FLOATS;
+    ht_make_shape(g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[9], g[10], g[11] > 0.f,
+                  g[12], g[13], g[11] >= 0.f, height, &shapes[i]);
+  }
+  unsigned int s[4];
+  ht_rate_rows(shapes, edgeGap, width, height, band * bandRows, band * bandRows + bandRows,
+               skinBits + (size_t)view * height * HT_MAX_WORDS,
+               edgeEnergy + (size_t)view * height * width, s);
+  if (bands == 1) {
+    for (int k = 0; k < 4; ++k) sums[(size_t)pv * 4 + k] = s[k];
+  } else {
+    for (int k = 0; k < 4; ++k)
+      if (s[k] != 0u) atomic_add(&sums[(size_t)pv * 4 + k], s[k]);
+  }
+}

@@ -1,0 +1,433 @@
+// The z-buffer of paper IV.C, one image row at a time. This file is plain C that is also
+// OpenCL C and C++: the OpenCL kernel (kernels/rate_rows.cl), the C++ row rater
+// (host/row_runs.cpp) and the per-pixel reference (host/z_buffer.cpp) all compile it, so
+// coverage, draw order and edges are defined once, with the same float operations.
+//
+// The model as the paper draws it: every segment's outline is the convex hull of its two end
+// circles; segments are sorted by the depth of their centre and drawn far to near, nearer
+// ones overwriting farther ones (the painter's rule of IV.C). A drawn pixel is an edge when a
+// 4-neighbour inside the image is undrawn, or is drawn by a segment that is not its
+// kinematic neighbour and lies more than the depth gap nearer or farther (an occluding
+// contour); joints draw no edge.
+//
+// A row is kept as bit masks, 64 pixels a word: the pixels each segment shows there and the
+// pixels drawn at all. Silhouettes, contours and cue sums are then word operations and
+// population counts instead of a visit to every pixel.
+
+#ifdef __OPENCL_VERSION__
+#define HT_GLOBAL __global
+#define HT_SQRT(x) sqrt(x)
+#define HT_FABS(x) fabs(x)
+typedef ulong HtBits;
+#define HT_POPCOUNT(x) ((unsigned int)popcount(x))
+#define HT_CTZ(x) (63 - (int)clz((x) & (0 - (x))))
+#else
+#define HT_GLOBAL
+#define HT_SQRT(x) std::sqrt(x)
+#define HT_FABS(x) std::fabs(x)
+typedef std::uint64_t HtBits;
+#define HT_POPCOUNT(x) static_cast<unsigned int>(__builtin_popcountll(x))
+#define HT_CTZ(x) __builtin_ctzll(x)
+#endif
+
+// Small helpers are inlined whatever the compiler's estimate: a call per row or span costs
+// more than the work.
+#define HT_INLINE static inline __attribute__((always_inline))
+
+#define HT_NUM_SEGMENTS 19
+#define HT_NONE 255
+#define HT_MAX_WORDS 16    // rows of up to 1024 pixels
+#define HT_MAX_SPANS 4096  // (segment, row) spans kept per view; beyond, computed row by row
+
+// One segment's outline in one view, ready to be cut by rows.
+typedef struct {
+  float ax, ay, ra, bx, by, rb;  // end circles, pixels
+  float l0x, l0y, l0s, l0y1;     // tangent line 0: upper end (x, y), dx/dy, lower end's y
+  float l1x, l1y, l1s, l1y1;     // tangent line 1
+  float xlo, xhi;                // columns it may cover (pixels)
+  float zc;                      // mm: depth of the axis midpoint, the painter's sort key
+  int hasLines;                  // 0: one circle contains the other; the outline is circle a
+  int y0, y1;                    // image rows it may cover, inclusive (y0 > y1: none)
+} HtShape;
+
+// One image row: which segments show there (seg, in near-to-far order), their spans (l, r)
+// and the pixels each shows (vis, valid over the words of its span), and all drawn pixels
+// (cover, over the words the view's model can reach).
+typedef struct {
+  int n;
+  int seg[HT_NUM_SEGMENTS], l[HT_NUM_SEGMENTS], r[HT_NUM_SEGMENTS];
+  int at[HT_NUM_SEGMENTS];  // segment i's index j, where present
+  unsigned int present;     // bit i: segment i shows in this row
+  HtBits vis[HT_NUM_SEGMENTS][HT_MAX_WORDS];
+  HtBits cover[HT_MAX_WORDS];
+  // Undrawn pixels inside the image, words w0 - 1 .. w1 + 1 at index w + 1 (all zero for a
+  // row outside the image): whatever borders them is silhouette.
+  HtBits open[HT_MAX_WORDS + 2];
+} HtRow;
+
+HT_INLINE float ht_minf(float a, float b) { return a < b ? a : b; }
+HT_INLINE float ht_maxf(float a, float b) { return a > b ? a : b; }
+HT_INLINE float ht_clampf(float v, float lo, float hi) { return ht_minf(ht_maxf(v, lo), hi); }
+// floor and ceil of a value well inside the int range, without a library call.
+HT_INLINE int ht_floori(float v) {
+  const int t = (int)v;
+  return (float)t > v ? t - 1 : t;
+}
+HT_INLINE int ht_ceili(float v) {
+  const int t = (int)v;
+  return (float)t < v ? t + 1 : t;
+}
+
+// One tangent line from circle a to circle b along the outward normal (mx, my).
+static void ht_tangent(float ax, float ay, float ra, float bx, float by, float rb, float mx,
+                       float my, float* x, float* y, float* slope, float* yEnd) {
+  float px = ax + ra * mx, py = ay + ra * my;
+  float qx = bx + rb * mx, qy = by + rb * my;
+  if (py > qy) {
+    const float tx = px, ty = py;
+    px = qx; py = qy; qx = tx; qy = ty;
+  }
+  const float dy = qy - py;
+  *x = px;
+  *y = py;
+  if (dy > 1e-6f) {
+    *slope = (qx - px) / dy;
+    *yEnd = qy;
+  } else {  // horizontal: the circles alone give that row's extent
+    *slope = 0.f;
+    *yEnd = py - 1.f;
+  }
+}
+
+// From a projected round cone (the fields of RoundCone2D: circles, unit axis, side-line
+// angle, degenerate) and its axis end depths. Not drawn: no rows.
+static void ht_make_shape(float ax, float ay, float ra, float bx, float by, float rb, float ex,
+                          float ey, float sinA, float cosA, int degenerate, float za, float zb,
+                          int drawn, int height, HtShape* s) {
+  s->ax = ax; s->ay = ay; s->ra = ra; s->bx = bx; s->by = by; s->rb = rb;
+  s->zc = 0.5f * (za + zb);
+  s->hasLines = degenerate ? 0 : 1;
+  float top = ay - ra, bottom = ay + ra;
+  s->xlo = ax - ra;
+  s->xhi = ax + ra;
+  s->l0x = s->l0y = s->l0s = s->l1x = s->l1y = s->l1s = 0.f;
+  s->l0y1 = s->l1y1 = -1.f;
+  if (s->hasLines) {
+    top = ht_minf(top, by - rb);
+    bottom = ht_maxf(bottom, by + rb);
+    s->xlo = ht_minf(s->xlo, bx - rb);
+    s->xhi = ht_maxf(s->xhi, bx + rb);
+    // Outward normals of the two side lines: sinA along the axis, cosA across it.
+    const float nx = -ey, ny = ex;
+    ht_tangent(ax, ay, ra, bx, by, rb, sinA * ex + cosA * nx, sinA * ey + cosA * ny, &s->l0x,
+               &s->l0y, &s->l0s, &s->l0y1);
+    ht_tangent(ax, ay, ra, bx, by, rb, sinA * ex - cosA * nx, sinA * ey - cosA * ny, &s->l1x,
+               &s->l1y, &s->l1s, &s->l1y1);
+  }
+  const float limit = (float)height;
+  s->y0 = ht_ceili(ht_clampf(top, -1.f, limit));
+  s->y1 = ht_floori(ht_clampf(bottom, -1.f, limit));
+  if (s->y0 < 0) s->y0 = 0;
+  if (s->y1 > height - 1) s->y1 = height - 1;
+  if (!drawn) {
+    s->y0 = 1;
+    s->y1 = 0;
+  }
+}
+
+// The pixels [*l, *r] of row y inside the outline, clipped to the image; 0 if none. The
+// outline's row interval is spanned by its circles' chords and its tangent lines' crossings.
+// Written without branches on the geometry: rows cross circles and lines unpredictably.
+HT_INLINE int ht_row_span(const HtShape* s, int y, int width, int* l, int* r) {
+  const float fy = (float)y, none = 3.0e38f;
+  const float da = fy - s->ay, qa = s->ra * s->ra - da * da;
+  const float ha = HT_SQRT(ht_maxf(qa, 0.f));
+  float lo = qa >= 0.f ? s->ax - ha : none;
+  float hi = qa >= 0.f ? s->ax + ha : -none;
+  if (s->hasLines) {
+    const float db = fy - s->by, qb = s->rb * s->rb - db * db;
+    const float hb = HT_SQRT(ht_maxf(qb, 0.f));
+    lo = ht_minf(lo, qb >= 0.f ? s->bx - hb : none);
+    hi = ht_maxf(hi, qb >= 0.f ? s->bx + hb : -none);
+    const int on0 = fy >= s->l0y && fy <= s->l0y1, on1 = fy >= s->l1y && fy <= s->l1y1;
+    const float x0 = s->l0x + (fy - s->l0y) * s->l0s, x1 = s->l1x + (fy - s->l1y) * s->l1s;
+    lo = ht_minf(lo, on0 ? x0 : none);
+    hi = ht_maxf(hi, on0 ? x0 : -none);
+    lo = ht_minf(lo, on1 ? x1 : none);
+    hi = ht_maxf(hi, on1 ? x1 : -none);
+  }
+  const float limit = (float)width;
+  const int a = ht_ceili(ht_clampf(lo, -1.f, limit)), b = ht_floori(ht_clampf(hi, -1.f, limit));
+  *l = a < 0 ? 0 : a;
+  *r = b > width - 1 ? width - 1 : b;
+  return lo <= hi && *l <= *r;
+}
+
+// The segments that cover any row, farthest first (equal depths: lower index first, so
+// drawn under). Returns how many.
+static int ht_draw_order(const HtShape* s, int* order) {
+  int n = 0;
+  for (int i = 0; i < HT_NUM_SEGMENTS; ++i) {
+    if (s[i].y0 > s[i].y1) continue;
+    int k = n++;
+    while (k > 0 && s[order[k - 1]].zc < s[i].zc) {
+      order[k] = order[k - 1];
+      --k;
+    }
+    order[k] = i;
+  }
+  return n;
+}
+
+// The segments joined to segment i by a joint, itself included, as a bit mask (HandModel
+// order: 4 palm cones, 3 thumb segments, 3 per finger outward from the palm). Where joined
+// segments meet is no contour; the palm cones all count as one body.
+static unsigned int ht_joined(int i) {
+  const unsigned int palm = 0xFu, attached = (1u << 4) | (1u << 7) | (1u << 10) | (1u << 13) | (1u << 16);
+  if (i < 4) return palm | attached;
+  const int first = i < 7 ? 4 : 7 + 3 * ((i - 7) / 3);  // the chain's segment at the palm
+  unsigned int m = (1u << i) | (i > first ? 1u << (i - 1) : palm) ;
+  if (i < first + 2) m |= 1u << (i + 1);
+  return m;
+}
+
+// mask[i] bit j: a pixel of i next to a pixel of j is an edge (an occluding contour): not
+// joined, and their centres more than the depth gap apart. Pairs whose outlines' boxes are
+// more than a pixel apart never meet and are left out, which saves looking for them.
+static void ht_edge_masks(const HtShape* s, float gap, unsigned int* mask) {
+  for (int i = 0; i < HT_NUM_SEGMENTS; ++i) {
+    unsigned int far = 0u;
+    for (int j = 0; j < HT_NUM_SEGMENTS; ++j) {
+      const int meet = s[i].y0 <= s[i].y1 && s[j].y0 <= s[j].y1 && s[i].y0 <= s[j].y1 + 1 &&
+                       s[j].y0 <= s[i].y1 + 1 && s[i].xlo <= s[j].xhi + 1.f && s[j].xlo <= s[i].xhi + 1.f;
+      far |= (meet && HT_FABS(s[i].zc - s[j].zc) > gap ? 1u : 0u) << j;
+    }
+    mask[i] = far & ~ht_joined(i);
+  }
+}
+
+// Is a pixel of segment c next to a pixel owned by n (HT_NONE: undrawn) an edge?
+HT_INLINE int ht_edge_between(const unsigned int* mask, int c, int n) {
+  return n == HT_NONE ? 1 : (int)((mask[c] >> n) & 1u);
+}
+
+// Bits of pixels [l, r] in word k (pixels 64 k .. 64 k + 63), which they must reach.
+HT_INLINE HtBits ht_word_bits(int l, int r, int k) {
+  const int lo = l - 64 * k, hi = r - 64 * k;
+  const HtBits all = ~(HtBits)0;
+  return (all >> (63 - (hi > 63 ? 63 : hi))) & (all << (lo < 0 ? 0 : lo));
+}
+
+// Index of the highest set bit of a non-zero word.
+HT_INLINE int ht_top_bit(unsigned int v) {
+#ifdef __OPENCL_VERSION__
+  return 31 - (int)clz(v);
+#else
+  return 31 - __builtin_clz(v);
+#endif
+}
+
+// Row y painted: `active` holds the draw ranks (positions in order) of the segments whose
+// rows include y; nearest first, each shows what nearer ones left uncovered (the same pixels
+// as drawing far to near and overwriting). cover and open span words [w0, w1].
+HT_INLINE void ht_paint_row(const HtShape* s, const int* order, unsigned int active, int y,
+                         int width, int height, int w0, int w1, const short* spanL,
+                         const short* spanR, const int* first, HtRow* row) {
+  row->n = 0;
+  row->present = 0u;
+  for (int w = w0; w <= w1; ++w) row->cover[w] = (HtBits)0;
+  while (active != 0u) {
+    const int k = ht_top_bit(active);
+    active &= ~(1u << k);
+    const int i = order[k];
+    int l = 0, r = 0;
+    if (first[i] >= 0) {
+      l = spanL[first[i] + y - s[i].y0];
+      r = spanR[first[i] + y - s[i].y0];
+      if (l > r) continue;
+    } else if (!ht_row_span(&s[i], y, width, &l, &r)) {
+      continue;
+    }
+    HtBits any = (HtBits)0;
+    const int n = row->n;
+    for (int w = l >> 6; w <= r >> 6; ++w) {
+      const HtBits b = ht_word_bits(l, r, w);
+      const HtBits v = b & ~row->cover[w];
+      row->vis[n][w] = v;
+      row->cover[w] |= b;
+      any |= v;
+    }
+    row->seg[n] = i;
+    row->l[n] = l;
+    row->r[n] = r;
+    row->at[i] = n;
+    row->n = any != (HtBits)0 ? n + 1 : n;
+    row->present |= any != (HtBits)0 ? 1u << i : 0u;
+  }
+  const int inImage = y >= 0 && y < height;
+  for (int w = w0 - 1; w <= w1 + 1; ++w) {
+    HtBits o = (HtBits)0;
+    if (inImage && w >= 0 && 64 * w < width) {
+      o = ht_word_bits(0, width - 1, w);
+      if (w >= w0 && w <= w1) o &= ~row->cover[w];
+    }
+    row->open[w + 1] = o;
+  }
+}
+
+// ORs into p (index w + 1 for word w) the pixels, over words [lo, hi], of the segments of
+// `row` in `partners` that reach pixels [l - 1, r + 1]. Returns whether any did.
+HT_INLINE int ht_partners(const HtRow* row, unsigned int partners, int l, int r, int lo, int hi,
+                       HtBits* p) {
+  int found = 0;
+  partners &= row->present;
+  while (partners != 0u) {
+    const int t = ht_top_bit(partners);
+    partners &= ~(1u << t);
+    const int j = row->at[t];
+    if (row->r[j] < l - 1 || row->l[j] > r + 1) continue;
+    const int a = row->l[j] >> 6 > lo ? row->l[j] >> 6 : lo;
+    const int b = row->r[j] >> 6 < hi ? row->r[j] >> 6 : hi;
+    for (int w = a; w <= b; ++w) p[w + 1] |= row->vis[j][w];
+    found = 1;
+  }
+  return found;
+}
+
+// Cue sums of row `at` (sums: area pixels, skin hits, edge pixels, edge energy). A drawn
+// pixel is an edge when a 4-neighbour is open (undrawn, in the image) or belongs to a contour
+// partner. skin: the row's Phi^a as bits (HT_MAX_WORDS words); e2: its Phi^e squared.
+HT_INLINE void ht_rate_row(const HtRow* up, const HtRow* at, const HtRow* down,
+                        const unsigned int* mask, int w0, int w1, HT_GLOBAL const HtBits* skin,
+                        HT_GLOBAL const unsigned short* e2, unsigned int* sums) {
+  HtBits edges[HT_MAX_WORDS];
+  for (int w = w0; w <= w1; ++w) {
+    const HtBits cover = at->cover[w];
+    sums[0] += HT_POPCOUNT(cover);
+    sums[1] += HT_POPCOUNT(cover & skin[w]);
+    // Silhouette, one test for all segments. Bit b of word w is pixel 64 w + b: the left
+    // neighbour's bit moves up by one, the right neighbour's down by one.
+    const HtBits* o = at->open + 1;
+    edges[w] = cover & ((o[w] << 1) | (o[w - 1] >> 63) | (o[w] >> 1) | (o[w + 1] << 63) |
+                        up->open[w + 1] | down->open[w + 1]);
+  }
+  // Occluding contours: a segment's pixels next to a partner's, above, below or beside.
+  const unsigned int near = up->present | at->present | down->present;
+  for (int j = 0; j < at->n; ++j) {
+    const unsigned int m = mask[at->seg[j]] & near;
+    if (m == 0u) continue;
+    const int l = at->l[j], r = at->r[j], wl = l >> 6, wr = r >> 6;
+    HtBits side[HT_MAX_WORDS + 2], above[HT_MAX_WORDS + 2], below[HT_MAX_WORDS + 2];
+    for (int w = wl - 1; w <= wr + 1; ++w) side[w + 1] = above[w + 1] = below[w + 1] = (HtBits)0;
+    int found = ht_partners(at, m, l, r, wl - 1 < w0 ? w0 : wl - 1, wr + 1 > w1 ? w1 : wr + 1, side);
+    found |= ht_partners(up, m, l, r, wl, wr, above);
+    found |= ht_partners(down, m, l, r, wl, wr, below);
+    if (!found) continue;
+    for (int w = wl; w <= wr; ++w) {
+      const HtBits* p = side + 1;
+      edges[w] |= at->vis[j][w] & ((p[w] << 1) | (p[w - 1] >> 63) | (p[w] >> 1) | (p[w + 1] << 63) |
+                                   above[w + 1] | below[w + 1]);
+    }
+  }
+  for (int w = w0; w <= w1; ++w) {
+    HtBits e = edges[w];
+    sums[2] += HT_POPCOUNT(e);
+    while (e != (HtBits)0) {
+      sums[3] += e2[64 * w + HT_CTZ(e)];
+      e &= e - (HtBits)1;
+    }
+  }
+}
+
+// Words [w0, w1] that the outlines can reach in a row of `width` pixels.
+static void ht_word_range(const HtShape* s, const int* order, int n, int width, int* w0, int* w1) {
+  float lo = 3.0e38f, hi = -3.0e38f;
+  for (int k = 0; k < n; ++k) {
+    lo = ht_minf(lo, s[order[k]].xlo);
+    hi = ht_maxf(hi, s[order[k]].xhi);
+  }
+  const float limit = (float)width;
+  // A pixel beyond either end, against rounding in the spans.
+  *w0 = ht_floori(ht_clampf(lo - 1.f, 0.f, limit - 1.f)) / 64;
+  *w1 = ht_ceili(ht_clampf(hi + 1.f, 0.f, limit - 1.f)) / 64;
+}
+
+// Draw ranks of the segments whose rows include y, from the previous row's set: rows are
+// visited in increasing order, so segments enter at y0 and leave after y1. byStart, byEnd:
+// ranks sorted by first and by last row; *si, *ei: how many have entered and left.
+HT_INLINE unsigned int ht_active(const HtShape* s, const int* order, const int* byStart,
+                              const int* byEnd, int n, int y, int* si, int* ei,
+                              unsigned int active) {
+  while (*si < n && s[order[byStart[*si]]].y0 <= y) active |= 1u << byStart[(*si)++];
+  while (*ei < n && s[order[byEnd[*ei]]].y1 < y) active &= ~(1u << byEnd[(*ei)++]);
+  return active;
+}
+
+// Spans of every drawn segment over its rows [y0, y1], row after row (a loop without
+// branches, which compilers vectorise), from spanL/R[first[i]]; empty rows get l > r. When
+// they would not all fit, first[i] = -1 for the rest: those are cut row by row instead.
+static void ht_span_table(const HtShape* s, const int* order, int n, int width, short* spanL,
+                          short* spanR, int* first) {
+  int used = 0;
+  for (int i = 0; i < HT_NUM_SEGMENTS; ++i) first[i] = -1;
+  for (int k = 0; k < n; ++k) {
+    const int i = order[k];
+    const HtShape* q = &s[i];
+    const int rows = q->y1 - q->y0 + 1;
+    if (used + rows > HT_MAX_SPANS) continue;
+    first[i] = used;
+    for (int y = q->y0; y <= q->y1; ++y) {
+      int l = 0, r = 0;
+      const int ok = ht_row_span(q, y, width, &l, &r);
+      spanL[used + y - q->y0] = (short)(ok ? l : 1);
+      spanR[used + y - q->y0] = (short)(ok ? r : 0);
+    }
+    used += rows;
+  }
+}
+
+// Cue sums of one view over rows [yBegin, yEnd) (clipped to the rows the model covers).
+// shapes: HT_NUM_SEGMENTS outlines; skin: height rows of HT_MAX_WORDS words of Phi^a bits;
+// e2: height x width Phi^e squared. width must not exceed 64 HT_MAX_WORDS.
+static void ht_rate_rows(const HtShape* shapes, float gap, int width, int height, int yBegin,
+                         int yEnd, HT_GLOBAL const HtBits* skin,
+                         HT_GLOBAL const unsigned short* e2, unsigned int* sums) {
+  int order[HT_NUM_SEGMENTS], byStart[HT_NUM_SEGMENTS], byEnd[HT_NUM_SEGMENTS];
+  unsigned int mask[HT_NUM_SEGMENTS];
+  HtRow rows[3];
+  sums[0] = sums[1] = sums[2] = sums[3] = 0u;
+  const int n = ht_draw_order(shapes, order);
+  if (n == 0) return;
+  ht_edge_masks(shapes, gap, mask);
+  // Ranks by first and by last row (insertion sorts of at most 19).
+  for (int k = 0; k < n; ++k) {
+    int a = k, b = k;
+    while (a > 0 && shapes[order[byStart[a - 1]]].y0 > shapes[order[k]].y0) { byStart[a] = byStart[a - 1]; --a; }
+    byStart[a] = k;
+    while (b > 0 && shapes[order[byEnd[b - 1]]].y1 > shapes[order[k]].y1) { byEnd[b] = byEnd[b - 1]; --b; }
+    byEnd[b] = k;
+  }
+  int ymin = shapes[order[byStart[0]]].y0, ymax = shapes[order[byEnd[n - 1]]].y1;
+  if (yBegin > ymin) ymin = yBegin;
+  if (yEnd - 1 < ymax) ymax = yEnd - 1;
+  if (ymin > ymax) return;
+  int w0 = 0, w1 = 0;
+  ht_word_range(shapes, order, n, width, &w0, &w1);
+  short spanL[HT_MAX_SPANS], spanR[HT_MAX_SPANS];
+  int first[HT_NUM_SEGMENTS];
+  ht_span_table(shapes, order, n, width, spanL, spanR, first);
+  int si = 0, ei = 0;
+  unsigned int active = 0u;
+  // Slots by row modulo 3: the row above, this row and the row below.
+  for (int y = ymin - 1; y <= ymin; ++y) {
+    active = ht_active(shapes, order, byStart, byEnd, n, y, &si, &ei, active);
+    ht_paint_row(shapes, order, active, y, width, height, w0, w1, spanL, spanR, first, &rows[(y + 3) % 3]);
+  }
+  for (int y = ymin; y <= ymax; ++y) {
+    const int up = (y + 2) % 3, at = y % 3, down = (y + 1) % 3;
+    active = ht_active(shapes, order, byStart, byEnd, n, y + 1, &si, &ei, active);
+    ht_paint_row(shapes, order, active, y + 1, width, height, w0, w1, spanL, spanR, first, &rows[down]);
+    ht_rate_row(&rows[up], &rows[at], &rows[down], mask, w0, w1, skin + (size_t)y * HT_MAX_WORDS,
+                e2 + (size_t)y * width, sums);
+  }
+}
