@@ -124,6 +124,11 @@ static void ht_make_shape(float ax, float ay, float ra, float bx, float by, floa
     ht_tangent(ax, ay, ra, bx, by, rb, sinA * ex - cosA * nx, sinA * ey - cosA * ny, &s->l1x,
                &s->l1y, &s->l1s, &s->l1y1);
   }
+  if (!s->hasLines) {  // circle b repeats circle a, so spans need no case for it
+    s->bx = ax;
+    s->by = ay;
+    s->rb = ra;
+  }
   const float limit = (float)height;
   s->y0 = ht_ceili(ht_clampf(top, -1.f, limit));
   s->y1 = ht_floori(ht_clampf(bottom, -1.f, limit));
@@ -144,18 +149,17 @@ HT_INLINE int ht_row_span(const HtShape* s, int y, int width, int* l, int* r) {
   const float ha = HT_SQRT(ht_maxf(qa, 0.f));
   float lo = qa >= 0.f ? s->ax - ha : none;
   float hi = qa >= 0.f ? s->ax + ha : -none;
-  if (s->hasLines) {
-    const float db = fy - s->by, qb = s->rb * s->rb - db * db;
-    const float hb = HT_SQRT(ht_maxf(qb, 0.f));
-    lo = ht_minf(lo, qb >= 0.f ? s->bx - hb : none);
-    hi = ht_maxf(hi, qb >= 0.f ? s->bx + hb : -none);
-    const int on0 = fy >= s->l0y && fy <= s->l0y1, on1 = fy >= s->l1y && fy <= s->l1y1;
-    const float x0 = s->l0x + (fy - s->l0y) * s->l0s, x1 = s->l1x + (fy - s->l1y) * s->l1s;
-    lo = ht_minf(lo, on0 ? x0 : none);
-    hi = ht_maxf(hi, on0 ? x0 : -none);
-    lo = ht_minf(lo, on1 ? x1 : none);
-    hi = ht_maxf(hi, on1 ? x1 : -none);
-  }
+  // Circle b and the tangent lines; a degenerate outline repeats circle a and has no lines.
+  const float db = fy - s->by, qb = s->rb * s->rb - db * db;
+  const float hb = HT_SQRT(ht_maxf(qb, 0.f));
+  lo = ht_minf(lo, qb >= 0.f ? s->bx - hb : none);
+  hi = ht_maxf(hi, qb >= 0.f ? s->bx + hb : -none);
+  const int on0 = fy >= s->l0y && fy <= s->l0y1, on1 = fy >= s->l1y && fy <= s->l1y1;
+  const float x0 = s->l0x + (fy - s->l0y) * s->l0s, x1 = s->l1x + (fy - s->l1y) * s->l1s;
+  lo = ht_minf(lo, on0 ? x0 : none);
+  hi = ht_maxf(hi, on0 ? x0 : -none);
+  lo = ht_minf(lo, on1 ? x1 : none);
+  hi = ht_maxf(hi, on1 ? x1 : -none);
   const float limit = (float)width;
   const int a = ht_ceili(ht_clampf(lo, -1.f, limit)), b = ht_floori(ht_clampf(hi, -1.f, limit));
   *l = a < 0 ? 0 : a;
@@ -275,11 +279,22 @@ HT_INLINE void ht_paint_row(const HtShape* s, const int* order, unsigned int act
   }
 }
 
-// ORs into p (index w + 1 for word w) the pixels, over words [lo, hi], of the segments of
-// `row` in `partners` that reach pixels [l - 1, r + 1]. Returns whether any did.
-HT_INLINE int ht_partners(const HtRow* row, unsigned int partners, int l, int r, int lo, int hi,
-                       HtBits* p) {
-  int found = 0;
+// Does a segment of `row` in `partners` reach pixels [l - 1, r + 1]?
+HT_INLINE int ht_reaches(const HtRow* row, unsigned int partners, int l, int r) {
+  partners &= row->present;
+  while (partners != 0u) {
+    const int t = ht_top_bit(partners);
+    partners &= ~(1u << t);
+    const int j = row->at[t];
+    if (row->r[j] >= l - 1 && row->l[j] <= r + 1) return 1;
+  }
+  return 0;
+}
+
+// ORs into p (index w - base for word w) the pixels, over words [lo, hi], of the segments
+// of `row` in `partners` that reach pixels [l - 1, r + 1].
+HT_INLINE void ht_partners(const HtRow* row, unsigned int partners, int l, int r, int lo, int hi,
+                           HtBits* p, int base) {
   partners &= row->present;
   while (partners != 0u) {
     const int t = ht_top_bit(partners);
@@ -288,10 +303,8 @@ HT_INLINE int ht_partners(const HtRow* row, unsigned int partners, int l, int r,
     if (row->r[j] < l - 1 || row->l[j] > r + 1) continue;
     const int a = row->l[j] >> 6 > lo ? row->l[j] >> 6 : lo;
     const int b = row->r[j] >> 6 < hi ? row->r[j] >> 6 : hi;
-    for (int w = a; w <= b; ++w) p[w + 1] |= row->vis[j][w];
-    found = 1;
+    for (int w = a; w <= b; ++w) p[w - base] |= row->vis[j][w];
   }
-  return found;
 }
 
 // Cue sums of row `at` (sums: area pixels, skin hits, edge pixels, edge energy). A drawn
@@ -317,12 +330,22 @@ HT_INLINE void ht_rate_row(const HtRow* up, const HtRow* at, const HtRow* down,
     const unsigned int m = mask[at->seg[j]] & near;
     if (m == 0u) continue;
     const int l = at->l[j], r = at->r[j], wl = l >> 6, wr = r >> 6;
+    if (!ht_reaches(at, m, l, r) && !ht_reaches(up, m, l, r) && !ht_reaches(down, m, l, r)) continue;
+    if (wl == wr && l > 64 * wl && r < 64 * wl + 63) {
+      // The common case, a span inside one word with a pixel to spare either side: its
+      // neighbours are all in that word.
+      HtBits side = (HtBits)0, above = (HtBits)0, below = (HtBits)0;
+      ht_partners(at, m, l, r, wl, wl, &side, wl);
+      ht_partners(up, m, l, r, wl, wl, &above, wl);
+      ht_partners(down, m, l, r, wl, wl, &below, wl);
+      edges[wl] |= at->vis[j][wl] & ((side << 1) | (side >> 1) | above | below);
+      continue;
+    }
     HtBits side[HT_MAX_WORDS + 2], above[HT_MAX_WORDS + 2], below[HT_MAX_WORDS + 2];
     for (int w = wl - 1; w <= wr + 1; ++w) side[w + 1] = above[w + 1] = below[w + 1] = (HtBits)0;
-    int found = ht_partners(at, m, l, r, wl - 1 < w0 ? w0 : wl - 1, wr + 1 > w1 ? w1 : wr + 1, side);
-    found |= ht_partners(up, m, l, r, wl, wr, above);
-    found |= ht_partners(down, m, l, r, wl, wr, below);
-    if (!found) continue;
+    ht_partners(at, m, l, r, wl - 1 < w0 ? w0 : wl - 1, wr + 1 > w1 ? w1 : wr + 1, side, -1);
+    ht_partners(up, m, l, r, wl, wr, above, -1);
+    ht_partners(down, m, l, r, wl, wr, below, -1);
     for (int w = wl; w <= wr; ++w) {
       const HtBits* p = side + 1;
       edges[w] |= at->vis[j][w] & ((p[w] << 1) | (p[w - 1] >> 63) | (p[w] >> 1) | (p[w + 1] << 63) |
