@@ -30,6 +30,9 @@ rating:
   weight_area: 0.55
   weight_collision: 0.10
   edge_depth_gap_mm: 12.
+  # Rate every row_step-th image row (1, 2 or 4); the lattice's vertical neighbours are
+  # row_step rows apart. 2 halves the rating's work for half the evidence.
+  row_step: 1
   collision_tolerance_mm: 1.5
   collision_scale_mm: 10.
 cues:

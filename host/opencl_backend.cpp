@@ -303,12 +303,13 @@ struct OpenClBackend::Impl {
       fk.setArg(0, particles);
       fk.setArg(1, geometry);
       fk.setArg(2, views);
-      fk.setArg(3, numViews);
-      fk.setArg(4, static_cast<double>(params.collision.toleranceMm));
-      fk.setArg(5, static_cast<double>(params.collision.scaleMm));
-      fk.setArg(6, outlines);
-      fk.setArg(7, collision);
-      queue.enqueueNDRangeKernel(fk, cl::NullRange, cl::NDRange(static_cast<size_t>(numPV)));
+      fk.setArg(3, static_cast<int>(ps.size()));
+      fk.setArg(4, numViews);
+      fk.setArg(5, static_cast<double>(params.collision.toleranceMm));
+      fk.setArg(6, static_cast<double>(params.collision.scaleMm));
+      fk.setArg(7, outlines);
+      fk.setArg(8, collision);
+      queue.enqueueNDRangeKernel(fk, cl::NullRange, cl::NDRange(ps.size()));
       const int band = bandRows > 0 ? bandRows : imageSize.height;
       const size_t bands = static_cast<size_t>((imageSize.height + band - 1) / band);
       if (bands > 1) queue.enqueueFillBuffer(sums, 0u, 0, hostSums.size() * sizeof(uint32_t));
@@ -320,8 +321,9 @@ struct OpenClBackend::Impl {
       raster.setArg(5, numViews);
       raster.setArg(6, numPV);
       raster.setArg(7, params.zbuffer.edgeDepthGapMm);
-      raster.setArg(8, band);
-      raster.setArg(9, sums);
+      raster.setArg(8, rowShift(params.zbuffer));
+      raster.setArg(9, band);
+      raster.setArg(10, sums);
       const size_t items = static_cast<size_t>(numPV) * bands;
       const size_t local = static_cast<size_t>(wg);
       queue.enqueueNDRangeKernel(raster, cl::NullRange, cl::NDRange((items + local - 1) / local * local),

@@ -5,11 +5,14 @@
 
 namespace handtrack {
 
-float areaCue(const CueSums& s, const ViewCues& v) {
+float areaCue(const CueSums& s, const ViewCues& v, int rowStep) {
   if (v.skinPixels <= 0) return 0.f;
   const double found = s.skinHits;                      // mu^a, eq. 1
   const double missing = double(s.areaPixels) - found;  // mu^m, eq. 2
-  return static_cast<float>(std::max(found - missing, 0.0) / v.skinPixels);  // eq. 3
+  // |Phi^a| on the rated rows, taken as |Phi^a| / rowStep: a constant of the frame, so it
+  // scales the cue alike for every particle.
+  const double skin = double(v.skinPixels) / rowStep;
+  return static_cast<float>(std::max(found - missing, 0.0) / skin);  // eq. 3
 }
 
 float edgeCue(const CueSums& s, const ViewCues& v) {
@@ -22,7 +25,7 @@ void combineRating(const std::vector<const ViewCues*>& views, const RatingParams
                    ParticleRating& r) {
   double a = 0, e = 0;
   for (size_t i = 0; i < views.size(); ++i) {
-    a += areaCue(r.views[i], *views[i]);
+    a += areaCue(r.views[i], *views[i], p.zbuffer.rowStep);
     e += edgeCue(r.views[i], *views[i]);
   }
   const double n = views.empty() ? 1.0 : double(views.size());

@@ -33,7 +33,7 @@ CueSums rateViewByRows(const ProjectedSegments& segs, const RowCues& cues, const
   rows::HtShape shapes[kNumSegments];
   for (int i = 0; i < kNumSegments; ++i) shapes[i] = rows::shapeOf(segs[i], cues.height);
   unsigned int s[4];
-  rows::ht_rate_rows(shapes, p.edgeDepthGapMm, cues.width, cues.height, 0, cues.height,
+  rows::ht_rate_rows(shapes, p.edgeDepthGapMm, rowShift(p), cues.width, cues.height, 0, cues.height,
                      cues.skinBits.data(), cues.edgeEnergy.data(), s);
   return {s[0], s[1], s[2], s[3]};
 }

@@ -76,6 +76,11 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["rating.weight_area"] = [&](auto& n, auto& k) { r.weightArea = static_cast<float>(p.fraction(n, k)); };
   s["rating.weight_collision"] = [&](auto& n, auto& k) { r.weightCollision = static_cast<float>(p.fraction(n, k)); };
   s["rating.edge_depth_gap_mm"] = [&](auto& n, auto& k) { r.zbuffer.edgeDepthGapMm = static_cast<float>(p.positive(n, k)); };
+  s["rating.row_step"] = [&](auto& n, auto& k) {
+    r.zbuffer.rowStep = p.integer(n, k, 1);
+    if (r.zbuffer.rowStep != 1 && r.zbuffer.rowStep != 2 && r.zbuffer.rowStep != 4)
+      throwFileError(p.source, k, "must be 1, 2 or 4");
+  };
   s["rating.collision_tolerance_mm"] = [&](auto& n, auto& k) { r.collision.toleranceMm = static_cast<float>(p.number(n, k)); };
   s["rating.collision_scale_mm"] = [&](auto& n, auto& k) { r.collision.scaleMm = static_cast<float>(p.positive(n, k)); };
   CueParams& q = c.cues;

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
+
+#include "handtrack/errors.hpp"
 
 #include "z_buffer_rows.hpp"
 
@@ -37,6 +40,16 @@ ProjectedSegments projectSegments(const Segments& segs, const PinholeView& view)
     p.rb = static_cast<float>(s.rb);
   }
   return out;
+}
+
+int rowShift(const ZBufferParams& p) {
+  switch (p.rowStep) {
+    case 1: return 0;
+    case 2: return 1;
+    case 4: return 2;
+    default:
+      throw Error("rating row step " + std::to_string(p.rowStep) + " is not 1, 2 or 4");
+  }
 }
 
 void rasterise(const ProjectedSegments& segs, int width, int height, const ZBufferParams& p,
@@ -89,13 +102,15 @@ void rasterise(const ProjectedSegments& segs, int width, int height, const ZBuff
     if (!roi.contains({gx, gy})) return kNoSegment;
     return out.segment(gy - roi.y, gx - roi.x);
   };
+  const int step = 1 << rowShift(p);
   for (int y = 0; y < roi.height; ++y) {
+    if ((y + roi.y) % step != 0) continue;  // not a lattice row: not rated
     for (int x = 0; x < roi.width; ++x) {
       const int c = out.segment(y, x);
       if (c == kNoSegment) continue;
       const int gx = x + roi.x, gy = y + roi.y;
       bool edge = false;
-      const int nx[4] = {gx - 1, gx + 1, gx, gx}, ny[4] = {gy, gy, gy - 1, gy + 1};
+      const int nx[4] = {gx - 1, gx + 1, gx, gx}, ny[4] = {gy, gy, gy - step, gy + step};
       for (int k = 0; k < 4; ++k) {
         if (nx[k] < 0 || ny[k] < 0 || nx[k] >= width || ny[k] >= height) continue;
         edge = edge || rows::ht_edge_between(mask, c, owner(nx[k], ny[k]));

@@ -158,31 +158,35 @@ static void makeOutline(float ax, float ay, float ra, float bx, float by, float 
 
 // particles: N x 14 doubles; views: V x 16 doubles; out: (N x V) x 19 x SEG_FLOATS floats,
 // with degenerate = -1 marking a segment not in front of the camera; collision: N floats.
+// One work-item per particle: its kinematics serve every view.
 __kernel void fk_project(__global const double* particles, __constant double* geometry,
-                         __constant double* views, const int numViews, const double collisionTol,
-                         const double collisionScale, __global float* outlines,
-                         __global float* collision) {
-  const int pv = get_global_id(0);
-  const int n = pv / numViews, v = pv % numViews;
+                         __constant double* views, const int numParticles, const int numViews,
+                         const double collisionTol, const double collisionScale,
+                         __global float* outlines, __global float* collision) {
+  const int n = get_global_id(0);
+  if (n >= numParticles) return;
   Seg segs[NUM_SEGMENTS];
   handSegments(particles + 14 * n, geometry, segs);
-  if (v == 0) collision[n] = collisionCue(segs, collisionTol, collisionScale);
-  __constant double* w = views + 16 * v;
-  const double fx = w[0], fy = w[1], cx = w[2], cy = w[3];
-  const double f = 0.5 * (fx + fy);
-  for (int i = 0; i < NUM_SEGMENTS; ++i) {
-    __global float* o = outlines + ((size_t)pv * NUM_SEGMENTS + i) * SEG_FLOATS;
-    double a[3], b[3];
-    for (int r = 0; r < 3; ++r) {
-      a[r] = w[4 + 3 * r] * segs[i].a[0] + w[5 + 3 * r] * segs[i].a[1] + w[6 + 3 * r] * segs[i].a[2] + w[13 + r];
-      b[r] = w[4 + 3 * r] * segs[i].b[0] + w[5 + 3 * r] * segs[i].b[1] + w[6 + 3 * r] * segs[i].b[2] + w[13 + r];
+  collision[n] = collisionCue(segs, collisionTol, collisionScale);
+  for (int v = 0; v < numViews; ++v) {
+    __constant double* w = views + 16 * v;
+    const double fx = w[0], fy = w[1], cx = w[2], cy = w[3];
+    const double f = 0.5 * (fx + fy);
+    const int pv = n * numViews + v;
+    for (int i = 0; i < NUM_SEGMENTS; ++i) {
+      __global float* o = outlines + ((size_t)pv * NUM_SEGMENTS + i) * SEG_FLOATS;
+      double a[3], b[3];
+      for (int r = 0; r < 3; ++r) {
+        a[r] = w[4 + 3 * r] * segs[i].a[0] + w[5 + 3 * r] * segs[i].a[1] + w[6 + 3 * r] * segs[i].a[2] + w[13 + r];
+        b[r] = w[4 + 3 * r] * segs[i].b[0] + w[5 + 3 * r] * segs[i].b[1] + w[6 + 3 * r] * segs[i].b[2] + w[13 + r];
+      }
+      if (!(a[2] > MIN_DEPTH && b[2] > MIN_DEPTH)) {
+        o[11] = -1.f;  // not in front of the camera: not drawn
+        continue;
+      }
+      makeOutline((float)(fx * a[0] / a[2] + cx), (float)(fy * a[1] / a[2] + cy), (float)(f * segs[i].ra / a[2]),
+                  (float)(fx * b[0] / b[2] + cx), (float)(fy * b[1] / b[2] + cy), (float)(f * segs[i].rb / b[2]),
+                  (float)a[2], (float)b[2], (float)segs[i].ra, (float)segs[i].rb, o);
     }
-    if (!(a[2] > MIN_DEPTH && b[2] > MIN_DEPTH)) {
-      o[11] = -1.f;  // not in front of the camera: not drawn
-      continue;
-    }
-    makeOutline((float)(fx * a[0] / a[2] + cx), (float)(fy * a[1] / a[2] + cy), (float)(f * segs[i].ra / a[2]),
-                (float)(fx * b[0] / b[2] + cx), (float)(fy * b[1] / b[2] + cy), (float)(f * segs[i].rb / b[2]),
-                (float)a[2], (float)b[2], (float)segs[i].ra, (float)segs[i].rb, o);
   }
 }

@@ -13,7 +13,7 @@
 __kernel void rate_rows(__global const float* outlines, __global const ulong* skinBits,
                         __global const ushort* edgeEnergy, const int width, const int height,
                         const int numViews, const int numPV, const float edgeGap,
-                        const int bandRows, __global uint* sums) {
+                        const int rowShift, const int bandRows, __global uint* sums) {
   const int bands = (height + bandRows - 1) / bandRows;
   const int item = get_global_id(0);
   if (item >= numPV * bands) return;
@@ -27,7 +27,7 @@ __kernel void rate_rows(__global const float* outlines, __global const ulong* sk
                   g[12], g[13], g[11] >= 0.f, height, &shapes[i]);
   }
   unsigned int s[4];
-  ht_rate_rows(shapes, edgeGap, width, height, band * bandRows, band * bandRows + bandRows,
+  ht_rate_rows(shapes, edgeGap, rowShift, width, height, band * bandRows, band * bandRows + bandRows,
                skinBits + (size_t)view * height * HT_MAX_WORDS,
                edgeEnergy + (size_t)view * height * width, s);
   if (bands == 1) {

@@ -10,6 +10,10 @@
 // kinematic neighbour and lies more than the depth gap nearer or farther (an occluding
 // contour); joints draw no edge.
 //
+// Rows may be rated on a lattice: every step-th image row (step = 1 << shift, rows with
+// y % step == 0), whose vertical neighbours are then the lattice rows step above and below.
+// With step 1 that is every pixel and its 4-neighbours; larger steps trade evidence for time.
+//
 // A row is kept as bit masks, 64 pixels a word: the pixels each segment shows there and the
 // pixels drawn at all. Silhouettes, contours and cue sums are then word operations and
 // population counts instead of a visit to every pixel.
@@ -154,7 +158,7 @@ HT_INLINE int ht_row_span(const HtShape* s, int y, int width, int* l, int* r) {
   const float hb = HT_SQRT(ht_maxf(qb, 0.f));
   lo = ht_minf(lo, qb >= 0.f ? s->bx - hb : none);
   hi = ht_maxf(hi, qb >= 0.f ? s->bx + hb : -none);
-  const int on0 = fy >= s->l0y && fy <= s->l0y1, on1 = fy >= s->l1y && fy <= s->l1y1;
+  const int on0 = (fy >= s->l0y) & (fy <= s->l0y1), on1 = (fy >= s->l1y) & (fy <= s->l1y1);
   const float x0 = s->l0x + (fy - s->l0y) * s->l0s, x1 = s->l1x + (fy - s->l1y) * s->l1s;
   lo = ht_minf(lo, on0 ? x0 : none);
   hi = ht_maxf(hi, on0 ? x0 : -none);
@@ -162,9 +166,10 @@ HT_INLINE int ht_row_span(const HtShape* s, int y, int width, int* l, int* r) {
   hi = ht_maxf(hi, on1 ? x1 : -none);
   const float limit = (float)width;
   const int a = ht_ceili(ht_clampf(lo, -1.f, limit)), b = ht_floori(ht_clampf(hi, -1.f, limit));
-  *l = a < 0 ? 0 : a;
-  *r = b > width - 1 ? width - 1 : b;
-  return lo <= hi && *l <= *r;
+  const int cl = a < 0 ? 0 : a, cr = b > width - 1 ? width - 1 : b;
+  *l = cl;
+  *r = cr;
+  return (lo <= hi) & (cl <= cr);
 }
 
 // The segments that cover any row, farthest first (equal depths: lower index first, so
@@ -199,14 +204,18 @@ static unsigned int ht_joined(int i) {
 // joined, and their centres more than the depth gap apart. Pairs whose outlines' boxes are
 // more than a pixel apart never meet and are left out, which saves looking for them.
 static void ht_edge_masks(const HtShape* s, float gap, unsigned int* mask) {
+  for (int i = 0; i < HT_NUM_SEGMENTS; ++i) mask[i] = 0u;
+  // The relation is symmetric: each pair is looked at once.
   for (int i = 0; i < HT_NUM_SEGMENTS; ++i) {
-    unsigned int far = 0u;
-    for (int j = 0; j < HT_NUM_SEGMENTS; ++j) {
-      const int meet = s[i].y0 <= s[i].y1 && s[j].y0 <= s[j].y1 && s[i].y0 <= s[j].y1 + 1 &&
-                       s[j].y0 <= s[i].y1 + 1 && s[i].xlo <= s[j].xhi + 1.f && s[j].xlo <= s[i].xhi + 1.f;
-      far |= (meet && HT_FABS(s[i].zc - s[j].zc) > gap ? 1u : 0u) << j;
+    if (s[i].y0 > s[i].y1) continue;
+    const unsigned int joined = ht_joined(i);
+    for (int j = i + 1; j < HT_NUM_SEGMENTS; ++j) {
+      const int meet = s[j].y0 <= s[j].y1 && s[i].y0 <= s[j].y1 + 1 && s[j].y0 <= s[i].y1 + 1 &&
+                       s[i].xlo <= s[j].xhi + 1.f && s[j].xlo <= s[i].xhi + 1.f;
+      const unsigned int edge = meet && HT_FABS(s[i].zc - s[j].zc) > gap && !((joined >> j) & 1u) ? 1u : 0u;
+      mask[i] |= edge << j;
+      mask[j] |= edge << i;
     }
-    mask[i] = far & ~ht_joined(i);
   }
 }
 
@@ -235,8 +244,8 @@ HT_INLINE int ht_top_bit(unsigned int v) {
 // rows include y; nearest first, each shows what nearer ones left uncovered (the same pixels
 // as drawing far to near and overwriting). cover and open span words [w0, w1].
 HT_INLINE void ht_paint_row(const HtShape* s, const int* order, unsigned int active, int y,
-                         int width, int height, int w0, int w1, const short* spanL,
-                         const short* spanR, const int* first, HtRow* row) {
+                         int shift, int width, int height, int w0, int w1, const short* spanL,
+                         const short* spanR, unsigned int tabled, const int* base, HtRow* row) {
   row->n = 0;
   row->present = 0u;
   for (int w = w0; w <= w1; ++w) row->cover[w] = (HtBits)0;
@@ -245,9 +254,9 @@ HT_INLINE void ht_paint_row(const HtShape* s, const int* order, unsigned int act
     active &= ~(1u << k);
     const int i = order[k];
     int l = 0, r = 0;
-    if (first[i] >= 0) {
-      l = spanL[first[i] + y - s[i].y0];
-      r = spanR[first[i] + y - s[i].y0];
+    if ((tabled >> i) & 1u) {
+      l = spanL[base[i] + (y >> shift)];
+      r = spanR[base[i] + (y >> shift)];
       if (l > r) continue;
     } else if (!ht_row_span(&s[i], y, width, &l, &r)) {
       continue;
@@ -386,34 +395,40 @@ HT_INLINE unsigned int ht_active(const HtShape* s, const int* order, const int* 
   return active;
 }
 
-// Spans of every drawn segment over its rows [y0, y1], row after row (a loop without
-// branches, which compilers vectorise), from spanL/R[first[i]]; empty rows get l > r. When
-// they would not all fit, first[i] = -1 for the rest: those are cut row by row instead.
-static void ht_span_table(const HtShape* s, const int* order, int n, int width, short* spanL,
-                          short* spanR, int* first) {
+// Spans of every drawn segment over its lattice rows in [y0, y1], row after row: lattice
+// row y of segment i is at spanL/R[base[i] + (y >> shift)]; empty rows get l > r. When they
+// would not all fit, the rest are left out of `tabled` and cut row by row instead.
+static unsigned int ht_span_table(const HtShape* s, const int* order, int n, int shift, int width,
+                                  short* spanL, short* spanR, int* base) {
   int used = 0;
-  for (int i = 0; i < HT_NUM_SEGMENTS; ++i) first[i] = -1;
+  unsigned int tabled = 0u;
   for (int k = 0; k < n; ++k) {
     const int i = order[k];
-    const HtShape* q = &s[i];
-    const int rows = q->y1 - q->y0 + 1;
+    const HtShape q = s[i];
+    const int first = ((q.y0 + (1 << shift) - 1) >> shift) << shift;  // first lattice row
+    const int rows = q.y1 >= first ? ((q.y1 - first) >> shift) + 1 : 0;
     if (used + rows > HT_MAX_SPANS) continue;
-    first[i] = used;
-    for (int y = q->y0; y <= q->y1; ++y) {
+    tabled |= 1u << i;
+    base[i] = used - (first >> shift);
+    short* L = spanL + used;
+    short* R = spanR + used;
+    for (int j = 0; j < rows; ++j) {
       int l = 0, r = 0;
-      const int ok = ht_row_span(q, y, width, &l, &r);
-      spanL[used + y - q->y0] = (short)(ok ? l : 1);
-      spanR[used + y - q->y0] = (short)(ok ? r : 0);
+      const int ok = ht_row_span(&q, first + (j << shift), width, &l, &r);
+      L[j] = (short)(ok ? l : 1);
+      R[j] = (short)(ok ? r : 0);
     }
     used += rows;
   }
+  return tabled;
 }
 
-// Cue sums of one view over rows [yBegin, yEnd) (clipped to the rows the model covers).
-// shapes: HT_NUM_SEGMENTS outlines; skin: height rows of HT_MAX_WORDS words of Phi^a bits;
-// e2: height x width Phi^e squared. width must not exceed 64 HT_MAX_WORDS.
-static void ht_rate_rows(const HtShape* shapes, float gap, int width, int height, int yBegin,
-                         int yEnd, HT_GLOBAL const HtBits* skin,
+// Cue sums of one view over the lattice rows (step 1 << shift) in [yBegin, yEnd), clipped
+// to the rows the model covers. shapes: HT_NUM_SEGMENTS outlines; skin: height rows of
+// HT_MAX_WORDS words of Phi^a bits; e2: height x width Phi^e squared. width must not exceed
+// 64 HT_MAX_WORDS.
+static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width, int height,
+                         int yBegin, int yEnd, HT_GLOBAL const HtBits* skin,
                          HT_GLOBAL const unsigned short* e2, unsigned int* sums) {
   int order[HT_NUM_SEGMENTS], byStart[HT_NUM_SEGMENTS], byEnd[HT_NUM_SEGMENTS];
   unsigned int mask[HT_NUM_SEGMENTS];
@@ -430,26 +445,30 @@ static void ht_rate_rows(const HtShape* shapes, float gap, int width, int height
     while (b > 0 && shapes[order[byEnd[b - 1]]].y1 > shapes[order[k]].y1) { byEnd[b] = byEnd[b - 1]; --b; }
     byEnd[b] = k;
   }
+  const int step = 1 << shift;
   int ymin = shapes[order[byStart[0]]].y0, ymax = shapes[order[byEnd[n - 1]]].y1;
   if (yBegin > ymin) ymin = yBegin;
   if (yEnd - 1 < ymax) ymax = yEnd - 1;
+  ymin = ((ymin + step - 1) >> shift) << shift;  // rows are >= 0 here
   if (ymin > ymax) return;
   int w0 = 0, w1 = 0;
   ht_word_range(shapes, order, n, width, &w0, &w1);
   short spanL[HT_MAX_SPANS], spanR[HT_MAX_SPANS];
-  int first[HT_NUM_SEGMENTS];
-  ht_span_table(shapes, order, n, width, spanL, spanR, first);
+  int base[HT_NUM_SEGMENTS];
+  const unsigned int tabled = ht_span_table(shapes, order, n, shift, width, spanL, spanR, base);
   int si = 0, ei = 0;
   unsigned int active = 0u;
-  // Slots by row modulo 3: the row above, this row and the row below.
-  for (int y = ymin - 1; y <= ymin; ++y) {
+  // Slots by lattice row modulo 3: the row above, this row and the row below.
+  for (int y = ymin - step; y <= ymin; y += step) {
     active = ht_active(shapes, order, byStart, byEnd, n, y, &si, &ei, active);
-    ht_paint_row(shapes, order, active, y, width, height, w0, w1, spanL, spanR, first, &rows[(y + 3) % 3]);
+    ht_paint_row(shapes, order, active, y, shift, width, height, w0, w1, spanL, spanR, tabled, base,
+                 &rows[((y >> shift) + 3) % 3]);
   }
-  for (int y = ymin; y <= ymax; ++y) {
-    const int up = (y + 2) % 3, at = y % 3, down = (y + 1) % 3;
-    active = ht_active(shapes, order, byStart, byEnd, n, y + 1, &si, &ei, active);
-    ht_paint_row(shapes, order, active, y + 1, width, height, w0, w1, spanL, spanR, first, &rows[down]);
+  for (int y = ymin; y <= ymax; y += step) {
+    const int k = y >> shift, up = (k + 2) % 3, at = k % 3, down = (k + 1) % 3;
+    active = ht_active(shapes, order, byStart, byEnd, n, y + step, &si, &ei, active);
+    ht_paint_row(shapes, order, active, y + step, shift, width, height, w0, w1, spanL, spanR, tabled,
+                 base, &rows[down]);
     ht_rate_row(&rows[up], &rows[at], &rows[down], mask, w0, w1, skin + (size_t)y * HT_MAX_WORDS,
                 e2 + (size_t)y * width, sums);
   }

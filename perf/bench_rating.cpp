@@ -21,6 +21,13 @@ const Workload& workload() {
   return w;
 }
 
+// The default rating parameters, rating every rowStep-th row.
+RatingParams ratingOnRows(int rowStep) {
+  RatingParams p = workload().config.rating;
+  p.zbuffer.rowStep = rowStep;
+  return p;
+}
+
 // The OpenCL device named by HANDTRACK_BENCH_DEVICE (default: the first), quietly.
 OpenClOptions benchDevice() {
   OpenClOptions o;
@@ -52,32 +59,40 @@ BENCHMARK(BM_Rating_Reference)->Unit(benchmark::kMillisecond)->UseRealTime();
 // The C++ row-mask rater (the kernel's algorithm, compiled by the host compiler) on one
 // thread and on all: the CPU speed reference the kernels are compared with.
 void BM_Rating_CpuRows(benchmark::State& state) {
-  ParallelCpuBackend b(workload().model, workload().config.rating, static_cast<int>(state.range(0)));
+  ParallelCpuBackend b(workload().model, ratingOnRows(static_cast<int>(state.range(1))),
+                       static_cast<int>(state.range(0)));
   rateBatch(state, b);
 }
-BENCHMARK(BM_Rating_CpuRows)->ArgName("threads")->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Rating_CpuRows)
+    ->ArgNames({"threads", "step"})
+    ->Args({1, 1})->Args({0, 1})->Args({0, 2})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // OpenCL on the device named by HANDTRACK_BENCH_DEVICE (default: the first), one
-// benchmark per work-group size and band height (rows per work-item; 0: whole views).
+// benchmark per work-group size, band height (rows per work-item; 0: whole views) and row
+// step of the rating lattice.
 void BM_Rating_OpenCl(benchmark::State& state) {
   OpenClOptions o = benchDevice();
   o.workGroupSize = static_cast<int>(state.range(0));
   o.bandRows = static_cast<int>(state.range(1));
-  OpenClBackend b(workload().model, workload().config.rating, o);
+  OpenClBackend b(workload().model, ratingOnRows(static_cast<int>(state.range(2))), o);
   state.SetLabel(b.name());
   rateBatch(state, b);
 }
 BENCHMARK(BM_Rating_OpenCl)
-    ->ArgNames({"wg", "band"})
-    ->Args({1, 0})->Args({8, 0})->Args({32, 0})->Args({8, 8})->Args({8, 32})
+    ->ArgNames({"wg", "band", "step"})
+    ->Args({1, 0, 1})->Args({8, 0, 1})->Args({32, 0, 1})->Args({8, 8, 1})->Args({8, 32, 1})
+    ->Args({8, 0, 2})->Args({8, 0, 4})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// One tracker frame with the default config (two iterations: diffuse, rate both views,
-// weights, mean, resample).
+// One tracker frame: the default config (two iterations of diffuse, rate both views,
+// weights, mean, resample) with range(0) iterations and range(1) as the row step.
 void trackerFrame(benchmark::State& state, RatingBackend& b) {
   const Workload& w = workload();
   TrackerConfig c = w.config;
   c.init.iterations = 1;
+  c.filter.iterationsPerFrame = static_cast<int>(state.range(0));
+  c.rating.zbuffer.rowStep = static_cast<int>(state.range(1));
   Tracker t(w.model, c, b);
   t.track(w.cues[0], w.cues[1]);  // initialisation
   for (auto _ : state) benchmark::DoNotOptimize(t.track(w.cues[0], w.cues[1]));
@@ -85,17 +100,21 @@ void trackerFrame(benchmark::State& state, RatingBackend& b) {
 }
 
 void BM_TrackerFrame_Cpu(benchmark::State& state) {
-  ParallelCpuBackend b(workload().model, workload().config.rating);
+  ParallelCpuBackend b(workload().model, ratingOnRows(static_cast<int>(state.range(1))));
   trackerFrame(state, b);
 }
-BENCHMARK(BM_TrackerFrame_Cpu)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_TrackerFrame_Cpu)
+    ->ArgNames({"iterations", "step"})->Args({2, 1})->Args({2, 2})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_TrackerFrame_OpenCl(benchmark::State& state) {
-  OpenClBackend b(workload().model, workload().config.rating, benchDevice());
+  OpenClBackend b(workload().model, ratingOnRows(static_cast<int>(state.range(1))), benchDevice());
   state.SetLabel(b.name());
   trackerFrame(state, b);
 }
-BENCHMARK(BM_TrackerFrame_OpenCl)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_TrackerFrame_OpenCl)
+    ->ArgNames({"iterations", "step"})->Args({2, 1})->Args({2, 2})->Args({1, 1})->Args({1, 2})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_CueImages(benchmark::State& state) {
   const Workload& w = workload();

@@ -98,6 +98,21 @@ TEST(OpenCl, SameSumsAsReferenceForRandomBatches) {
   expectSameRatings(w, w.model, w.particles);
 }
 
+TEST(OpenCl, SameSumsOnRowLattices) {
+  // Every second and every fourth row rated: still the reference's sums exactly, on every
+  // fast backend (bands of 8 rows hold 4 or 2 lattice rows each).
+  for (int step : {2, 4}) {
+    WorkloadSpec spec;
+    spec.particles = 200;
+    spec.spread = 2.0;
+    spec.seed = static_cast<uint64_t>(10 + step);
+    Workload w = makeWorkload(spec);
+    w.config.rating.zbuffer.rowStep = step;
+    SCOPED_TRACE("row step " + std::to_string(step));
+    expectSameRatings(w, w.model, w.particles);
+  }
+}
+
 TEST(OpenCl, SameSumsForEveryPostureClutterAndALeftHand) {
   for (int posture = 2; posture <= 5; ++posture) {
     WorkloadSpec spec;

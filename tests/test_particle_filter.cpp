@@ -637,6 +637,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"rating.weight_area", [](const TrackerConfig& c) { return double(c.rating.weightArea); }},
       {"rating.weight_collision", [](const TrackerConfig& c) { return double(c.rating.weightCollision); }},
       {"rating.edge_depth_gap_mm", [](const TrackerConfig& c) { return double(c.rating.zbuffer.edgeDepthGapMm); }},
+      {"rating.row_step", [](const TrackerConfig& c) { return double(c.rating.zbuffer.rowStep); }},
       {"rating.collision_tolerance_mm", [](const TrackerConfig& c) { return double(c.rating.collision.toleranceMm); }},
       {"rating.collision_scale_mm", [](const TrackerConfig& c) { return double(c.rating.collision.scaleMm); }},
       {"cues.processing_width", [](const TrackerConfig& c) { return double(c.cues.processing.width); }},
@@ -852,6 +853,7 @@ TEST(TrackerConfig, ErrorsNameTheSourceAndTheKey) {
   expectError("filter:\n  particles: 0\n", {"filter.particles"});
   expectError("filter:\n  particles: 2.5\n", {"filter.particles"});
   expectError("filter:\n  pose_fraction: 1.5\n", {"filter.pose_fraction"});
+  expectError("rating:\n  row_step: 3\n", {"rating.row_step", "1, 2 or 4"});
   expectError("filter: [\n", {});
 }
 

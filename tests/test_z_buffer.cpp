@@ -14,6 +14,7 @@
 #include "handtrack/motion.hpp"
 #include "handtrack/rating_backend.hpp"
 #include "handtrack/round_cone.hpp"
+#include "handtrack/errors.hpp"
 #include "handtrack/z_buffer.hpp"
 
 using namespace handtrack;
@@ -719,13 +720,19 @@ TEST(ZBuffer, ReusedBufferHoldsNoStalePixels) {
   expectConsistent(small, reused);
 }
 
+// The open hand 45 cm away, tilted so that fingers overlap the palm and each other.
+HandState tiltedOpenHand(const HandModel& m) {
+  HandState pose = m.openHand({10, 60, 450});
+  pose[kRx] = 0.3;
+  pose[kRy] = -0.45;
+  return pose;
+}
+
 TEST(ZBuffer, HandModelBufferIsConsistent) {
   // The real model in several postures: the contract holds pixel by pixel, the fingers of
   // the open hand are seen, and a fist hides what lies behind its curled fingers.
   const HandModel m = HandModel::defaultModel();
-  HandState pose = m.openHand({10, 60, 450});
-  pose[kRx] = 0.3;
-  pose[kRy] = -0.45;
+  const HandState pose = tiltedOpenHand(m);
   for (int p = 1; p <= kNumPostures; ++p) {
     const Segments s = m.segments(posture(m, p, pose));
     const ZBuffer z = rasterised(s);
@@ -739,6 +746,51 @@ TEST(ZBuffer, HandModelBufferIsConsistent) {
   const ZBuffer zo = rasterised(open);
   for (int f = 0; f < kNumFingers; ++f)
     for (int k = 0; k < 3; ++k) EXPECT_GT(countSegment(zo, fingerSegment(f, k)), 10) << f << k;
+}
+
+TEST(ZBuffer, LatticeRatesEveryStepthRowWithNeighboursAStepAway) {
+  // Row steps 2 and 4 against the full buffer: the same painting; lattice rows (y % step ==
+  // 0) labelled by the same rules with their vertical neighbours a step away; other rows not
+  // rated.
+  const HandModel m = HandModel::defaultModel();
+  const HandState pose = tiltedOpenHand(m);
+  for (int p = 1; p <= kNumPostures; ++p) {
+    const Segments s = m.segments(posture(m, p, pose));
+    const ProjectedSegments proj = projectSegments(s, testView());
+    const ZBuffer full = rasterised(s);
+    for (int step : {2, 4}) {
+      SCOPED_TRACE("posture " + std::to_string(p) + " step " + std::to_string(step));
+      ZBufferParams lp;
+      lp.rowStep = step;
+      const ZBuffer z = rasterised(s, lp);
+      int mismatches = 0, rated = 0;
+      for (int y = 0; y < kH; ++y)
+        for (int x = 0; x < kW; ++x) {
+          uint8_t want = kNothing;
+          const int seen = segmentAt(full, x, y);
+          if (y % step == 0 && seen != kNoSegment) {
+            bool edge = false;
+            const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - step, y + step};
+            for (int k = 0; k < 4 && !edge; ++k) {
+              if (nx[k] < 0 || ny[k] < 0 || nx[k] >= kW || ny[k] >= kH) continue;
+              const int t = segmentAt(full, nx[k], ny[k]);
+              edge = t == kNoSegment || (!joinedOracle(seen, t) &&
+                                         std::fabs(centreDepth(proj[t]) - centreDepth(proj[seen])) > lp.edgeDepthGapMm);
+            }
+            want = edge ? kEdge : kArea;
+            ++rated;
+          }
+          if (segmentAt(z, x, y) != seen || labelAt(z, x, y) != want) {
+            if (++mismatches < 5) ADD_FAILURE() << "at " << x << "," << y;
+          }
+        }
+      EXPECT_EQ(mismatches, 0);
+      EXPECT_GT(rated, 500);
+    }
+  }
+  ZBufferParams bad;
+  bad.rowStep = 3;
+  EXPECT_THROW(rasterised(m.segments(pose), bad), handtrack::Error);
 }
 
 // ======================= Collision =======================

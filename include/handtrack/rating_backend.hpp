@@ -56,7 +56,8 @@ struct ParticleRating {
 };
 
 // Eq. 3 and 4 for one view.
-float areaCue(const CueSums& s, const ViewCues& v);
+// rowStep: that of the z-buffer lattice the sums were counted on.
+float areaCue(const CueSums& s, const ViewCues& v, int rowStep = 1);
 float edgeCue(const CueSums& s, const ViewCues& v);
 // Fills area, edge and pi of r from its sums and collision (eq. 3-5), weights normalised.
 void combineRating(const std::vector<const ViewCues*>& views, const RatingParams& p,

@@ -41,12 +41,21 @@ ProjectedSegments projectSegments(const Segments& segs, const PinholeView& view)
 // Where a covered pixel is an edge: next to an uncovered pixel inside the image, or next to
 // a pixel of a segment that is not joined to its own and whose centre lies more than
 // edgeDepthGapMm nearer or farther (an occluding contour). Joints draw no edge.
+//
+// rowStep (1, 2 or 4): rate the lattice of every rowStep-th image row (y % rowStep == 0),
+// whose vertical neighbours are the lattice rows rowStep above and below. 1 rates every
+// pixel; 2 halves the rating's work for half the evidence.
 struct ZBufferParams {
   float edgeDepthGapMm = 12.f;
+  int rowStep = 1;
 };
 
-// Paints every segment far to near, pixel by pixel, then labels every pixel. Reuses `out`'s
-// memory. roi is the bounding box of the drawn pixels.
+// log2 of rowStep; throws handtrack::Error unless it is 1, 2 or 4.
+int rowShift(const ZBufferParams& p);
+
+// Paints every segment far to near, pixel by pixel, then labels the pixels of the lattice
+// rows (others stay kNothing). Reuses `out`'s memory. roi is the bounding box of the drawn
+// pixels.
 void rasterise(const ProjectedSegments& segs, int width, int height, const ZBufferParams& p,
                ZBuffer& out);
 
