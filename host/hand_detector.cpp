@@ -10,6 +10,9 @@
 namespace handtrack {
 namespace {
 
+// Share of the distance-transform peak above which a pixel counts as palm core.
+constexpr double kPalmPlateau = 0.8;
+
 cv::Matx34d projection(const PinholeView& v) {
   const cv::Matx33d K(v.fx, 0, v.cx, 0, v.fy, v.cy, 0, 0, 1);
   cv::Matx34d Rt;
@@ -21,15 +24,17 @@ cv::Matx34d projection(const PinholeView& v) {
 }
 
 BlobObservation observeBlob(const cv::Mat1b& blob, int pixels) {
-  // The palm is the widest part of a hand: the blob's distance-transform peak.
+  // The palm is the widest part of a hand: where the blob's distance transform peaks. The
+  // peak is flat across a palm, so its arg max jumps with small changes of outline and
+  // differs between the two views; the centroid of the plateau near the peak does not.
   cv::Mat1f dist;
   cv::distanceTransform(blob, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
   double maxVal = 0;
-  cv::Point maxLoc;
-  cv::minMaxLoc(dist, nullptr, &maxVal, nullptr, &maxLoc);
+  cv::minMaxLoc(dist, nullptr, &maxVal);
+  const cv::Moments core = cv::moments(dist >= kPalmPlateau * maxVal, true);
   BlobObservation o;
-  o.x = maxLoc.x;
-  o.y = maxLoc.y;
+  o.x = core.m10 / core.m00;
+  o.y = core.m01 / core.m00;
   o.radiusPx = maxVal;
   o.pixels = pixels;
   // Fingers: the mean direction to blob pixels well outside the palm circle, counting only

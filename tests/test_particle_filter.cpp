@@ -961,6 +961,24 @@ TEST(HandDetector, FindsTheRenderedHand) {
   EXPECT_LT((Eigen::Vector2d(d->right.x, d->right.y) - project(w.cues[1].view, truth)).norm(), 12.0);
 }
 
+TEST(HandDetector, FindsADarkHandAmongSkinColouredClutter) {
+  // Render seed 2: a dark skin tone before clutter with skin-coloured shapes. The palm's
+  // distance-transform peak lies 13 px apart in height between the views here (its plateau
+  // is flat), which once made a small far shape the better-matching pair.
+  handtrack::WorkloadSpec spec;
+  spec.particles = 1;
+  spec.seed = 2;
+  spec.background = handtrack::Background::kClutter;
+  spec.noiseSigma = 3;
+  const handtrack::Workload w = handtrack::makeWorkload(spec);
+  const auto d = handtrack::detectHand(w.cues[0], w.cues[1], detectorParams(w.model, w.config));
+  ASSERT_TRUE(d.has_value());
+  const Eigen::Vector3d truth = palmCentre(w.model, w.truth);
+  EXPECT_LT((d->palmCentre - truth).norm(), 25.0)
+      << "detected " << d->palmCentre.transpose() << ", palm centre " << truth.transpose();
+  EXPECT_LT(std::fabs(d->left.y - d->right.y), 4.0) << "rectified views: the same palm row";
+}
+
 TEST(HandDetector, InitialStatePutsThePalmCentreAtTheDetection) {
   const handtrack::Workload& w = syntheticWorkload();
   const auto d = handtrack::detectHand(w.cues[0], w.cues[1], detectorParams(w.model, w.config));

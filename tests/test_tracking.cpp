@@ -111,16 +111,18 @@ fs::path quickConfig(const fs::path& dir) {
 }  // namespace
 
 // The paper's experiment, shortened: the initial hold and the first three posture changes
-// (open -> fist -> open -> pointing) with 800 particles. Measured at the time of writing:
-// keypoint error 4.9 mm, wrist 3.4 mm, held theta_MCP MSE 0.011 rad^2, 0.7 frames to
-// converge; the bounds leave some room but fail when tracking degrades.
+// (open -> fist -> open -> pointing) with the default 3000 particles (with 800, the result
+// hung on the luck of one seed: across seeds the held theta_MCP MSE ranged 0.01-0.05 rad^2).
+// Measured at the time of writing: keypoint error 3.3 mm, wrist 1.2 mm, held theta_MCP MSE
+// 0.0035 rad^2, 0 frames to converge; the bounds leave some room but fail when tracking
+// degrades.
 TEST(Tracking, ShortTransitionsSequenceStaysAccurate) {
   const HandModel model = HandModel::defaultModel();
   const auto motion = makeMotion("transitions", model, 300, 1);
   RenderOptions ro;
   ro.seed = 1;
   const Clip clip = renderClip(model, motion, 0, 56, ro);
-  const auto est = track(model, smallConfig(800), clip);
+  const auto est = track(model, defaultTrackerConfig(), clip);
   const EvalReport r = evaluate(clip.truth, est, EvalOptions{});
   std::cout << "short transitions: keypoints " << r.keypoints.all.mean << " mm, wrist "
             << r.wristMm.mean << " mm, held theta_MCP MSE " << r.holdMcpMseMean << " rad^2, converge "
@@ -205,7 +207,7 @@ TEST(Tracking, FactoredResamplingAndInterleavedViewsTrack) {
   RenderOptions ro;
   const Clip clip = renderClip(model, motion, 0, 12, ro);
   for (int variant = 0; variant < 2; ++variant) {
-    TrackerConfig c = smallConfig(800);
+    TrackerConfig c = defaultTrackerConfig();
     if (variant == 0) c.filter.resampling = ResamplingMode::kFactored;
     else c.filter.interleaveViews = true;
     const EvalReport r = evaluate(clip.truth, track(model, c, clip), EvalOptions{});

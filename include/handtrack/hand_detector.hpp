@@ -1,6 +1,6 @@
 // Finding the hand without a hand-placed start (initialisation and recovery after loss):
-// the largest skin blob in each view, its palm centre (the blob point farthest from the
-// blob's border), triangulated from the two views.
+// the largest skin blobs in each view, each one's palm centre (the middle of its widest part,
+// where the blob's distance transform is near its peak), triangulated from the two views.
 #pragma once
 #include <Eigen/Core>
 #include <optional>
@@ -13,7 +13,7 @@ namespace handtrack {
 
 struct BlobObservation {
   double x = 0, y = 0;      // palm centre, processing pixels
-  double radiusPx = 0;      // distance from there to the blob border
+  double radiusPx = 0;      // the distance-transform peak: the palm's radius
   int pixels = 0;           // blob area
   double fingerAngle = 0;   // image-plane angle from the palm centre toward the fingers, rad
 };
