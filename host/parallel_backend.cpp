@@ -29,7 +29,9 @@ void ParallelCpuBackend::rate(const std::vector<HandState>& particles,
     rowCuesOf_[v] = c.skin.data;
     rowCuesSequence_[v] = c.sequence;
   }
-  const int chunks = threads_;
+  // Several chunks a thread, so that a thread whose particles cost more does not leave
+  // the others idle at the end.
+  const int chunks = threads_ == 1 ? 1 : 8 * threads_;
   const size_t per = (particles.size() + static_cast<size_t>(chunks) - 1) / static_cast<size_t>(chunks);
   cv::parallel_for_(cv::Range(0, chunks), [&](const cv::Range& r) {
     for (int c = r.start; c < r.end; ++c) {

@@ -19,6 +19,8 @@
 // population counts instead of a visit to every pixel.
 
 #ifdef __OPENCL_VERSION__
+// No fused multiply-adds: the host compiler rounds every operation, so must the device.
+#pragma OPENCL FP_CONTRACT OFF
 #define HT_GLOBAL __global
 #define HT_SQRT(x) sqrt(x)
 #define HT_FABS(x) fabs(x)
