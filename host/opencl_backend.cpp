@@ -219,7 +219,11 @@ struct OpenClBackend::Impl {
         readKernel(options.kernelDir, "rate_rows.cl", embedded::rate_rows_cl);
     // Correctly rounded division and square root, no contraction: the float outlines and
     // depths then match the C++ reference bit for bit, and so do the integer sums.
-    const std::string flags = "-cl-fp32-correctly-rounded-divide-sqrt";
+    std::string flags = "-cl-fp32-correctly-rounded-divide-sqrt";
+    // A work-item rating a band of rows keeps the spans of at most 8 segments over the band
+    // (and the row above and below it), not a whole view's: little private memory, as a GPU
+    // wants. The spans beyond are cut row by row, with the same result.
+    if (bandRows > 0) flags += " -DHT_MAX_SPANS=" + std::to_string(8 * (bandRows + 2));
     if (options.verbose)
       std::fprintf(stderr, "handtrack: OpenCL device %s / %s (%u compute units); building kernels%s%s...\n",
                    info.platformName.c_str(), info.deviceName.c_str(), info.computeUnits,

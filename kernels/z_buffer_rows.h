@@ -43,7 +43,11 @@ typedef std::uint64_t HtBits;
 #define HT_NUM_SEGMENTS 19
 #define HT_NONE 255
 #define HT_MAX_WORDS 16    // rows of up to 1024 pixels
-#define HT_MAX_SPANS 4096  // (segment, row) spans kept per view; beyond, computed row by row
+// (segment, row) spans one work-item keeps; beyond, they are cut row by row. A device rating
+// short bands of rows may define a smaller table (less private memory).
+#ifndef HT_MAX_SPANS
+#define HT_MAX_SPANS 4096
+#endif
 
 // One segment's outline in one view, ready to be cut by rows.
 typedef struct {
@@ -397,18 +401,20 @@ HT_INLINE unsigned int ht_active(const HtShape* s, const int* order, const int* 
   return active;
 }
 
-// Spans of every drawn segment over its lattice rows in [y0, y1], row after row: lattice
-// row y of segment i is at spanL/R[base[i] + (y >> shift)]; empty rows get l > r. When they
-// would not all fit, the rest are left out of `tabled` and cut row by row instead.
-static unsigned int ht_span_table(const HtShape* s, const int* order, int n, int shift, int width,
-                                  short* spanL, short* spanR, int* base) {
+// Spans of every drawn segment over its lattice rows in [y0, y1] and [yLo, yHi] (the rows
+// to be painted), row after row: lattice row y of segment i is at spanL/R[base[i] +
+// (y >> shift)]; empty rows get l > r. When they would not all fit, the rest are left out
+// of `tabled` and cut row by row instead.
+static unsigned int ht_span_table(const HtShape* s, const int* order, int n, int shift, int yLo,
+                                  int yHi, int width, short* spanL, short* spanR, int* base) {
   int used = 0;
   unsigned int tabled = 0u;
   for (int k = 0; k < n; ++k) {
     const int i = order[k];
     const HtShape q = s[i];
-    const int first = ((q.y0 + (1 << shift) - 1) >> shift) << shift;  // first lattice row
-    const int rows = q.y1 >= first ? ((q.y1 - first) >> shift) + 1 : 0;
+    const int top = q.y0 > yLo ? q.y0 : yLo, bottom = q.y1 < yHi ? q.y1 : yHi;
+    const int first = ((top + (1 << shift) - 1) >> shift) << shift;  // first lattice row (top >= 0)
+    const int rows = bottom >= first ? ((bottom - first) >> shift) + 1 : 0;
     if (used + rows > HT_MAX_SPANS) continue;
     tabled |= 1u << i;
     base[i] = used - (first >> shift);
@@ -438,7 +444,6 @@ static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width,
   sums[0] = sums[1] = sums[2] = sums[3] = 0u;
   const int n = ht_draw_order(shapes, order);
   if (n == 0) return;
-  ht_edge_masks(shapes, gap, mask);
   // Ranks by first and by last row (insertion sorts of at most 19).
   for (int k = 0; k < n; ++k) {
     int a = k, b = k;
@@ -452,12 +457,14 @@ static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width,
   if (yBegin > ymin) ymin = yBegin;
   if (yEnd - 1 < ymax) ymax = yEnd - 1;
   ymin = ((ymin + step - 1) >> shift) << shift;  // rows are >= 0 here
-  if (ymin > ymax) return;
+  if (ymin > ymax) return;  // a band of rows the model misses
+  ht_edge_masks(shapes, gap, mask);
   int w0 = 0, w1 = 0;
   ht_word_range(shapes, order, n, width, &w0, &w1);
   short spanL[HT_MAX_SPANS], spanR[HT_MAX_SPANS];
   int base[HT_NUM_SEGMENTS];
-  const unsigned int tabled = ht_span_table(shapes, order, n, shift, width, spanL, spanR, base);
+  const unsigned int tabled =
+      ht_span_table(shapes, order, n, shift, ymin - step, ymax + step, width, spanL, spanR, base);
   int si = 0, ei = 0;
   unsigned int active = 0u;
   // Slots by lattice row modulo 3: the row above, this row and the row below.
