@@ -206,9 +206,34 @@ static unsigned int ht_joined(int i) {
   return m;
 }
 
+// Squared distance from point p to segment ab (a == b allowed).
+HT_INLINE float ht_point_segment2(float px, float py, float ax, float ay, float bx, float by) {
+  const float ex = bx - ax, ey = by - ay, len2 = ex * ex + ey * ey;
+  float t = len2 > 0.f ? ((px - ax) * ex + (py - ay) * ey) / len2 : 0.f;
+  t = ht_clampf(t, 0.f, 1.f);
+  const float dx = ax + t * ex - px, dy = ay + t * ey - py;
+  return dx * dx + dy * dy;
+}
+
+// Could outlines i and j hold 4-neighbouring pixels? Each lies within its axis plus its
+// larger radius, so not if the axes are more than both radii and 2 px apart (a margin
+// that makes float rounding harmless: the test only ever keeps a pair it need not).
+static int ht_may_touch(const HtShape* a, const HtShape* b) {
+  const float reach = ht_maxf(a->ra, a->rb) + ht_maxf(b->ra, b->rb) + 2.f;
+  const float ux = a->bx - a->ax, uy = a->by - a->ay, vx = b->bx - b->ax, vy = b->by - b->ay;
+  const float o1 = ux * (b->ay - a->ay) - uy * (b->ax - a->ax), o2 = ux * (b->by - a->ay) - uy * (b->bx - a->ax);
+  const float o3 = vx * (a->ay - b->ay) - vy * (a->ax - b->ax), o4 = vx * (a->by - b->ay) - vy * (a->bx - b->ax);
+  if (o1 * o2 <= 0.f && o3 * o4 <= 0.f) return 1;  // the axes cross (or touch)
+  const float d2 = ht_minf(ht_minf(ht_point_segment2(a->ax, a->ay, b->ax, b->ay, b->bx, b->by),
+                                   ht_point_segment2(a->bx, a->by, b->ax, b->ay, b->bx, b->by)),
+                           ht_minf(ht_point_segment2(b->ax, b->ay, a->ax, a->ay, a->bx, a->by),
+                                   ht_point_segment2(b->bx, b->by, a->ax, a->ay, a->bx, a->by)));
+  return d2 <= reach * reach;
+}
+
 // mask[i] bit j: a pixel of i next to a pixel of j is an edge (an occluding contour): not
-// joined, and their centres more than the depth gap apart. Pairs whose outlines' boxes are
-// more than a pixel apart never meet and are left out, which saves looking for them.
+// joined, and their centres more than the depth gap apart. Pairs whose outlines never come
+// within a pixel of each other are left out, which saves looking for them row by row.
 static void ht_edge_masks(const HtShape* s, float gap, unsigned int* mask) {
   for (int i = 0; i < HT_NUM_SEGMENTS; ++i) mask[i] = 0u;
   // The relation is symmetric: each pair is looked at once.
@@ -218,7 +243,8 @@ static void ht_edge_masks(const HtShape* s, float gap, unsigned int* mask) {
     for (int j = i + 1; j < HT_NUM_SEGMENTS; ++j) {
       const int meet = s[j].y0 <= s[j].y1 && s[i].y0 <= s[j].y1 + 1 && s[j].y0 <= s[i].y1 + 1 &&
                        s[i].xlo <= s[j].xhi + 1.f && s[j].xlo <= s[i].xhi + 1.f;
-      const unsigned int edge = meet && HT_FABS(s[i].zc - s[j].zc) > gap && !((joined >> j) & 1u) ? 1u : 0u;
+      const unsigned int edge =
+          meet && HT_FABS(s[i].zc - s[j].zc) > gap && !((joined >> j) & 1u) && ht_may_touch(&s[i], &s[j]) ? 1u : 0u;
       mask[i] |= edge << j;
       mask[j] |= edge << i;
     }
