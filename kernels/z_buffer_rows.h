@@ -274,10 +274,12 @@ HT_INLINE int ht_top_bit(unsigned int v) {
 
 // Row y painted: `active` holds the draw ranks (positions in order) of the segments whose
 // rows include y; nearest first, each shows what nearer ones left uncovered (the same pixels
-// as drawing far to near and overwriting). cover and open span words [w0, w1].
-HT_INLINE void ht_paint_row(const HtShape* s, const int* order, unsigned int active, int y,
-                         int shift, int width, int height, int w0, int w1, const short* spanL,
-                         const short* spanR, unsigned int tabled, const int* base, HtRow* row) {
+// as drawing far to near and overwriting); only segments in `contoured` are listed with
+// their pixels, the others only cover. cover and open span words [w0, w1].
+HT_INLINE void ht_paint_row(const HtShape* s, const int* order, unsigned int active,
+                         unsigned int contoured, int y, int shift, int width, int height, int w0,
+                         int w1, const short* spanL, const short* spanR, unsigned int tabled,
+                         const int* base, HtRow* row) {
   row->n = 0;
   row->present = 0u;
   for (int w = w0; w <= w1; ++w) row->cover[w] = (HtBits)0;
@@ -291,6 +293,11 @@ HT_INLINE void ht_paint_row(const HtShape* s, const int* order, unsigned int act
       r = spanR[base[i] + (y >> shift)];
       if (l > r) continue;
     } else if (!ht_row_span(&s[i], y, width, &l, &r)) {
+      continue;
+    }
+    if (!((contoured >> i) & 1u)) {
+      // No contour partner anywhere: only its coverage matters, not which pixels it shows.
+      for (int w = l >> 6; w <= r >> 6; ++w) row->cover[w] |= ht_word_bits(l, r, w);
       continue;
     }
     HtBits any = (HtBits)0;
@@ -485,6 +492,8 @@ static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width,
   ymin = ((ymin + step - 1) >> shift) << shift;  // rows are >= 0 here
   if (ymin > ymax) return;  // a band of rows the model misses
   ht_edge_masks(shapes, gap, mask);
+  unsigned int contoured = 0u;  // segments with a contour partner
+  for (int i = 0; i < HT_NUM_SEGMENTS; ++i) contoured |= (mask[i] != 0u ? 1u : 0u) << i;
   int w0 = 0, w1 = 0;
   ht_word_range(shapes, order, n, width, &w0, &w1);
   short spanL[HT_MAX_SPANS], spanR[HT_MAX_SPANS];
@@ -496,13 +505,13 @@ static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width,
   // Slots by lattice row modulo 3: the row above, this row and the row below.
   for (int y = ymin - step; y <= ymin; y += step) {
     active = ht_active(shapes, order, byStart, byEnd, n, y, &si, &ei, active);
-    ht_paint_row(shapes, order, active, y, shift, width, height, w0, w1, spanL, spanR, tabled, base,
+    ht_paint_row(shapes, order, active, contoured, y, shift, width, height, w0, w1, spanL, spanR, tabled, base,
                  &rows[((y >> shift) + 3) % 3]);
   }
   for (int y = ymin; y <= ymax; y += step) {
     const int k = y >> shift, up = (k + 2) % 3, at = k % 3, down = (k + 1) % 3;
     active = ht_active(shapes, order, byStart, byEnd, n, y + step, &si, &ei, active);
-    ht_paint_row(shapes, order, active, y + step, shift, width, height, w0, w1, spanL, spanR, tabled,
+    ht_paint_row(shapes, order, active, contoured, y + step, shift, width, height, w0, w1, spanL, spanR, tabled,
                  base, &rows[down]);
     ht_rate_row(&rows[up], &rows[at], &rows[down], mask, w0, w1, skin + (size_t)y * HT_MAX_WORDS,
                 e2 + (size_t)y * width, sums);
