@@ -176,6 +176,7 @@ struct OpenClBackend::Impl {
   cl::Kernel fk, raster;
   int wg = 64;
   int bandRows = 0;  // 0: the image height, one work-item per (particle, view)
+  int maskWords = 16;  // words a row mask holds in the kernels (HT_MAX_WORDS)
   cl::Buffer geometry, views, particles, outlines, collision, skinBits, edgeEnergy, sums;
   size_t capacityParticles = 0, capacityViews = 0;
   cv::Size imageSize;
@@ -204,6 +205,10 @@ struct OpenClBackend::Impl {
     // work-items, so each rates a band of rows (perf/RESULTS.md).
     wg = o.workGroupSize > 0 ? o.workGroupSize : (info.type == "CPU" ? 8 : 64);
     bandRows = o.bandRows > 0 ? o.bandRows : (info.type == "CPU" ? 0 : 8);
+    if (o.maxImageWidth < 0 || o.maxImageWidth > kMaxRowMaskWidth)
+      throw Error("OpenCL backend: image width limit " + std::to_string(o.maxImageWidth) +
+                  " is outside 1.." + std::to_string(kMaxRowMaskWidth));
+    maskWords = o.maxImageWidth > 0 ? (o.maxImageWidth + 63) / 64 : kMaxRowMaskWidth / 64;
     build(f.device);
     const std::vector<double> g = packGeometry(model);
     geometry = checked([&] {
@@ -224,6 +229,7 @@ struct OpenClBackend::Impl {
     // (and the row above and below it), not a whole view's: little private memory, as a GPU
     // wants. The spans beyond are cut row by row, with the same result.
     if (bandRows > 0) flags += " -DHT_MAX_SPANS=" + std::to_string(8 * (bandRows + 2));
+    flags += " -DHT_MAX_WORDS=" + std::to_string(maskWords);
     if (options.verbose)
       std::fprintf(stderr, "handtrack: OpenCL device %s / %s (%u compute units); building kernels%s%s...\n",
                    info.platformName.c_str(), info.deviceName.c_str(), info.computeUnits,
@@ -246,6 +252,9 @@ struct OpenClBackend::Impl {
   // Buffers grow to the largest batch seen and are then reused: no allocation per frame.
   void reserve(size_t n, size_t nViews, cv::Size size) {
     if (n <= capacityParticles && nViews <= capacityViews && size == imageSize) return;
+    if (size.width > 64 * maskWords)
+      throw Error("OpenCL backend on '" + info.deviceName + "' was built for images up to " +
+                  std::to_string(64 * maskWords) + " pixels wide; these are " + std::to_string(size.width));
     capacityParticles = std::max(n, capacityParticles);
     capacityViews = std::max(nViews, capacityViews);
     const size_t pv = capacityParticles * capacityViews;

@@ -13,12 +13,12 @@ void computeRowCues(const ViewCues& v, RowCues& out) {
                 std::to_string(kMaxRowMaskWidth) + " the rating supports; lower the processing resolution");
   out.width = v.skin.cols;
   out.height = v.skin.rows;
-  out.skinBits.assign(static_cast<size_t>(out.height) * HT_MAX_WORDS, 0);
+  out.skinBits.assign(static_cast<size_t>(out.height) * HT_SKIN_WORDS, 0);
   out.edgeEnergy.resize(static_cast<size_t>(out.height) * static_cast<size_t>(out.width));
   for (int y = 0; y < out.height; ++y) {
     const uint8_t* skin = v.skin.ptr<uint8_t>(y);
     const uint8_t* edge = v.edge.ptr<uint8_t>(y);
-    uint64_t* bits = &out.skinBits[static_cast<size_t>(y) * HT_MAX_WORDS];
+    uint64_t* bits = &out.skinBits[static_cast<size_t>(y) * HT_SKIN_WORDS];
     uint16_t* e2 = &out.edgeEnergy[static_cast<size_t>(y) * static_cast<size_t>(out.width)];
     for (int x = 0; x < out.width; ++x) {
       if (skin[x]) bits[x / 64] |= uint64_t(1) << (x % 64);

@@ -131,7 +131,9 @@ std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandMo
 
 TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
                          const HandModel& model, TrackerConfig config, const TrackOptions& o) {
-  std::unique_ptr<RatingBackend> backend = makeBackend(o.backend, model, config.rating, o.opencl);
+  OpenClOptions opencl = o.opencl;
+  if (opencl.maxImageWidth == 0) opencl.maxImageWidth = config.cues.processing.width;
+  std::unique_ptr<RatingBackend> backend = makeBackend(o.backend, model, config.rating, opencl);
   Outputs outputs = makeOutputs(o, config);
   JsonLinesWriter out(o.outPath);
   TrackSummary summary;

@@ -42,7 +42,13 @@ typedef std::uint64_t HtBits;
 
 #define HT_NUM_SEGMENTS 19
 #define HT_NONE 255
-#define HT_MAX_WORDS 16    // rows of up to 1024 pixels
+// Words of a row of skin bits in the cue buffers: rows of up to 1024 pixels.
+#define HT_SKIN_WORDS 16
+// Words a row mask holds: a device that knows its images are narrower may define fewer
+// (less private memory). At most HT_SKIN_WORDS.
+#ifndef HT_MAX_WORDS
+#define HT_MAX_WORDS 16
+#endif
 // (segment, row) spans one work-item keeps; beyond, they are cut row by row. A device rating
 // short bands of rows may define a smaller table (less private memory).
 #ifndef HT_MAX_SPANS
@@ -357,7 +363,7 @@ HT_INLINE void ht_partners(const HtRow* row, unsigned int partners, int l, int r
 
 // Cue sums of row `at` (sums: area pixels, skin hits, edge pixels, edge energy). A drawn
 // pixel is an edge when a 4-neighbour is open (undrawn, in the image) or belongs to a contour
-// partner. skin: the row's Phi^a as bits (HT_MAX_WORDS words); e2: its Phi^e squared.
+// partner. skin: the row's Phi^a as bits; e2: its Phi^e squared.
 HT_INLINE void ht_rate_row(const HtRow* up, const HtRow* at, const HtRow* down,
                         const unsigned int* mask, int w0, int w1, HT_GLOBAL const HtBits* skin,
                         HT_GLOBAL const unsigned short* e2, unsigned int* sums) {
@@ -466,8 +472,8 @@ static unsigned int ht_span_table(const HtShape* s, const int* order, int n, int
 
 // Cue sums of one view over the lattice rows (step 1 << shift) in [yBegin, yEnd), clipped
 // to the rows the model covers. shapes: HT_NUM_SEGMENTS outlines; skin: height rows of
-// HT_MAX_WORDS words of Phi^a bits; e2: height x width Phi^e squared. width must not exceed
-// 64 HT_MAX_WORDS.
+// HT_SKIN_WORDS words of Phi^a bits; e2: height x width Phi^e squared. width must not
+// exceed 64 HT_MAX_WORDS.
 static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width, int height,
                          int yBegin, int yEnd, HT_GLOBAL const HtBits* skin,
                          HT_GLOBAL const unsigned short* e2, unsigned int* sums) {
@@ -513,7 +519,7 @@ static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width,
     active = ht_active(shapes, order, byStart, byEnd, n, y + step, &si, &ei, active);
     ht_paint_row(shapes, order, active, contoured, y + step, shift, width, height, w0, w1, spanL, spanR, tabled,
                  base, &rows[down]);
-    ht_rate_row(&rows[up], &rows[at], &rows[down], mask, w0, w1, skin + (size_t)y * HT_MAX_WORDS,
+    ht_rate_row(&rows[up], &rows[at], &rows[down], mask, w0, w1, skin + (size_t)y * HT_SKIN_WORDS,
                 e2 + (size_t)y * width, sums);
   }
 }

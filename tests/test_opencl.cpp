@@ -113,6 +113,39 @@ TEST(OpenCl, SameSumsOnRowLattices) {
   }
 }
 
+TEST(OpenCl, RowMasksSizedToTheImage) {
+  // Built for 320-pixel rows (5 words a mask instead of 16): the same sums as the
+  // reference; a wider image is refused, naming both widths.
+  WorkloadSpec spec;
+  spec.particles = 150;
+  spec.spread = 2.0;
+  const Workload w = makeWorkload(spec);
+  ASSERT_EQ(w.cues[0].skin.cols, 320);
+  OpenClOptions o = testOptions();
+  o.maxImageWidth = 320;
+  OpenClBackend narrow(w.model, w.config.rating, o);
+  ReferenceBackend ref(w.model, w.config.rating);
+  std::vector<ParticleRating> a, b;
+  ref.rate(w.particles, w.views(), a);
+  narrow.rate(w.particles, w.views(), b);
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t n = 0; n < a.size(); ++n)
+    for (size_t v = 0; v < 2; ++v) ASSERT_TRUE(a[n].views[v] == b[n].views[v]) << n << " " << v;
+
+  o.maxImageWidth = 200;  // 4 words: 256 pixels
+  OpenClBackend tooNarrow(w.model, w.config.rating, o);
+  try {
+    tooNarrow.rate(w.particles, w.views(), b);
+    ADD_FAILURE() << "a 320-pixel image was rated by a backend built for 256";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("256"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("320"), std::string::npos) << msg;
+  }
+  o.maxImageWidth = 2000;
+  EXPECT_THROW(OpenClBackend(w.model, w.config.rating, o), Error);
+}
+
 TEST(OpenCl, SameSumsForEveryPostureClutterAndALeftHand) {
   for (int posture = 2; posture <= 5; ++posture) {
     WorkloadSpec spec;

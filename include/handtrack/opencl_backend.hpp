@@ -46,6 +46,9 @@ struct OpenClOptions {
   std::string kernelDir;  // load kernels/*.cl from here instead of the embedded copies
   int workGroupSize = 0;  // rate_rows work-group size; 0: 8 on CPUs, 64 elsewhere
   int bandRows = 0;       // rows rated per work-item; 0: whole views on CPUs, 8 elsewhere
+  // Widest processing image to be rated (0: 1024, the most there is). Narrower row masks
+  // take less private memory per work-item, which a GPU wants; wider images are refused.
+  int maxImageWidth = 0;
   bool verbose = true;    // say on stderr which device is used and that kernels are built
 };
 
