@@ -76,6 +76,7 @@ typedef struct {
   unsigned int present;     // bit i: segment i shows in this row
   HtBits vis[HT_NUM_SEGMENTS][HT_MAX_WORDS];
   HtBits cover[HT_MAX_WORDS];
+  HtBits contour[HT_MAX_WORDS];  // pixels next to a contour partner's (over [w0, w1])
   // Undrawn pixels inside the image, words w0 - 1 .. w1 + 1 at index w + 1 (all zero for a
   // row outside the image): whatever borders them is silhouette.
   HtBits open[HT_MAX_WORDS + 2];
@@ -288,7 +289,7 @@ HT_INLINE void ht_paint_row(const HtShape* s, const int* order, unsigned int act
                          const int* base, HtRow* row) {
   row->n = 0;
   row->present = 0u;
-  for (int w = w0; w <= w1; ++w) row->cover[w] = (HtBits)0;
+  for (int w = w0; w <= w1; ++w) row->cover[w] = row->contour[w] = (HtBits)0;
   while (active != 0u) {
     const int k = ht_top_bit(active);
     active &= ~(1u << k);
@@ -333,39 +334,67 @@ HT_INLINE void ht_paint_row(const HtShape* s, const int* order, unsigned int act
   }
 }
 
-// Does a segment of `row` in `partners` reach pixels [l - 1, r + 1]?
-HT_INLINE int ht_reaches(const HtRow* row, unsigned int partners, int l, int r) {
-  partners &= row->present;
-  while (partners != 0u) {
-    const int t = ht_top_bit(partners);
-    partners &= ~(1u << t);
-    const int j = row->at[t];
-    if (row->r[j] >= l - 1 && row->l[j] <= r + 1) return 1;
-  }
-  return 0;
+// Word w of the pixels the j-th listed segment of `row` shows; 0 outside its span's words,
+// where vis holds nothing.
+HT_INLINE HtBits ht_vis(const HtRow* row, int j, int w) {
+  return w >= row->l[j] >> 6 && w <= row->r[j] >> 6 ? row->vis[j][w] : (HtBits)0;
 }
 
-// ORs into p (index w - base for word w) the pixels, over words [lo, hi], of the segments
-// of `row` in `partners` that reach pixels [l - 1, r + 1].
-HT_INLINE void ht_partners(const HtRow* row, unsigned int partners, int l, int r, int lo, int hi,
-                           HtBits* p, int base) {
-  partners &= row->present;
-  while (partners != 0u) {
-    const int t = ht_top_bit(partners);
-    partners &= ~(1u << t);
-    const int j = row->at[t];
-    if (row->r[j] < l - 1 || row->l[j] > r + 1) continue;
-    const int a = row->l[j] >> 6 > lo ? row->l[j] >> 6 : lo;
-    const int b = row->r[j] >> 6 < hi ? row->r[j] >> 6 : hi;
-    for (int w = a; w <= b; ++w) p[w - base] |= row->vis[j][w];
+// Occluding contours between a row and the lattice row below it, each pair of partners once:
+// a pixel with a partner's pixel straight below (above) is an edge, and those are the same
+// columns in both rows.
+HT_INLINE void ht_contours_between(HtRow* a, HtRow* b, const unsigned int* mask) {
+  for (int j = 0; j < a->n; ++j) {
+    unsigned int m = mask[a->seg[j]] & b->present;
+    while (m != 0u) {
+      const int t = ht_top_bit(m);
+      m &= ~(1u << t);
+      const int k = b->at[t];
+      const int lo = a->l[j] > b->l[k] ? a->l[j] : b->l[k], hi = a->r[j] < b->r[k] ? a->r[j] : b->r[k];
+      for (int w = lo >> 6; w <= hi >> 6; ++w) {  // none when lo > hi
+        const HtBits o = a->vis[j][w] & b->vis[k][w];
+        a->contour[w] |= o;
+        b->contour[w] |= o;
+      }
+    }
+  }
+}
+
+// Occluding contours within a row, each pair of partners once: a pixel with a partner's
+// pixel beside it is an edge, on both sides of the boundary. Bit b of word w is pixel
+// 64 w + b: the left neighbour's bit moves up by one, the right neighbour's down by one.
+HT_INLINE void ht_contours_beside(HtRow* a, const unsigned int* mask) {
+  for (int j = 0; j < a->n; ++j) {
+    const int c = a->seg[j];
+    unsigned int m = mask[c] & a->present & ~((2u << c) - 1u);  // partners of higher index
+    while (m != 0u) {
+      const int t = ht_top_bit(m);
+      m &= ~(1u << t);
+      const int k = a->at[t];
+      const int lo = a->l[j] > a->l[k] ? a->l[j] : a->l[k], hi = a->r[j] < a->r[k] ? a->r[j] : a->r[k];
+      if (lo > hi + 1) continue;  // spans neither overlap nor touch
+      // Both segments' edge pixels lie within a pixel of where their spans meet, and within
+      // their own spans.
+      const int first = (a->l[j] < a->l[k] ? a->l[j] : a->l[k]) >> 6;
+      const int last = (a->r[j] > a->r[k] ? a->r[j] : a->r[k]) >> 6;
+      const int wa = (lo - 1) >> 6 > first ? (lo - 1) >> 6 : first;
+      const int wb = (hi + 1) >> 6 < last ? (hi + 1) >> 6 : last;
+      for (int w = wa; w <= wb; ++w) {
+        const HtBits vj = ht_vis(a, j, w), vk = ht_vis(a, k, w);
+        const HtBits sj = (vj << 1) | (ht_vis(a, j, w - 1) >> 63) | (vj >> 1) | (ht_vis(a, j, w + 1) << 63);
+        const HtBits sk = (vk << 1) | (ht_vis(a, k, w - 1) >> 63) | (vk >> 1) | (ht_vis(a, k, w + 1) << 63);
+        a->contour[w] |= (vj & sk) | (vk & sj);
+      }
+    }
   }
 }
 
 // Cue sums of row `at` (sums: area pixels, skin hits, edge pixels, edge energy). A drawn
 // pixel is an edge when a 4-neighbour is open (undrawn, in the image) or belongs to a contour
-// partner. skin: the row's Phi^a as bits; e2: its Phi^e squared.
-HT_INLINE void ht_rate_row(const HtRow* up, const HtRow* at, const HtRow* down,
-                        const unsigned int* mask, int w0, int w1, HT_GLOBAL const HtBits* skin,
+// partner (at->contour, gathered when the row and the one below were painted). skin: the
+// row's Phi^a as bits; e2: its Phi^e squared.
+HT_INLINE void ht_rate_row(const HtRow* up, const HtRow* at, const HtRow* down, int w0, int w1,
+                        HT_GLOBAL const HtBits* skin,
                         HT_GLOBAL const unsigned short* e2, unsigned int* sums) {
   HtBits edges[HT_MAX_WORDS];
   for (int w = w0; w <= w1; ++w) {
@@ -375,36 +404,9 @@ HT_INLINE void ht_rate_row(const HtRow* up, const HtRow* at, const HtRow* down,
     // Silhouette, one test for all segments. Bit b of word w is pixel 64 w + b: the left
     // neighbour's bit moves up by one, the right neighbour's down by one.
     const HtBits* o = at->open + 1;
-    edges[w] = cover & ((o[w] << 1) | (o[w - 1] >> 63) | (o[w] >> 1) | (o[w + 1] << 63) |
-                        up->open[w + 1] | down->open[w + 1]);
-  }
-  // Occluding contours: a segment's pixels next to a partner's, above, below or beside.
-  const unsigned int near = up->present | at->present | down->present;
-  for (int j = 0; j < at->n; ++j) {
-    const unsigned int m = mask[at->seg[j]] & near;
-    if (m == 0u) continue;
-    const int l = at->l[j], r = at->r[j], wl = l >> 6, wr = r >> 6;
-    if (!ht_reaches(at, m, l, r) && !ht_reaches(up, m, l, r) && !ht_reaches(down, m, l, r)) continue;
-    if (wl == wr && l > 64 * wl && r < 64 * wl + 63) {
-      // The common case, a span inside one word with a pixel to spare either side: its
-      // neighbours are all in that word.
-      HtBits side = (HtBits)0, above = (HtBits)0, below = (HtBits)0;
-      ht_partners(at, m, l, r, wl, wl, &side, wl);
-      ht_partners(up, m, l, r, wl, wl, &above, wl);
-      ht_partners(down, m, l, r, wl, wl, &below, wl);
-      edges[wl] |= at->vis[j][wl] & ((side << 1) | (side >> 1) | above | below);
-      continue;
-    }
-    HtBits side[HT_MAX_WORDS + 2], above[HT_MAX_WORDS + 2], below[HT_MAX_WORDS + 2];
-    for (int w = wl - 1; w <= wr + 1; ++w) side[w + 1] = above[w + 1] = below[w + 1] = (HtBits)0;
-    ht_partners(at, m, l, r, wl - 1 < w0 ? w0 : wl - 1, wr + 1 > w1 ? w1 : wr + 1, side, -1);
-    ht_partners(up, m, l, r, wl, wr, above, -1);
-    ht_partners(down, m, l, r, wl, wr, below, -1);
-    for (int w = wl; w <= wr; ++w) {
-      const HtBits* p = side + 1;
-      edges[w] |= at->vis[j][w] & ((p[w] << 1) | (p[w - 1] >> 63) | (p[w] >> 1) | (p[w + 1] << 63) |
-                                   above[w + 1] | below[w + 1]);
-    }
+    edges[w] = (cover & ((o[w] << 1) | (o[w - 1] >> 63) | (o[w] >> 1) | (o[w + 1] << 63) |
+                         up->open[w + 1] | down->open[w + 1])) |
+               at->contour[w];
   }
   for (int w = w0; w <= w1; ++w) {
     HtBits e = edges[w];
@@ -514,12 +516,16 @@ static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width,
     ht_paint_row(shapes, order, active, contoured, y, shift, width, height, w0, w1, spanL, spanR, tabled, base,
                  &rows[((y >> shift) + 3) % 3]);
   }
+  ht_contours_beside(&rows[(ymin >> shift) % 3], mask);
+  ht_contours_between(&rows[((ymin >> shift) + 2) % 3], &rows[(ymin >> shift) % 3], mask);
   for (int y = ymin; y <= ymax; y += step) {
     const int k = y >> shift, up = (k + 2) % 3, at = k % 3, down = (k + 1) % 3;
     active = ht_active(shapes, order, byStart, byEnd, n, y + step, &si, &ei, active);
     ht_paint_row(shapes, order, active, contoured, y + step, shift, width, height, w0, w1, spanL, spanR, tabled,
                  base, &rows[down]);
-    ht_rate_row(&rows[up], &rows[at], &rows[down], mask, w0, w1, skin + (size_t)y * HT_SKIN_WORDS,
+    ht_contours_beside(&rows[down], mask);
+    ht_contours_between(&rows[at], &rows[down], mask);
+    ht_rate_row(&rows[up], &rows[at], &rows[down], w0, w1, skin + (size_t)y * HT_SKIN_WORDS,
                 e2 + (size_t)y * width, sums);
   }
 }
