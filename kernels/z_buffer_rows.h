@@ -1,6 +1,6 @@
 // The z-buffer of paper IV.C, one image row at a time. This file is plain C that is also
 // OpenCL C and C++: the OpenCL kernel (kernels/rate_rows.cl), the C++ row rater
-// (host/row_runs.cpp) and the per-pixel reference (host/z_buffer.cpp) all compile it, so
+// (host/row_masks.cpp) and the per-pixel reference (host/z_buffer.cpp) all compile it, so
 // coverage, draw order and edges are defined once, with the same float operations.
 //
 // The model as the paper draws it: every segment's outline is the convex hull of its two end
@@ -66,9 +66,9 @@ typedef struct {
   int y0, y1;                    // image rows it may cover, inclusive (y0 > y1: none)
 } HtShape;
 
-// One image row: which segments show there (seg, in near-to-far order), their spans (l, r)
-// and the pixels each shows (vis, valid over the words of its span), and all drawn pixels
-// (cover, over the words the view's model can reach).
+// One image row: which segments with contour partners show there (seg, in near-to-far
+// order), their spans (l, r) and the pixels each shows (vis, valid over the words of its
+// span), and all drawn pixels (cover, over the words the view's model can reach).
 typedef struct {
   int n;
   int seg[HT_NUM_SEGMENTS], l[HT_NUM_SEGMENTS], r[HT_NUM_SEGMENTS];
