@@ -207,7 +207,8 @@ struct OpenClBackend::Impl {
     bandRows = o.bandRows > 0 ? o.bandRows : (info.type == "CPU" ? 0 : 8);
     if (o.maxImageWidth < 0 || o.maxImageWidth > kMaxRowMaskWidth)
       throw Error("OpenCL backend: image width limit " + std::to_string(o.maxImageWidth) +
-                  " is outside 1.." + std::to_string(kMaxRowMaskWidth));
+                  " is not 0 (the most, " + std::to_string(kMaxRowMaskWidth) + ") or 1.." +
+                  std::to_string(kMaxRowMaskWidth));
     maskWords = o.maxImageWidth > 0 ? (o.maxImageWidth + 63) / 64 : kMaxRowMaskWidth / 64;
     build(f.device);
     const std::vector<double> g = packGeometry(model);

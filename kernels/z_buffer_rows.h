@@ -351,7 +351,8 @@ HT_INLINE void ht_contours_between(HtRow* a, HtRow* b, const unsigned int* mask)
       m &= ~(1u << t);
       const int k = b->at[t];
       const int lo = a->l[j] > b->l[k] ? a->l[j] : b->l[k], hi = a->r[j] < b->r[k] ? a->r[j] : b->r[k];
-      for (int w = lo >> 6; w <= hi >> 6; ++w) {  // none when lo > hi
+      // lo > hi: disjoint spans, at most one word looked at, and their AND is empty.
+      for (int w = lo >> 6; w <= hi >> 6; ++w) {
         const HtBits o = a->vis[j][w] & b->vis[k][w];
         a->contour[w] |= o;
         b->contour[w] |= o;
@@ -472,6 +473,10 @@ static unsigned int ht_span_table(const HtShape* s, const int* order, int n, int
   return tabled;
 }
 
+// Which of three row slots lattice row y (>= -step) uses: the row above, this row and the
+// row below are always in different ones.
+HT_INLINE int ht_slot(int y, int shift) { return ((y >> shift) + 3) % 3; }
+
 // Cue sums of one view over the lattice rows (step 1 << shift) in [yBegin, yEnd), clipped
 // to the rows the model covers. shapes: HT_NUM_SEGMENTS outlines; skin: height rows of
 // HT_SKIN_WORDS words of Phi^a bits; e2: height x width Phi^e squared. width must not
@@ -514,12 +519,12 @@ static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width,
   for (int y = ymin - step; y <= ymin; y += step) {
     active = ht_active(shapes, order, byStart, byEnd, n, y, &si, &ei, active);
     ht_paint_row(shapes, order, active, contoured, y, shift, width, height, w0, w1, spanL, spanR, tabled, base,
-                 &rows[((y >> shift) + 3) % 3]);
+                 &rows[ht_slot(y, shift)]);
   }
-  ht_contours_beside(&rows[(ymin >> shift) % 3], mask);
-  ht_contours_between(&rows[((ymin >> shift) + 2) % 3], &rows[(ymin >> shift) % 3], mask);
+  ht_contours_beside(&rows[ht_slot(ymin, shift)], mask);
+  ht_contours_between(&rows[ht_slot(ymin - step, shift)], &rows[ht_slot(ymin, shift)], mask);
   for (int y = ymin; y <= ymax; y += step) {
-    const int k = y >> shift, up = (k + 2) % 3, at = k % 3, down = (k + 1) % 3;
+    const int up = ht_slot(y - step, shift), at = ht_slot(y, shift), down = ht_slot(y + step, shift);
     active = ht_active(shapes, order, byStart, byEnd, n, y + step, &si, &ei, active);
     ht_paint_row(shapes, order, active, contoured, y + step, shift, width, height, w0, w1, spanL, spanR, tabled,
                  base, &rows[down]);
