@@ -1,6 +1,7 @@
 #include "handtrack/collision.hpp"
 
 #include <algorithm>
+#include <array>
 
 namespace handtrack {
 
@@ -24,12 +25,41 @@ void closestSegmentParams(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
   }
 }
 
+namespace {
+
+// A ball around a segment's midpoint holding the segment and its widest radius.
+struct Reach {
+  Eigen::Vector3d mid;
+  double half = 0, radius = 0;
+};
+
+Reach reachOf(const Segment& s) {
+  return {0.5 * (s.a + s.b), 0.5 * (s.b - s.a).norm(), std::max(s.ra, s.rb)};
+}
+
+// Can u and v penetrate by more than the tolerance? Not when their midpoints are farther
+// apart than both half lengths, both radii and a margin far above rounding: the pair's term
+// is then exactly zero, and skipping it leaves the sum as it was.
+bool mayPenetrate(const Reach& u, const Reach& v, double toleranceMm) {
+  const double bound = u.half + v.half + u.radius + v.radius - toleranceMm + 1e-3;
+  return bound > 0.0 && (u.mid - v.mid).squaredNorm() <= bound * bound;
+}
+
+}  // namespace
+
 double fingerPenetrationMm(const Segments& segs, const CollisionParams& p) {
+  std::array<Reach, 3 * kNumFingers> balls;
+  for (int f = 0; f < kNumFingers; ++f)
+    for (int i = 0; i < 3; ++i)
+      balls[static_cast<size_t>(3 * f + i)] = reachOf(segs[static_cast<size_t>(fingerSegment(f, i))]);
   double total = 0.0;
   for (int f = 0; f < kNumFingers; ++f) {
     for (int g = f + 1; g < kNumFingers; ++g) {
       for (int i = 0; i < 3; ++i) {
         for (int j = 0; j < 3; ++j) {
+          if (!mayPenetrate(balls[static_cast<size_t>(3 * f + i)], balls[static_cast<size_t>(3 * g + j)],
+                            p.toleranceMm))
+            continue;
           const Segment& u = segs[static_cast<size_t>(fingerSegment(f, i))];
           const Segment& v = segs[static_cast<size_t>(fingerSegment(g, j))];
           double s = 0, t = 0;

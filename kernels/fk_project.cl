@@ -28,7 +28,8 @@ static void rotationMatrix(const double rv0, const double rv1, const double rv2,
   const double angle = sqrt(rv0 * rv0 + rv1 * rv1 + rv2 * rv2);
   if (angle > 1e-12) {
     const double x = rv0 / angle, y = rv1 / angle, z = rv2 / angle;
-    const double s = sin(angle), c = cos(angle);
+    double c;
+    const double s = sincos(angle, &c);
     const double sx = s * x, sy = s * y, sz = s * z;
     const double cx = (1.0 - c) * x, cy = (1.0 - c) * y, cz = (1.0 - c) * z;
     double tmp;
@@ -74,12 +75,15 @@ static void handSegments(__global const double* s, __constant double* g, Seg seg
     __constant double* q = g + G_FINGER + G_FINGER_STRIDE * f;
     const double psi = q[3] + s[7 + 2 * f];
     const double theta = s[6 + 2 * f];
-    const double d[3] = {sin(psi), -cos(psi), 0.0};
+    double cp;
+    const double sp = sincos(psi, &cp);
+    const double d[3] = {sp, -cp, 0.0};
     const double bend[3] = {theta, 2.0 * theta, theta * 8.0 / 3.0};
     double p[4][3];
     p[0][0] = q[0]; p[0][1] = q[1]; p[0][2] = q[2];
     for (int j = 0; j < 3; ++j) {
-      const double c = cos(bend[j]), sn = sin(bend[j]);
+      double c;
+      const double sn = sincos(bend[j], &c);
       const double palmward[3] = {0.0, 0.0, -1.0};
       for (int i = 0; i < 3; ++i) p[j + 1][i] = p[j][i] + q[4 + j] * (c * d[i] + sn * palmward[i]);
     }
@@ -115,14 +119,32 @@ static void closestParams(const double* p0, const double* p1, const double* q0, 
   }
 }
 
+// A ball around each finger segment's midpoint holding the segment and its widest radius:
+// pairs whose balls stay apart by more than the tolerance and a margin far above rounding
+// add exactly zero, and are skipped (as collision.cpp does).
 static float collisionCue(const Seg segs[NUM_SEGMENTS], double tolerance, double scale) {
+  double mid[12][3], halfLen[12], radius[12];
+  for (int i = 0; i < 12; ++i) {
+    const Seg* u = &segs[7 + i];
+    double d2 = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      mid[i][k] = 0.5 * (u->a[k] + u->b[k]);
+      d2 += (u->b[k] - u->a[k]) * (u->b[k] - u->a[k]);
+    }
+    halfLen[i] = 0.5 * sqrt(d2);
+    radius[i] = fmax(u->ra, u->rb);
+  }
   double total = 0.0;
   for (int f = 0; f < 4; ++f)
     for (int g = f + 1; g < 4; ++g)
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) {
-          const Seg* u = &segs[7 + 3 * f + i];
-          const Seg* v = &segs[7 + 3 * g + j];
+          const int p = 3 * f + i, q = 3 * g + j;
+          const double bound = halfLen[p] + halfLen[q] + radius[p] + radius[q] - tolerance + 1e-3;
+          const double mx = mid[p][0] - mid[q][0], my = mid[p][1] - mid[q][1], mz = mid[p][2] - mid[q][2];
+          if (!(bound > 0.0 && mx * mx + my * my + mz * mz <= bound * bound)) continue;
+          const Seg* u = &segs[7 + p];
+          const Seg* v = &segs[7 + q];
           double s, t;
           closestParams(u->a, u->b, v->a, v->b, &s, &t);
           double d2 = 0.0;

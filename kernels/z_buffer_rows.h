@@ -52,7 +52,7 @@ typedef std::uint64_t HtBits;
 // (segment, row) spans one work-item keeps; beyond, they are cut row by row. A device rating
 // short bands of rows may define a smaller table (less private memory).
 #ifndef HT_MAX_SPANS
-#define HT_MAX_SPANS 4096
+#define HT_MAX_SPANS 1024
 #endif
 
 // One segment's outline in one view, ready to be cut by rows.

@@ -65,7 +65,7 @@ void BM_Rating_CpuRows(benchmark::State& state) {
 }
 BENCHMARK(BM_Rating_CpuRows)
     ->ArgNames({"threads", "step"})
-    ->Args({1, 1})->Args({0, 1})->Args({0, 2})
+    ->Args({1, 1})->Args({1, 2})->Args({1, 4})->Args({0, 1})->Args({0, 2})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // OpenCL on the device named by HANDTRACK_BENCH_DEVICE (default: the first), one
@@ -82,7 +82,7 @@ void BM_Rating_OpenCl(benchmark::State& state) {
 BENCHMARK(BM_Rating_OpenCl)
     ->ArgNames({"wg", "band", "step"})
     ->Args({1, 0, 1})->Args({8, 0, 1})->Args({32, 0, 1})->Args({8, 8, 1})->Args({8, 32, 1})
-    ->Args({8, 0, 2})->Args({8, 0, 4})
+    ->Args({8, 0, 2})->Args({8, 0, 4})->Args({1, 0, 2})->Args({1, 0, 4})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One tracker frame: the default config (two iterations of diffuse, rate both views,
