@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -893,6 +894,46 @@ TEST(Collision, PenetrationOfHandMadeFingers) {
   s[fingerSegment(1, 0)].a.x() = s[fingerSegment(1, 0)].b.x() = 2;
   EXPECT_GT(fingerPenetrationMm(s, p), 10.0);
   EXPECT_EQ(collisionCue(s, p), 0.0);
+}
+
+// The sum over every pair of segments of different fingers, none skipped.
+double penetrationOfEveryPair(const Segments& segs, const CollisionParams& p) {
+  double total = 0.0;
+  for (int f = 0; f < kNumFingers; ++f)
+    for (int g = f + 1; g < kNumFingers; ++g)
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+          const Segment& u = segs[static_cast<size_t>(fingerSegment(f, i))];
+          const Segment& v = segs[static_cast<size_t>(fingerSegment(g, j))];
+          double s = 0, t = 0;
+          closestSegmentParams(u.a, u.b, v.a, v.b, s, t);
+          const double d = (pointOn(u.a, u.b, s) - pointOn(v.a, v.b, t)).norm();
+          total += std::max(0.0, u.ra + s * (u.rb - u.ra) + v.ra + t * (v.rb - v.ra) - d - p.toleranceMm);
+        }
+  return total;
+}
+
+TEST(Collision, SkippingFarPairsKeepsTheSumExactly) {
+  // Random finger postures, splayed into one another often, at three tolerances: the pairs
+  // fingerPenetrationMm leaves out must all have been zero.
+  const HandModel m = HandModel::defaultModel();
+  const JointLimits& lim = m.limits();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int colliding = 0;
+  for (int k = 0; k < 300; ++k) {
+    HandState s = m.openHand({0, 0, 450});
+    for (int d = 6; d < kStateDim; ++d) s[d] = lim.lo[d] + u(rng) * (lim.hi[d] - lim.lo[d]);
+    for (const float tol : {-2.f, 0.f, 1.5f}) {
+      CollisionParams p;
+      p.toleranceMm = tol;
+      const Segments segs = m.segments(s);
+      const double full = penetrationOfEveryPair(segs, p);
+      ASSERT_EQ(fingerPenetrationMm(segs, p), full) << k << " tolerance " << tol;
+      colliding += full > 0.0;
+    }
+  }
+  EXPECT_GT(colliding, 100);  // the postures do collide, so the skipping was put to the test
 }
 
 TEST(Collision, OpenHandAndPosturesAreFree) {
