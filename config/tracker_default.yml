@@ -13,6 +13,8 @@ filter:
   # two; one iteration lags it by several.
   iterations_per_frame: 2
   finger_jump_fraction: 0.1
+  # Share of particles predicted by the last frame's motion before diffusion (0: none).
+  velocity_fraction: 0.0
   interleave_views: 0
 init:
   min_blob_pixels: 150

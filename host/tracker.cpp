@@ -76,6 +76,20 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   return mean;
 }
 
+void Tracker::predict() {
+  if (!hasMotion_ || config_.filter.velocityFraction <= 0.0) return;
+  const HandState motion = lastEstimate_ - previousEstimate_;
+  // Every k-th particle, so that the share holds in each part of the set whatever its order.
+  const double share = config_.filter.velocityFraction;
+  double due = 0.0;
+  for (size_t i = 0; i < set_.size(); ++i) {
+    due += share;
+    if (due < 1.0) continue;
+    due -= 1.0;
+    set_.states[i] = model_.limits().clamp(set_.states[i] + motion);
+  }
+}
+
 TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
   TrackResult r;
   if (!tracking_) {
@@ -90,9 +104,14 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     tracking_ = true;
     lowQualityRun_ = 0;
     r.initialised = true;
+    hasMotion_ = false;
   } else {
+    const HandState before = lastEstimate_;
+    predict();
     for (int k = 0; k < config_.filter.iterationsPerFrame; ++k)
       lastEstimate_ = iterate(left, right, 1.0, 1.0, resampler_);
+    previousEstimate_ = before;
+    hasMotion_ = true;
   }
   r.estimate = lastEstimate_;
   r.quality = lastQuality_;

@@ -60,6 +60,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   };
   s["filter.pose_fraction"] = [&](auto& n, auto& k) { f.poseFraction = p.fraction(n, k); };
   s["filter.finger_jump_fraction"] = [&](auto& n, auto& k) { f.fingerJumpFraction = p.fraction(n, k); };
+  s["filter.velocity_fraction"] = [&](auto& n, auto& k) { f.velocityFraction = p.fraction(n, k); };
   s["filter.iterations_per_frame"] = [&](auto& n, auto& k) { f.iterationsPerFrame = p.integer(n, k, 1); };
   s["filter.interleave_views"] = [&](auto& n, auto& k) { f.interleaveViews = p.integer(n, k, 0) != 0; };
   InitParams& i = c.init;

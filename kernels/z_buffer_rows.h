@@ -159,24 +159,29 @@ static void ht_make_shape(float ax, float ay, float ra, float bx, float by, floa
 
 // The pixels [*l, *r] of row y inside the outline, clipped to the image; 0 if none. The
 // outline's row interval is spanned by its circles' chords and its tangent lines' crossings.
-// Written without branches on the geometry: rows cross circles and lines unpredictably.
+// A row that crosses both tangent lines meets the (convex) outline there and nowhere else,
+// so the circles need not be looked at; otherwise all four pieces are, without branches on
+// the geometry: rows cross circles and lines unpredictably.
 HT_INLINE int ht_row_span(const HtShape* s, int y, int width, int* l, int* r) {
   const float fy = (float)y, none = 3.0e38f;
-  const float da = fy - s->ay, qa = s->ra * s->ra - da * da;
-  const float ha = HT_SQRT(ht_maxf(qa, 0.f));
-  float lo = qa >= 0.f ? s->ax - ha : none;
-  float hi = qa >= 0.f ? s->ax + ha : -none;
-  // Circle b and the tangent lines; a degenerate outline repeats circle a and has no lines.
-  const float db = fy - s->by, qb = s->rb * s->rb - db * db;
-  const float hb = HT_SQRT(ht_maxf(qb, 0.f));
-  lo = ht_minf(lo, qb >= 0.f ? s->bx - hb : none);
-  hi = ht_maxf(hi, qb >= 0.f ? s->bx + hb : -none);
   const int on0 = (fy >= s->l0y) & (fy <= s->l0y1), on1 = (fy >= s->l1y) & (fy <= s->l1y1);
   const float x0 = s->l0x + (fy - s->l0y) * s->l0s, x1 = s->l1x + (fy - s->l1y) * s->l1s;
-  lo = ht_minf(lo, on0 ? x0 : none);
-  hi = ht_maxf(hi, on0 ? x0 : -none);
-  lo = ht_minf(lo, on1 ? x1 : none);
-  hi = ht_maxf(hi, on1 ? x1 : -none);
+  float lo = ht_minf(x0, x1), hi = ht_maxf(x0, x1);
+  if (!(on0 & on1)) {
+    const float da = fy - s->ay, qa = s->ra * s->ra - da * da;
+    const float ha = HT_SQRT(ht_maxf(qa, 0.f));
+    lo = qa >= 0.f ? s->ax - ha : none;
+    hi = qa >= 0.f ? s->ax + ha : -none;
+    // Circle b and the tangent lines; a degenerate outline repeats circle a and has no lines.
+    const float db = fy - s->by, qb = s->rb * s->rb - db * db;
+    const float hb = HT_SQRT(ht_maxf(qb, 0.f));
+    lo = ht_minf(lo, qb >= 0.f ? s->bx - hb : none);
+    hi = ht_maxf(hi, qb >= 0.f ? s->bx + hb : -none);
+    lo = ht_minf(lo, on0 ? x0 : none);
+    hi = ht_maxf(hi, on0 ? x0 : -none);
+    lo = ht_minf(lo, on1 ? x1 : none);
+    hi = ht_maxf(hi, on1 ? x1 : -none);
+  }
   const float limit = (float)width;
   const int a = ht_ceili(ht_clampf(lo, -1.f, limit)), b = ht_floori(ht_clampf(hi, -1.f, limit));
   const int cl = a < 0 ? 0 : a, cr = b > width - 1 ? width - 1 : b;

@@ -624,6 +624,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.pose_fraction", [](const TrackerConfig& c) { return c.filter.poseFraction; }},
       {"filter.iterations_per_frame", [](const TrackerConfig& c) { return double(c.filter.iterationsPerFrame); }},
       {"filter.finger_jump_fraction", [](const TrackerConfig& c) { return c.filter.fingerJumpFraction; }},
+      {"filter.velocity_fraction", [](const TrackerConfig& c) { return c.filter.velocityFraction; }},
       {"filter.interleave_views", [](const TrackerConfig& c) { return c.filter.interleaveViews ? 1.0 : 0.0; }},
       {"init.min_blob_pixels", [](const TrackerConfig& c) { return double(c.init.minBlobPixels); }},
       {"init.iterations", [](const TrackerConfig& c) { return double(c.init.iterations); }},

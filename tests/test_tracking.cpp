@@ -216,6 +216,35 @@ TEST(Tracking, FactoredResamplingAndInterleavedViewsTrack) {
   }
 }
 
+// A hand in steady motion (sliding sideways 4 mm a frame while the fingers close at 0.08 rad a
+// frame), tracked with one iteration a frame: the particles moved by the last frame's motion
+// follow it; without them the estimate trails. Measured at the time of writing: keypoints
+// 8.7 mm with the prediction, 19.6 mm without.
+TEST(Tracking, PredictionFollowsSteadyMotion) {
+  const HandModel model = HandModel::defaultModel();
+  const HandState start = posture(model, 1, transitionsPose());
+  std::vector<MotionFrame> motion;
+  for (int i = 0; i < 20; ++i) {
+    HandState s = start;
+    s[kTx] += 4.0 * i;
+    for (int f = 0; f < kNumFingers; ++f) s[flexIndex(f)] += 0.08 * i;
+    motion.push_back({model.limits().clamp(s), "change", 1, 2});
+  }
+  const Clip clip = renderClip(model, motion, 0, motion.size(), RenderOptions{});
+  double error[2];
+  for (int predict = 0; predict < 2; ++predict) {
+    TrackerConfig c = smallConfig(1500);
+    c.filter.iterationsPerFrame = 1;
+    c.filter.velocityFraction = predict ? 0.5 : 0.0;
+    const auto est = track(model, c, clip);
+    const std::vector<FrameRecord> truth(clip.truth.begin() + 5, clip.truth.end());
+    const std::vector<FrameRecord> tail(est.begin() + 5, est.end());
+    error[predict] = evaluate(truth, tail, EvalOptions{}).keypoints.all.mean;
+  }
+  std::printf("steady motion: keypoints %.2f mm with prediction, %.2f mm without\n", error[1], error[0]);
+  EXPECT_LT(error[1], 0.8 * error[0]);
+}
+
 // ---- the program on bad input ----
 
 class TrackCommand : public ::testing::Test {

@@ -42,6 +42,8 @@ class Tracker {
   // lambdaScale softens the likelihood: weights are exp(-lambdaScale * lambda * (1 - mix)).
   HandState iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
                     double lambdaScale, const PartitionedResampler& resampler);
+  // Moves the velocity share of the particles by the last frame's motion.
+  void predict();
 
   HandModel model_;
   TrackerConfig config_;
@@ -55,6 +57,8 @@ class Tracker {
   std::vector<float> pi_;
   FrameQuality lastQuality_;
   HandState lastEstimate_ = HandState::Zero();
+  HandState previousEstimate_ = HandState::Zero();  // the frame before's, for the motion
+  bool hasMotion_ = false;  // both estimates are of this tracking run
   bool tracking_ = false;
   int lowQualityRun_ = 0;
   int iteration_ = 0;
