@@ -448,6 +448,52 @@ HT_INLINE unsigned int ht_active(const HtShape* s, const int* order, const int* 
   return active;
 }
 
+#ifdef __OPENCL_VERSION__
+// ht_row_span for the eight rows y, y + step, ..., y + 7 step at once, with the same float
+// operations lane by lane (so the same spans), written to L[0..7] and R[0..7] as
+// ht_span_table stores them. OpenCL compilers for CPUs vectorise this; they do not vectorise
+// the row loop of single spans.
+HT_INLINE float8 ht_min8(float8 a, float8 b) { return select(b, a, a < b); }
+HT_INLINE float8 ht_max8(float8 a, float8 b) { return select(b, a, a > b); }
+HT_INLINE int8 ht_ceil8(float8 v) {
+  const int8 t = convert_int8(v);  // towards zero
+  return select(t, t + 1, convert_float8(t) < v);
+}
+HT_INLINE int8 ht_floor8(float8 v) {
+  const int8 t = convert_int8(v);
+  return select(t, t - 1, convert_float8(t) > v);
+}
+HT_INLINE void ht_row_spans8(const HtShape* s, int y, int step, int width, short* L, short* R) {
+  const float8 fy = convert_float8((int8)(y) + (int8)(0, 1, 2, 3, 4, 5, 6, 7) * step);
+  const float8 none = (float8)(3.0e38f), zero = (float8)(0.f);
+  const int8 on0 = (fy >= s->l0y) & (fy <= s->l0y1), on1 = (fy >= s->l1y) & (fy <= s->l1y1);
+  const float8 x0 = s->l0x + (fy - s->l0y) * s->l0s, x1 = s->l1x + (fy - s->l1y) * s->l1s;
+  const float8 da = fy - s->ay, qa = s->ra * s->ra - da * da;
+  const float8 ha = sqrt(ht_max8(qa, zero));
+  float8 lo = select(none, s->ax - ha, qa >= zero);
+  float8 hi = select(-none, s->ax + ha, qa >= zero);
+  const float8 db = fy - s->by, qb = s->rb * s->rb - db * db;
+  const float8 hb = sqrt(ht_max8(qb, zero));
+  lo = ht_min8(lo, select(none, s->bx - hb, qb >= zero));
+  hi = ht_max8(hi, select(-none, s->bx + hb, qb >= zero));
+  lo = ht_min8(lo, select(none, x0, on0));
+  hi = ht_max8(hi, select(-none, x0, on0));
+  lo = ht_min8(lo, select(none, x1, on1));
+  hi = ht_max8(hi, select(-none, x1, on1));
+  // Rows crossing both tangent lines: the lines alone (ht_row_span's first case).
+  const int8 both = on0 & on1;
+  lo = select(lo, ht_min8(x0, x1), both);
+  hi = select(hi, ht_max8(x0, x1), both);
+  const float limit = (float)width;
+  const int8 a = ht_ceil8(ht_min8(ht_max8(lo, (float8)(-1.f)), (float8)(limit)));
+  const int8 b = ht_floor8(ht_min8(ht_max8(hi, (float8)(-1.f)), (float8)(limit)));
+  const int8 cl = select(a, (int8)(0), a < 0), cr = select(b, (int8)(width - 1), b > width - 1);
+  const int8 ok = (lo <= hi) & (cl <= cr);
+  vstore8(convert_short8(select((int8)(1), cl, ok)), 0, L);
+  vstore8(convert_short8(select((int8)(0), cr, ok)), 0, R);
+}
+#endif
+
 // Spans of every drawn segment over its lattice rows in [y0, y1] and [yLo, yHi] (the rows
 // to be painted), row after row: lattice row y of segment i is at spanL/R[base[i] +
 // (y >> shift)]; empty rows get l > r. When they would not all fit, the rest are left out
@@ -467,7 +513,11 @@ static unsigned int ht_span_table(const HtShape* s, const int* order, int n, int
     base[i] = used - (first >> shift);
     short* L = spanL + used;
     short* R = spanR + used;
-    for (int j = 0; j < rows; ++j) {
+    int j = 0;
+#ifdef __OPENCL_VERSION__
+    for (; j + 8 <= rows; j += 8) ht_row_spans8(&q, first + (j << shift), 1 << shift, width, L + j, R + j);
+#endif
+    for (; j < rows; ++j) {
       int l = 0, r = 0;
       const int ok = ht_row_span(&q, first + (j << shift), width, &l, &r);
       L[j] = (short)(ok ? l : 1);
