@@ -177,7 +177,7 @@ struct OpenClBackend::Impl {
   int wg = 64;
   int bandRows = 0;  // 0: the image height, one work-item per (particle, view)
   int maskWords = 16;  // words a row mask holds in the kernels (HT_MAX_WORDS)
-  cl::Buffer geometry, views, particles, outlines, collision, skinBits, edgeEnergy, sums;
+  cl::Buffer geometry, views, particles, outlines, collision, cueBits, edgeEnergy, sums;
   size_t capacityParticles = 0, capacityViews = 0;
   cv::Size imageSize;
   // Which cue images are on the device: re-uploaded only when they change.
@@ -265,7 +265,7 @@ struct OpenClBackend::Impl {
       outlines = cl::Buffer(context, CL_MEM_READ_WRITE, pv * kNumSegments * kSegFloats * sizeof(float));
       collision = cl::Buffer(context, CL_MEM_WRITE_ONLY, capacityParticles * sizeof(float));
       const size_t rows = static_cast<size_t>(size.height);
-      skinBits = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * rows * 16 * sizeof(uint64_t));
+      cueBits = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * rows * 32 * sizeof(uint64_t));
       edgeEnergy = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * rows * static_cast<size_t>(size.width) * sizeof(uint16_t));
       sums = cl::Buffer(context, CL_MEM_WRITE_ONLY, pv * 4 * sizeof(uint32_t));
       return 0;
@@ -285,9 +285,9 @@ struct OpenClBackend::Impl {
       if (c.sequence >= 0 && uploadedSkin[v] == c.skin.data && uploadedSequence[v] == c.sequence) continue;
       RowCues& r = hostRowCues[v];
       computeRowCues(c, r);
-      const size_t bits = r.skinBits.size() * sizeof(uint64_t), e2 = r.edgeEnergy.size() * sizeof(uint16_t);
+      const size_t bits = r.cueBits.size() * sizeof(uint64_t), e2 = r.edgeEnergy.size() * sizeof(uint16_t);
       checked([&] {
-        queue.enqueueWriteBuffer(skinBits, CL_FALSE, v * bits, bits, r.skinBits.data());
+        queue.enqueueWriteBuffer(cueBits, CL_FALSE, v * bits, bits, r.cueBits.data());
         queue.enqueueWriteBuffer(edgeEnergy, CL_FALSE, v * e2, e2, r.edgeEnergy.data());
         return 0;
       });
@@ -328,7 +328,7 @@ struct OpenClBackend::Impl {
       const size_t bands = static_cast<size_t>((imageSize.height + band - 1) / band);
       if (bands > 1) queue.enqueueFillBuffer(sums, 0u, 0, hostSums.size() * sizeof(uint32_t));
       raster.setArg(0, outlines);
-      raster.setArg(1, skinBits);
+      raster.setArg(1, cueBits);
       raster.setArg(2, edgeEnergy);
       raster.setArg(3, imageSize.width);
       raster.setArg(4, imageSize.height);

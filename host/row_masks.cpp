@@ -13,16 +13,17 @@ void computeRowCues(const ViewCues& v, RowCues& out) {
                 std::to_string(kMaxRowMaskWidth) + " the rating supports; lower the processing resolution");
   out.width = v.skin.cols;
   out.height = v.skin.rows;
-  out.skinBits.assign(static_cast<size_t>(out.height) * HT_SKIN_WORDS, 0);
+  out.cueBits.assign(static_cast<size_t>(out.height) * HT_CUE_ROW_WORDS, 0);
   out.edgeEnergy.resize(static_cast<size_t>(out.height) * static_cast<size_t>(out.width));
   for (int y = 0; y < out.height; ++y) {
     const uint8_t* skin = v.skin.ptr<uint8_t>(y);
     const uint8_t* edge = v.edge.ptr<uint8_t>(y);
-    uint64_t* bits = &out.skinBits[static_cast<size_t>(y) * HT_SKIN_WORDS];
+    uint64_t* bits = &out.cueBits[static_cast<size_t>(y) * HT_CUE_ROW_WORDS];
     uint16_t* e2 = &out.edgeEnergy[static_cast<size_t>(y) * static_cast<size_t>(out.width)];
     for (int x = 0; x < out.width; ++x) {
       if (skin[x]) bits[x / 64] |= uint64_t(1) << (x % 64);
       e2[x] = static_cast<uint16_t>(edge[x] * edge[x]);
+      if (edge[x]) bits[HT_SKIN_WORDS + x / 64] |= uint64_t(1) << (x % 64);
     }
   }
 }
@@ -34,7 +35,7 @@ CueSums rateViewByRows(const ProjectedSegments& segs, const RowCues& cues, const
   for (int i = 0; i < kNumSegments; ++i) shapes[i] = rows::shapeOf(segs[i], cues.height);
   unsigned int s[4];
   rows::ht_rate_rows(shapes, p.edgeDepthGapMm, rowShift(p), cues.width, cues.height, 0, cues.height,
-                     cues.skinBits.data(), cues.edgeEnergy.data(), s);
+                     cues.cueBits.data(), cues.edgeEnergy.data(), s);
   return {s[0], s[1], s[2], s[3]};
 }
 

@@ -8,9 +8,9 @@
 #define OUTLINE_FLOATS 16
 
 // outlines: numPV x 19 x OUTLINE_FLOATS (fk_project's layout; field 11 < 0: not drawn);
-// skinBits: numViews x height x HT_SKIN_WORDS words of Phi^a bits; edgeEnergy: numViews x
+// cueBits: numViews x height x HT_CUE_ROW_WORDS words (Phi^a bits, Phi^e != 0 bits); edgeEnergy: numViews x
 // height x width Phi^e squared; sums: numPV x 4, zeroed by the host (area pixels, skin hits, edge pixels, energy).
-__kernel void rate_rows(__global const float* outlines, __global const ulong* skinBits,
+__kernel void rate_rows(__global const float* outlines, __global const ulong* cueBits,
                         __global const ushort* edgeEnergy, const int width, const int height,
                         const int numViews, const int numPV, const float edgeGap,
                         const int rowShift, const int bandRows, __global uint* sums) {
@@ -28,7 +28,7 @@ __kernel void rate_rows(__global const float* outlines, __global const ulong* sk
   }
   unsigned int s[4];
   ht_rate_rows(shapes, edgeGap, rowShift, width, height, band * bandRows, band * bandRows + bandRows,
-               skinBits + (size_t)view * height * HT_SKIN_WORDS,
+               cueBits + (size_t)view * height * HT_CUE_ROW_WORDS,
                edgeEnergy + (size_t)view * height * width, s);
   if (bands == 1) {
     for (int k = 0; k < 4; ++k) sums[(size_t)pv * 4 + k] = s[k];

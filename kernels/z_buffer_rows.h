@@ -42,8 +42,10 @@ typedef std::uint64_t HtBits;
 
 #define HT_NUM_SEGMENTS 19
 #define HT_NONE 255
-// Words of a row of skin bits in the cue buffers: rows of up to 1024 pixels.
+// Words of a row of skin bits in the cue buffers: rows of up to 1024 pixels. A cue row holds
+// the skin bits, then as many words of bits marking where Phi^e is not zero.
 #define HT_SKIN_WORDS 16
+#define HT_CUE_ROW_WORDS (2 * HT_SKIN_WORDS)
 // Words a row mask holds: a device that knows its images are narrower may define fewer
 // (less private memory). At most HT_SKIN_WORDS.
 #ifndef HT_MAX_WORDS
@@ -397,16 +399,17 @@ HT_INLINE void ht_contours_beside(HtRow* a, const unsigned int* mask) {
 
 // Cue sums of row `at` (sums: area pixels, skin hits, edge pixels, edge energy). A drawn
 // pixel is an edge when a 4-neighbour is open (undrawn, in the image) or belongs to a contour
-// partner (at->contour, gathered when the row and the one below were painted). skin: the
-// row's Phi^a as bits; e2: its Phi^e squared.
+// partner (at->contour, gathered when the row and the one below were painted). cues: the
+// row's Phi^a as bits, then where its Phi^e is not zero as bits; e2: its Phi^e squared,
+// looked up only where it is not zero.
 HT_INLINE void ht_rate_row(const HtRow* up, const HtRow* at, const HtRow* down, int w0, int w1,
-                        HT_GLOBAL const HtBits* skin,
+                        HT_GLOBAL const HtBits* cues,
                         HT_GLOBAL const unsigned short* e2, unsigned int* sums) {
   HtBits edges[HT_MAX_WORDS];
   for (int w = w0; w <= w1; ++w) {
     const HtBits cover = at->cover[w];
     sums[0] += HT_POPCOUNT(cover);
-    sums[1] += HT_POPCOUNT(cover & skin[w]);
+    sums[1] += HT_POPCOUNT(cover & cues[w]);
     // Silhouette, one test for all segments. Bit b of word w is pixel 64 w + b: the left
     // neighbour's bit moves up by one, the right neighbour's down by one.
     const HtBits* o = at->open + 1;
@@ -417,6 +420,7 @@ HT_INLINE void ht_rate_row(const HtRow* up, const HtRow* at, const HtRow* down, 
   for (int w = w0; w <= w1; ++w) {
     HtBits e = edges[w];
     sums[2] += HT_POPCOUNT(e);
+    e &= cues[HT_SKIN_WORDS + w];
     while (e != (HtBits)0) {
       sums[3] += e2[64 * w + HT_CTZ(e)];
       e &= e - (HtBits)1;
@@ -533,11 +537,11 @@ static unsigned int ht_span_table(const HtShape* s, const int* order, int n, int
 HT_INLINE int ht_slot(int y, int shift) { return ((y >> shift) + 3) % 3; }
 
 // Cue sums of one view over the lattice rows (step 1 << shift) in [yBegin, yEnd), clipped
-// to the rows the model covers. shapes: HT_NUM_SEGMENTS outlines; skin: height rows of
-// HT_SKIN_WORDS words of Phi^a bits; e2: height x width Phi^e squared. width must not
+// to the rows the model covers. shapes: HT_NUM_SEGMENTS outlines; cues: height rows of
+// HT_CUE_ROW_WORDS words (ht_rate_row); e2: height x width Phi^e squared. width must not
 // exceed 64 HT_MAX_WORDS.
 static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width, int height,
-                         int yBegin, int yEnd, HT_GLOBAL const HtBits* skin,
+                         int yBegin, int yEnd, HT_GLOBAL const HtBits* cues,
                          HT_GLOBAL const unsigned short* e2, unsigned int* sums) {
   int order[HT_NUM_SEGMENTS], byStart[HT_NUM_SEGMENTS], byEnd[HT_NUM_SEGMENTS];
   unsigned int mask[HT_NUM_SEGMENTS];
@@ -585,7 +589,7 @@ static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width,
                  base, &rows[down]);
     ht_contours_beside(&rows[down], mask);
     ht_contours_between(&rows[at], &rows[down], mask);
-    ht_rate_row(&rows[up], &rows[at], &rows[down], w0, w1, skin + (size_t)y * HT_SKIN_WORDS,
+    ht_rate_row(&rows[up], &rows[at], &rows[down], w0, w1, cues + (size_t)y * HT_CUE_ROW_WORDS,
                 e2 + (size_t)y * width, sums);
   }
 }

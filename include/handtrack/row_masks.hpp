@@ -15,11 +15,12 @@ namespace handtrack {
 // Widest processing image the row masks hold (64 pixels x 16 words).
 inline constexpr int kMaxRowMaskWidth = 1024;
 
-// One view's cue images as the row algorithm reads them: Phi^a as bits (16 words a row,
-// bit x % 64 of word x / 64) and Phi^e squared per pixel.
+// One view's cue images as the row algorithm reads them: per row 16 words of Phi^a as bits
+// (bit x % 64 of word x / 64), then 16 words of bits where Phi^e is not zero (the edge
+// energy is looked up only there); and Phi^e squared per pixel.
 struct RowCues {
   int width = 0, height = 0;
-  std::vector<uint64_t> skinBits;
+  std::vector<uint64_t> cueBits;
   std::vector<uint16_t> edgeEnergy;
 };
 
