@@ -9,12 +9,16 @@ filter:
   # partitioned (paper IV.E) or factored (plain resampling, for comparison)
   resampling: partitioned
   pose_fraction: 0.5
-  # Two iterations per frame follow a fast closing or opening of the hand within a frame or
-  # two; one iteration lags it by several.
-  iterations_per_frame: 2
+  # One iteration a frame keeps up with a 30 Hz camera on two cores (perf/RESULTS.md); two
+  # (config/tracker_accurate.yml) follow a fast closing or opening of the hand a frame or
+  # two sooner, at half the frame rate.
+  iterations_per_frame: 1
   finger_jump_fraction: 0.1
-  # Share of particles predicted by the last frame's motion before diffusion (0: none).
-  velocity_fraction: 0.0
+  # Share of them that redraw all four flexions together (a whole hand closing or opening).
+  hand_jump_fraction: 0.05
+  # Share of particles moved by the last frame's motion before diffusion, so steady motion
+  # is followed without lag; the rest cover a stop or a turn.
+  velocity_fraction: 0.5
   interleave_views: 0
 init:
   min_blob_pixels: 150
@@ -33,8 +37,9 @@ rating:
   weight_collision: 0.10
   edge_depth_gap_mm: 12.
   # Rate every row_step-th image row (1, 2 or 4); the lattice's vertical neighbours are
-  # row_step rows apart. 2 halves the rating's work for half the evidence.
-  row_step: 1
+  # row_step rows apart. 2 rates half the rows in about 3/4 of the time, and measured no
+  # less accurate than 1 with 3000 particles.
+  row_step: 2
   collision_tolerance_mm: 1.5
   collision_scale_mm: 10.
 cues:

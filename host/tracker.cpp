@@ -40,9 +40,18 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   const JointLimits& lim = model_.limits();
   for (size_t i = 0; i < set_.size(); ++i) {
     diffuse(set_.states[i], sigma, explore_[i], lim, rng_);
-    if (explore_[i] != Explore::kPose && u(rng_) < config_.filter.fingerJumpFraction) {
+    if (explore_[i] == Explore::kPose) continue;
+    const double jump = u(rng_);
+    if (jump < config_.filter.fingerJumpFraction) {
       const int f = flexIndex(static_cast<int>(u(rng_) * kNumFingers) % kNumFingers);
       set_.states[i][f] = lim.lo[f] + u(rng_) * (lim.hi[f] - lim.lo[f]);
+    } else if (jump < config_.filter.fingerJumpFraction + config_.filter.handJumpFraction) {
+      // All four fingers to one share of their ranges: a hand closing or opening at once.
+      const double q = u(rng_);
+      for (int f = 0; f < kNumFingers; ++f) {
+        const int k = flexIndex(f);
+        set_.states[i][k] = lim.lo[k] + q * (lim.hi[k] - lim.lo[k]);
+      }
     }
   }
 

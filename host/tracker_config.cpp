@@ -60,6 +60,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   };
   s["filter.pose_fraction"] = [&](auto& n, auto& k) { f.poseFraction = p.fraction(n, k); };
   s["filter.finger_jump_fraction"] = [&](auto& n, auto& k) { f.fingerJumpFraction = p.fraction(n, k); };
+  s["filter.hand_jump_fraction"] = [&](auto& n, auto& k) { f.handJumpFraction = p.fraction(n, k); };
   s["filter.velocity_fraction"] = [&](auto& n, auto& k) { f.velocityFraction = p.fraction(n, k); };
   s["filter.iterations_per_frame"] = [&](auto& n, auto& k) { f.iterationsPerFrame = p.integer(n, k, 1); };
   s["filter.interleave_views"] = [&](auto& n, auto& k) { f.interleaveViews = p.integer(n, k, 0) != 0; };
@@ -129,6 +130,8 @@ TrackerConfig parseTrackerConfig(const std::string& yaml, const std::string& sou
   const SkinThresholds& sk = base.cues.skin;
   if (sk.satLo > sk.satHi) throwFileError(source, "cues.sat_lo", "above sat_hi");
   if (sk.valLo > sk.valHi) throwFileError(source, "cues.val_lo", "above val_hi");
+  if (base.filter.fingerJumpFraction + base.filter.handJumpFraction > 1.0)
+    throwFileError(source, "filter.hand_jump_fraction", "with finger_jump_fraction above 1");
   const RatingParams& r = base.rating;
   if (!(r.weightEdge + r.weightArea + r.weightCollision > 0))
     throwFileError(source, "rating.weight_*", "the weights must not all be zero");

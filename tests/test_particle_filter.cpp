@@ -624,6 +624,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.pose_fraction", [](const TrackerConfig& c) { return c.filter.poseFraction; }},
       {"filter.iterations_per_frame", [](const TrackerConfig& c) { return double(c.filter.iterationsPerFrame); }},
       {"filter.finger_jump_fraction", [](const TrackerConfig& c) { return c.filter.fingerJumpFraction; }},
+      {"filter.hand_jump_fraction", [](const TrackerConfig& c) { return c.filter.handJumpFraction; }},
       {"filter.velocity_fraction", [](const TrackerConfig& c) { return c.filter.velocityFraction; }},
       {"filter.interleave_views", [](const TrackerConfig& c) { return c.filter.interleaveViews ? 1.0 : 0.0; }},
       {"init.min_blob_pixels", [](const TrackerConfig& c) { return double(c.init.minBlobPixels); }},
@@ -704,7 +705,9 @@ TEST(TrackerConfig, DefaultsMatchTheConfigFile) {
   const TrackerConfig c = handtrack::defaultTrackerConfig();
   // A few values spelled out, so a change of the file is a deliberate one.
   EXPECT_EQ(c.filter.particles, 3000);
-  EXPECT_EQ(c.filter.iterationsPerFrame, 2);
+  EXPECT_EQ(c.filter.iterationsPerFrame, 1);
+  EXPECT_DOUBLE_EQ(c.filter.velocityFraction, 0.5);
+  EXPECT_EQ(c.rating.zbuffer.rowStep, 2);
   EXPECT_FLOAT_EQ(c.rating.lambda, 150.f);
   EXPECT_EQ(c.filter.resampling, handtrack::ResamplingMode::kPartitioned);
   EXPECT_DOUBLE_EQ(c.filter.poseFraction, 0.5);
@@ -764,7 +767,7 @@ TEST(TrackerConfig, EveryKeyOfTheFileReachesItsField) {
       double changed = 0;
       if (value.isInt()) {
         const int v = static_cast<int>(value);
-        const int w = v > 100 ? v - 1 : v + 1;
+        const int w = v > 1 ? v - 1 : v + 1;  // row_step 2 -> 1: 3 is not a valid step
         text << w;
         changed = w;
       } else {
@@ -855,6 +858,8 @@ TEST(TrackerConfig, ErrorsNameTheSourceAndTheKey) {
   expectError("filter:\n  particles: 2.5\n", {"filter.particles"});
   expectError("filter:\n  pose_fraction: 1.5\n", {"filter.pose_fraction"});
   expectError("rating:\n  row_step: 3\n", {"rating.row_step", "1, 2 or 4"});
+  expectError("filter:\n  finger_jump_fraction: 0.6\n  hand_jump_fraction: 0.5\n",
+              {"filter.hand_jump_fraction", "finger_jump_fraction", "above 1"});
   expectError("filter: [\n", {});
 }
 

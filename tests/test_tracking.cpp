@@ -113,9 +113,10 @@ fs::path quickConfig(const fs::path& dir) {
 // The paper's experiment, shortened: the initial hold and the first three posture changes
 // (open -> fist -> open -> pointing) with the default 3000 particles (with 800, the result
 // hung on the luck of one seed: across seeds the held theta_MCP MSE ranged 0.01-0.05 rad^2).
-// Measured at the time of writing: keypoint error 3.3 mm, wrist 1.2 mm, held theta_MCP MSE
-// 0.0035 rad^2, 0 frames to converge; the bounds leave some room but fail when tracking
-// degrades.
+// Measured at the time of writing (one iteration a frame, every second row): keypoint error
+// 4.5 mm, wrist 4.0 mm, held theta_MCP MSE 0.009 rad^2, 0 frames to converge (3.3 mm, 1.2 mm
+// and 0.0035 with two iterations and every row); the bounds leave some room but fail when
+// tracking degrades.
 TEST(Tracking, ShortTransitionsSequenceStaysAccurate) {
   const HandModel model = HandModel::defaultModel();
   const auto motion = makeMotion("transitions", model, 300, 1);
@@ -242,6 +243,33 @@ TEST(Tracking, PredictionFollowsSteadyMotion) {
     error[predict] = evaluate(truth, tail, EvalOptions{}).keypoints.all.mean;
   }
   std::printf("steady motion: keypoints %.2f mm with prediction, %.2f mm without\n", error[1], error[0]);
+  EXPECT_LT(error[1], 0.8 * error[0]);
+}
+
+// The whole hand closing to a fist within two frames, tracked with one iteration a frame:
+// particles that redraw all four flexions together catch up within a frame or two, where
+// one-finger jumps and diffusion take several. Measured at the time of writing: keypoints
+// over the frames after the closing 3.5 mm with hand jumps, 6.5 mm without.
+TEST(Tracking, HandJumpsCatchASuddenFist) {
+  const HandModel model = HandModel::defaultModel();
+  const HandState open = posture(model, 1, transitionsPose()), fist = posture(model, 2, transitionsPose());
+  std::vector<MotionFrame> motion;
+  for (int i = 0; i < 14; ++i) {
+    const double w = i < 4 ? 0.0 : i == 4 ? 0.5 : 1.0;
+    motion.push_back({open + w * (fist - open), i < 4 ? "hold" : "change", 1, 2});
+  }
+  const Clip clip = renderClip(model, motion, 0, motion.size(), RenderOptions{});
+  double error[2];
+  for (int jumps = 0; jumps < 2; ++jumps) {
+    TrackerConfig c = smallConfig(1500);
+    c.filter.iterationsPerFrame = 1;
+    c.filter.handJumpFraction = jumps ? 0.1 : 0.0;
+    const auto est = track(model, c, clip);
+    const std::vector<FrameRecord> truth(clip.truth.begin() + 4, clip.truth.end());
+    const std::vector<FrameRecord> tail(est.begin() + 4, est.end());
+    error[jumps] = evaluate(truth, tail, EvalOptions{}).keypoints.all.mean;
+  }
+  std::printf("sudden fist: keypoints %.2f mm with hand jumps, %.2f mm without\n", error[1], error[0]);
   EXPECT_LT(error[1], 0.8 * error[0]);
 }
 

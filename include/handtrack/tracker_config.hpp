@@ -20,6 +20,9 @@ struct FilterParams {
   // Share of the finger-exploring particles that redraw one finger's flexion uniformly over
   // its range: diffusion alone follows a fast closing or opening of the hand only slowly.
   double fingerJumpFraction = 0.0;
+  // Share that redraws all four flexions together, to one share of their ranges: fingers
+  // mostly close and open together (postural synergies), which one-finger jumps miss.
+  double handJumpFraction = 0.0;
   // Share of the particles whose diffusion at a frame's first iteration is centred on the
   // state moved by the last frame's motion (last estimate minus the one before): a hand in
   // steady motion is then followed without lag, while the rest still cover a stop.

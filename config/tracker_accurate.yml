@@ -1,0 +1,10 @@
+%YAML:1.0
+---
+# For recorded sequences, where every frame is tracked however long it takes: two filter
+# iterations a frame and every image row rated. About a third of the default's frame rate;
+# on the synthetic sequences 0.4 mm closer on transitions, 0.5 mm on a full sweep
+# (README, Accuracy). Use with --config config/tracker_accurate.yml.
+filter:
+  iterations_per_frame: 2
+rating:
+  row_step: 1
