@@ -6,6 +6,9 @@
 #include <cstdlib>
 
 #include "handtrack/cue_images.hpp"
+#include "handtrack/motion.hpp"
+#include "handtrack/renderer.hpp"
+#include "handtrack/synthetic_sequence.hpp"
 #include "handtrack/opencl_backend.hpp"
 #include "handtrack/parallel_backend.hpp"
 #include "handtrack/track_session.hpp"
@@ -114,6 +117,58 @@ void BM_TrackerFrame_OpenCl(benchmark::State& state) {
 }
 BENCHMARK(BM_TrackerFrame_OpenCl)
     ->ArgNames({"iterations", "step"})->Args({2, 1})->Args({2, 2})->Args({1, 1})->Args({1, 2})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// A moving hand: the first 61 frames of the 300-frame `transitions` sequence (seed 1: the
+// initial hold, open to fist and back, open to pointing), rendered once. Each benchmark
+// iteration finds the hand on frame 0 (not timed: 40 initialising iterations) and tracks
+// the 60 frames after it with the default config; frames/s counts those. Unlike
+// BM_TrackerFrame (one still frame, a particle cloud collapsed on it) the cloud here
+// follows posture changes, as in a real run.
+struct MovingClip {
+  HandModel model = HandModel::defaultModel();
+  std::vector<std::array<ViewCues, 2>> cues;
+};
+
+const MovingClip& movingClip() {
+  static const MovingClip clip = [] {
+    MovingClip c;
+    const StereoCamera cam = defaultSyntheticCamera();
+    const Renderer renderer(cam, RenderOptions{});
+    const TrackerConfig config = defaultTrackerConfig();
+    CueExtractor ex[2] = {CueExtractor(cam, kLeft, config.cues), CueExtractor(cam, kRight, config.cues)};
+    const auto motion = makeMotion("transitions", c.model, 300, 1);
+    for (int i = 0; i <= 60; ++i) {
+      const Segments segs = c.model.segments(motion[static_cast<size_t>(i)].state);
+      std::array<ViewCues, 2> v;
+      for (int k = 0; k < 2; ++k) ex[k].extract(renderer.render(segs, k, i).colour, v[static_cast<size_t>(k)]);
+      c.cues.push_back(v);
+    }
+    return c;
+  }();
+  return clip;
+}
+
+void BM_TrackerSequence_OpenCl(benchmark::State& state) {
+  const MovingClip& clip = movingClip();
+  TrackerConfig c = defaultTrackerConfig();
+  c.filter.iterationsPerFrame = static_cast<int>(state.range(0));
+  c.rating.zbuffer.rowStep = static_cast<int>(state.range(1));
+  OpenClBackend b(clip.model, c.rating, benchDevice());
+  state.SetLabel(b.name());
+  for (auto _ : state) {
+    state.PauseTiming();
+    Tracker t(clip.model, c, b);
+    t.track(clip.cues[0][0], clip.cues[0][1]);
+    state.ResumeTiming();
+    for (size_t i = 1; i < clip.cues.size(); ++i) benchmark::DoNotOptimize(t.track(clip.cues[i][0], clip.cues[i][1]));
+  }
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(clip.cues.size() - 1),
+                                                  benchmark::Counter::kIsIterationInvariantRate);
+}
+// (1, 2): the default config; (2, 1): config/tracker_accurate.yml.
+BENCHMARK(BM_TrackerSequence_OpenCl)
+    ->ArgNames({"iterations", "step"})->Args({1, 2})->Args({2, 1})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_CueImages(benchmark::State& state) {
