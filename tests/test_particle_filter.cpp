@@ -749,6 +749,16 @@ TEST(TrackerConfig, DefaultsMatchTheConfigFile) {
   EXPECT_NE(std::find(seen.begin(), seen.end(), "filter.resampling"), seen.end());
 }
 
+TEST(TrackerConfig, AccurateConfigForRecordedSequencesLoads) {
+  const TrackerConfig c =
+      handtrack::loadTrackerConfig(std::string(HANDTRACK_SOURCE_DIR) + "/config/tracker_accurate.yml");
+  EXPECT_EQ(c.filter.iterationsPerFrame, 2);
+  EXPECT_EQ(c.rating.zbuffer.rowStep, 1);
+  const TrackerConfig d = handtrack::defaultTrackerConfig();
+  EXPECT_EQ(c.filter.particles, d.filter.particles);  // the rest as the defaults
+  EXPECT_DOUBLE_EQ(c.filter.handJumpFraction, d.filter.handJumpFraction);
+}
+
 TEST(TrackerConfig, EveryKeyOfTheFileReachesItsField) {
   // Each numeric key of the default file, set alone to another valid value, changes its own
   // field and nothing else (a setter that drops or misroutes its value fails here even where
