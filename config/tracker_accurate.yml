@@ -2,8 +2,8 @@
 ---
 # For recorded sequences, where every frame is tracked however long it takes: two filter
 # iterations a frame and every image row rated. About a third of the default's frame rate;
-# on the synthetic sequences 0.4 mm closer on transitions, 0.5 mm on a full sweep
-# (README, Accuracy). Use with --config config/tracker_accurate.yml.
+# 0.3-1.3 mm closer on the synthetic sequences (README, Accuracy). Use with
+# --config config/tracker_accurate.yml.
 filter:
   iterations_per_frame: 2
 rating:

@@ -9,9 +9,9 @@ filter:
   # partitioned (paper IV.E) or factored (plain resampling, for comparison)
   resampling: partitioned
   pose_fraction: 0.5
-  # One iteration a frame keeps up with a 30 Hz camera on two cores (perf/RESULTS.md); two
-  # (config/tracker_accurate.yml) follow a fast closing or opening of the hand a frame or
-  # two sooner, at half the frame rate.
+  # One iteration a frame is the real-time trade on two cores (perf/RESULTS.md); two
+  # (config/tracker_accurate.yml, which also rates every row) follow a fast closing or
+  # opening of the hand a frame or two sooner, at about a third of the frame rate.
   iterations_per_frame: 1
   finger_jump_fraction: 0.1
   # Share of them that redraw all four flexions together (a whole hand closing or opening).
@@ -37,8 +37,9 @@ rating:
   weight_collision: 0.10
   edge_depth_gap_mm: 12.
   # Rate every row_step-th image row (1, 2 or 4); the lattice's vertical neighbours are
-  # row_step rows apart. 2 rates half the rows in about 3/4 of the time, and measured no
-  # less accurate than 1 with 3000 particles.
+  # row_step rows apart. 2 rates half the rows in about 2/3 of the time; with 3000
+  # particles it measured within 0.5 mm of every row, better on some sequences, worse on
+  # others (perf/RESULTS.md).
   row_step: 2
   collision_tolerance_mm: 1.5
   collision_scale_mm: 10.

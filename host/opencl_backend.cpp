@@ -265,7 +265,7 @@ struct OpenClBackend::Impl {
       outlines = cl::Buffer(context, CL_MEM_READ_WRITE, pv * kNumSegments * kSegFloats * sizeof(float));
       collision = cl::Buffer(context, CL_MEM_WRITE_ONLY, capacityParticles * sizeof(float));
       const size_t rows = static_cast<size_t>(size.height);
-      cueBits = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * rows * 32 * sizeof(uint64_t));
+      cueBits = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * rows * kCueRowWords * sizeof(uint64_t));
       edgeEnergy = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * rows * static_cast<size_t>(size.width) * sizeof(uint16_t));
       sums = cl::Buffer(context, CL_MEM_WRITE_ONLY, pv * 4 * sizeof(uint32_t));
       return 0;

@@ -7,6 +7,8 @@
 
 namespace handtrack {
 
+static_assert(kCueRowWords == HT_CUE_ROW_WORDS, "row_masks.hpp and z_buffer_rows.h disagree on the cue row");
+
 void computeRowCues(const ViewCues& v, RowCues& out) {
   if (v.skin.cols > kMaxRowMaskWidth)
     throw Error("processing images of " + std::to_string(v.skin.cols) + " pixels width are wider than the " +

@@ -131,7 +131,7 @@ TrackerConfig parseTrackerConfig(const std::string& yaml, const std::string& sou
   if (sk.satLo > sk.satHi) throwFileError(source, "cues.sat_lo", "above sat_hi");
   if (sk.valLo > sk.valHi) throwFileError(source, "cues.val_lo", "above val_hi");
   if (base.filter.fingerJumpFraction + base.filter.handJumpFraction > 1.0)
-    throwFileError(source, "filter.hand_jump_fraction", "with finger_jump_fraction above 1");
+    throwFileError(source, "filter.finger_jump_fraction + hand_jump_fraction", "together above 1");
   const RatingParams& r = base.rating;
   if (!(r.weightEdge + r.weightArea + r.weightCollision > 0))
     throwFileError(source, "rating.weight_*", "the weights must not all be zero");

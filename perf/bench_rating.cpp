@@ -88,8 +88,8 @@ BENCHMARK(BM_Rating_OpenCl)
     ->Args({8, 0, 2})->Args({8, 0, 4})->Args({1, 0, 2})->Args({1, 0, 4})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// One tracker frame: the default config (two iterations of diffuse, rate both views,
-// weights, mean, resample) with range(0) iterations and range(1) as the row step.
+// One tracker frame on the still workload frame: the default config (diffuse, rate both
+// views, weights, mean, resample) with range(0) iterations and range(1) as the row step.
 void trackerFrame(benchmark::State& state, RatingBackend& b) {
   const Workload& w = workload();
   TrackerConfig c = w.config;

@@ -707,6 +707,7 @@ TEST(TrackerConfig, DefaultsMatchTheConfigFile) {
   EXPECT_EQ(c.filter.particles, 3000);
   EXPECT_EQ(c.filter.iterationsPerFrame, 1);
   EXPECT_DOUBLE_EQ(c.filter.velocityFraction, 0.5);
+  EXPECT_DOUBLE_EQ(c.filter.handJumpFraction, 0.05);
   EXPECT_EQ(c.rating.zbuffer.rowStep, 2);
   EXPECT_FLOAT_EQ(c.rating.lambda, 150.f);
   EXPECT_EQ(c.filter.resampling, handtrack::ResamplingMode::kPartitioned);
@@ -869,7 +870,7 @@ TEST(TrackerConfig, ErrorsNameTheSourceAndTheKey) {
   expectError("filter:\n  pose_fraction: 1.5\n", {"filter.pose_fraction"});
   expectError("rating:\n  row_step: 3\n", {"rating.row_step", "1, 2 or 4"});
   expectError("filter:\n  finger_jump_fraction: 0.6\n  hand_jump_fraction: 0.5\n",
-              {"filter.hand_jump_fraction", "finger_jump_fraction", "above 1"});
+              {"finger_jump_fraction", "hand_jump_fraction", "above 1"});
   expectError("filter: [\n", {});
 }
 

@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <iostream>
 #include <filesystem>
@@ -113,10 +114,10 @@ fs::path quickConfig(const fs::path& dir) {
 // The paper's experiment, shortened: the initial hold and the first three posture changes
 // (open -> fist -> open -> pointing) with the default 3000 particles (with 800, the result
 // hung on the luck of one seed: across seeds the held theta_MCP MSE ranged 0.01-0.05 rad^2).
-// Measured at the time of writing (one iteration a frame, every second row): keypoint error
-// 4.5 mm, wrist 4.0 mm, held theta_MCP MSE 0.009 rad^2, 0 frames to converge (3.3 mm, 1.2 mm
-// and 0.0035 with two iterations and every row); the bounds leave some room but fail when
-// tracking degrades.
+// Measured at the time of writing (the default config: one iteration a frame, every second
+// row, motion prediction and hand jumps): keypoint error 4.0 mm, wrist 1.9 mm, held theta_MCP
+// MSE 0.0058 rad^2, 0 frames to converge (3.3 mm, 1.2 mm and 0.0035 with two iterations and
+// every row); the bounds leave some room but fail when tracking degrades.
 TEST(Tracking, ShortTransitionsSequenceStaysAccurate) {
   const HandModel model = HandModel::defaultModel();
   const auto motion = makeMotion("transitions", model, 300, 1);
@@ -220,7 +221,7 @@ TEST(Tracking, FactoredResamplingAndInterleavedViewsTrack) {
 // A hand in steady motion (sliding sideways 4 mm a frame while the fingers close at 0.08 rad a
 // frame), tracked with one iteration a frame: the particles moved by the last frame's motion
 // follow it; without them the estimate trails. Measured at the time of writing: keypoints
-// 8.7 mm with the prediction, 19.6 mm without.
+// 9.4 mm with the prediction, 21.0 mm without.
 TEST(Tracking, PredictionFollowsSteadyMotion) {
   const HandModel model = HandModel::defaultModel();
   const HandState start = posture(model, 1, transitionsPose());
@@ -271,6 +272,61 @@ TEST(Tracking, HandJumpsCatchASuddenFist) {
   }
   std::printf("sudden fist: keypoints %.2f mm with hand jumps, %.2f mm without\n", error[1], error[0]);
   EXPECT_LT(error[1], 0.8 * error[0]);
+}
+
+// Rates with the C++ backend and keeps a copy of every batch it was given.
+class RecordingBackend : public RatingBackend {
+ public:
+  explicit RecordingBackend(const HandModel& model, const RatingParams& p) : inner_(model, p) {}
+  std::string name() const override { return "recording"; }
+  void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+            std::vector<ParticleRating>& out) override {
+    batches.push_back(particles);
+    inner_.rate(particles, views, out);
+  }
+  std::vector<std::vector<HandState>> batches;
+
+ private:
+  ParallelCpuBackend inner_;
+};
+
+// With every finger-searching particle jumping, each of them has its four flexions at one
+// share of their ranges, while the pose-searching ones keep the mean fingers; without
+// jumps, no finger-searching particle has one share.
+TEST(Tracking, HandJumpsSetAllFourFlexionsToOneShare) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  const Clip clip = renderClip(model, motion, 0, 3, RenderOptions{});
+  const JointLimits& lim = model.limits();
+  for (const double fraction : {1.0, 0.0}) {
+    TrackerConfig c = smallConfig(200);
+    c.init.iterations = 2;
+    c.filter.iterationsPerFrame = 1;
+    c.filter.fingerJumpFraction = 0.0;
+    c.filter.handJumpFraction = fraction;
+    c.filter.velocityFraction = 0.0;
+    RecordingBackend backend(model, c.rating);
+    Tracker tracker(model, c, backend);
+    // Frame 0 initialises (resampling whole states); frame 1's resampling is partitioned, so
+    // frame 2 rates 100 particles searching the pose, then 100 searching the fingers.
+    for (int f = 0; f < 3; ++f) tracker.track(clip.cues[static_cast<size_t>(f)][0], clip.cues[static_cast<size_t>(f)][1]);
+    const std::vector<HandState>& last = backend.batches.back();
+    ASSERT_EQ(last.size(), 200u);
+    int oneShare = 0, poseMoved = 0;
+    for (size_t i = 0; i < 100; ++i)
+      for (int f = 0; f < kNumFingers; ++f) poseMoved += last[i][flexIndex(f)] != last[0][flexIndex(f)];
+    for (size_t i = 100; i < last.size(); ++i) {
+      auto share = [&](int f) {
+        const int k = flexIndex(f);
+        return (last[i][k] - lim.lo[k]) / (lim.hi[k] - lim.lo[k]);
+      };
+      bool same = true;
+      for (int f = 1; f < kNumFingers; ++f) same = same && std::abs(share(f) - share(0)) < 1e-9;
+      oneShare += same;
+    }
+    EXPECT_EQ(oneShare, fraction > 0 ? 100 : 0) << "hand jump fraction " << fraction;
+    EXPECT_EQ(poseMoved, 0) << "hand jump fraction " << fraction;
+  }
 }
 
 // ---- the program on bad input ----

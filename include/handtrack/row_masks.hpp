@@ -14,6 +14,8 @@ namespace handtrack {
 
 // Widest processing image the row masks hold (64 pixels x 16 words).
 inline constexpr int kMaxRowMaskWidth = 1024;
+// 64-bit words a cue row holds (RowCues::cueBits): skin bits, then edge bits, 16 each.
+inline constexpr int kCueRowWords = 2 * kMaxRowMaskWidth / 64;
 
 // One view's cue images as the row algorithm reads them: per row 16 words of Phi^a as bits
 // (bit x % 64 of word x / 64), then 16 words of bits where Phi^e is not zero (the edge
