@@ -5,12 +5,15 @@
 
 #include "handtrack/errors.hpp"
 #include "handtrack/sequence_io.hpp"
+#include "temp_dir.hpp"
 
 using namespace handtrack;
 
 namespace {
+// A folder of this process's own: two runs of the suite at once must not share files.
 std::string tempFile(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / ("handtrack_test_" + name)).string();
+  static const handtrack::testing::TempDir dir("handtrack_test_sequence_io");
+  return dir.file(name);
 }
 }  // namespace
 
