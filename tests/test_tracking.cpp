@@ -218,6 +218,21 @@ TEST(Tracking, FactoredResamplingAndInterleavedViewsTrack) {
   }
 }
 
+// 1500 particles, one iteration a frame: the motion-model tests' tracker.
+TrackerConfig oneIterationConfig() {
+  TrackerConfig c = smallConfig(1500);
+  c.filter.iterationsPerFrame = 1;
+  return c;
+}
+
+// Mean keypoint error of tracking `clip` over its frames from `first` on.
+double errorAfter(const HandModel& model, const TrackerConfig& c, const Clip& clip, size_t first) {
+  const auto est = track(model, c, clip);
+  const std::vector<FrameRecord> truth(clip.truth.begin() + static_cast<long>(first), clip.truth.end());
+  const std::vector<FrameRecord> tail(est.begin() + static_cast<long>(first), est.end());
+  return evaluate(truth, tail, EvalOptions{}).keypoints.all.mean;
+}
+
 // A hand in steady motion (sliding sideways 4 mm a frame while the fingers close at 0.08 rad a
 // frame), tracked with one iteration a frame: the particles moved by the last frame's motion
 // follow it; without them the estimate trails. Measured at the time of writing: keypoints
@@ -233,18 +248,13 @@ TEST(Tracking, PredictionFollowsSteadyMotion) {
     motion.push_back({model.limits().clamp(s), "change", 1, 2});
   }
   const Clip clip = renderClip(model, motion, 0, motion.size(), RenderOptions{});
-  double error[2];
-  for (int predict = 0; predict < 2; ++predict) {
-    TrackerConfig c = smallConfig(1500);
-    c.filter.iterationsPerFrame = 1;
-    c.filter.velocityFraction = predict ? 0.5 : 0.0;
-    const auto est = track(model, c, clip);
-    const std::vector<FrameRecord> truth(clip.truth.begin() + 5, clip.truth.end());
-    const std::vector<FrameRecord> tail(est.begin() + 5, est.end());
-    error[predict] = evaluate(truth, tail, EvalOptions{}).keypoints.all.mean;
-  }
-  std::printf("steady motion: keypoints %.2f mm with prediction, %.2f mm without\n", error[1], error[0]);
-  EXPECT_LT(error[1], 0.8 * error[0]);
+  TrackerConfig c = oneIterationConfig();
+  c.filter.velocityFraction = 0.5;
+  const double with = errorAfter(model, c, clip, 5);
+  c.filter.velocityFraction = 0.0;
+  const double without = errorAfter(model, c, clip, 5);
+  std::printf("steady motion: keypoints %.2f mm with prediction, %.2f mm without\n", with, without);
+  EXPECT_LT(with, 0.8 * without);
 }
 
 // The whole hand closing to a fist within two frames, tracked with one iteration a frame:
@@ -260,18 +270,13 @@ TEST(Tracking, HandJumpsCatchASuddenFist) {
     motion.push_back({open + w * (fist - open), i < 4 ? "hold" : "change", 1, 2});
   }
   const Clip clip = renderClip(model, motion, 0, motion.size(), RenderOptions{});
-  double error[2];
-  for (int jumps = 0; jumps < 2; ++jumps) {
-    TrackerConfig c = smallConfig(1500);
-    c.filter.iterationsPerFrame = 1;
-    c.filter.handJumpFraction = jumps ? 0.1 : 0.0;
-    const auto est = track(model, c, clip);
-    const std::vector<FrameRecord> truth(clip.truth.begin() + 4, clip.truth.end());
-    const std::vector<FrameRecord> tail(est.begin() + 4, est.end());
-    error[jumps] = evaluate(truth, tail, EvalOptions{}).keypoints.all.mean;
-  }
-  std::printf("sudden fist: keypoints %.2f mm with hand jumps, %.2f mm without\n", error[1], error[0]);
-  EXPECT_LT(error[1], 0.8 * error[0]);
+  TrackerConfig c = oneIterationConfig();
+  c.filter.handJumpFraction = 0.1;
+  const double with = errorAfter(model, c, clip, 4);
+  c.filter.handJumpFraction = 0.0;
+  const double without = errorAfter(model, c, clip, 4);
+  std::printf("sudden fist: keypoints %.2f mm with hand jumps, %.2f mm without\n", with, without);
+  EXPECT_LT(with, 0.8 * without);
 }
 
 // Rates with the C++ backend and keeps a copy of every batch it was given.
