@@ -574,22 +574,20 @@ static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width,
       ht_span_table(shapes, order, n, shift, ymin - step, ymax + step, width, spanL, spanR, base);
   int si = 0, ei = 0;
   unsigned int active = 0u;
-  // Slots by lattice row modulo 3: the row above, this row and the row below.
-  for (int y = ymin - step; y <= ymin; y += step) {
+  // Rows are painted one lattice row ahead of the one rated, into slots by lattice row
+  // modulo 3 (the row above, this row and the row below); each painted row gets its contours
+  // beside and with the row painted before it (none before the first).
+  for (int y = ymin - step; y <= ymax + step; y += step) {
+    HtRow* painted = &rows[ht_slot(y, shift)];
     active = ht_active(shapes, order, byStart, byEnd, n, y, &si, &ei, active);
     ht_paint_row(shapes, order, active, contoured, y, shift, width, height, w0, w1, spanL, spanR, tabled, base,
-                 &rows[ht_slot(y, shift)]);
-  }
-  ht_contours_beside(&rows[ht_slot(ymin, shift)], mask);
-  ht_contours_between(&rows[ht_slot(ymin - step, shift)], &rows[ht_slot(ymin, shift)], mask);
-  for (int y = ymin; y <= ymax; y += step) {
-    const int up = ht_slot(y - step, shift), at = ht_slot(y, shift), down = ht_slot(y + step, shift);
-    active = ht_active(shapes, order, byStart, byEnd, n, y + step, &si, &ei, active);
-    ht_paint_row(shapes, order, active, contoured, y + step, shift, width, height, w0, w1, spanL, spanR, tabled,
-                 base, &rows[down]);
-    ht_contours_beside(&rows[down], mask);
-    ht_contours_between(&rows[at], &rows[down], mask);
-    ht_rate_row(&rows[up], &rows[at], &rows[down], w0, w1, cues + (size_t)y * HT_CUE_ROW_WORDS,
-                e2 + (size_t)y * width, sums);
+                 painted);
+    ht_contours_beside(painted, mask);
+    if (y == ymin - step) continue;
+    ht_contours_between(&rows[ht_slot(y - step, shift)], painted, mask);
+    if (y == ymin) continue;
+    const int rated = y - step;  // its row below is now complete
+    ht_rate_row(&rows[ht_slot(rated - step, shift)], &rows[ht_slot(rated, shift)], painted, w0, w1,
+                cues + (size_t)rated * HT_CUE_ROW_WORDS, e2 + (size_t)rated * width, sums);
   }
 }
