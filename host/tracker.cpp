@@ -5,6 +5,12 @@
 #include <numeric>
 
 namespace handtrack {
+namespace {
+
+// DOF k at share q in [0, 1] of its range.
+double atShare(const JointLimits& lim, int k, double q) { return lim.lo[k] + q * (lim.hi[k] - lim.lo[k]); }
+
+}  // namespace
 
 Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBackend& backend)
     : model_(model),
@@ -44,14 +50,11 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
     const double jump = u(rng_);
     if (jump < config_.filter.fingerJumpFraction) {
       const int f = flexIndex(static_cast<int>(u(rng_) * kNumFingers) % kNumFingers);
-      set_.states[i][f] = lim.lo[f] + u(rng_) * (lim.hi[f] - lim.lo[f]);
+      set_.states[i][f] = atShare(lim, f, u(rng_));
     } else if (jump < config_.filter.fingerJumpFraction + config_.filter.handJumpFraction) {
       // All four fingers to one share of their ranges: a hand closing or opening at once.
       const double q = u(rng_);
-      for (int f = 0; f < kNumFingers; ++f) {
-        const int k = flexIndex(f);
-        set_.states[i][k] = lim.lo[k] + q * (lim.hi[k] - lim.lo[k]);
-      }
+      for (int f = 0; f < kNumFingers; ++f) set_.states[i][flexIndex(f)] = atShare(lim, flexIndex(f), q);
     }
   }
 
