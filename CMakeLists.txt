@@ -55,6 +55,7 @@ add_library(handtrack_core STATIC
   host/tracker.cpp
   host/stereo_source.cpp
   host/parallel_backend.cpp
+  host/stage_timings.cpp
   host/track_session.cpp
   host/workload.cpp
   host/robot_hand.cpp

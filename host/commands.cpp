@@ -107,6 +107,7 @@ void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
   cmd->add_option("--udp", o.track.udpTarget, "also stream one JSON datagram per frame to HOST:PORT");
   cmd->add_option("--overlay", o.track.overlayPath, "overlay of the model on both views: FILE.mp4 / FILE.avi, or a folder for PNGs");
   cmd->add_flag("--show", o.track.show, "show the overlay live (when a display exists)");
+  cmd->add_flag("--timings", o.track.timings, "print where the run's time went, stage by stage");
   addHandOptions(cmd, o.hand);
 }
 
@@ -140,12 +141,17 @@ TrackerConfig loadConfig(const TrackCliOptions& o) {
   return c;
 }
 
-void printTrackSummary(const TrackSummary& s, const TrackerConfig& c) {
+void printTrackSummary(const TrackSummary& s, const TrackerConfig& c, bool printTimings) {
   std::fprintf(stderr,
                "handtrack track: %d frames (%d unreadable skipped, %d without a valid hand) with "
                "%d particles on %s: %.2f frames/s; latency p50 %.1f ms, p95 %.1f ms, p99 %.1f ms\n",
                s.frames, s.skipped, s.invalid, c.filter.particles, s.backendName.c_str(), s.fps(),
                s.latencyPercentile(50), s.latencyPercentile(95), s.latencyPercentile(99));
+  if (s.firstValidMs >= 0)
+    std::fprintf(stderr, "handtrack track: first valid estimate %.0f ms after the first frame was read (setup before it %.0f ms)\n",
+                 s.firstValidMs, s.setupMs);
+  if (s.timings.frames > 0 && printTimings)
+    std::fputs(formatStageTimings(s.timings, s.seconds).c_str(), stderr);
 }
 
 }  // namespace
@@ -161,7 +167,7 @@ void addTrackCommand(CLI::App& app) {
     StereoCamera camera = loadCamera(*o, *source);
     if (!o->intrinsics.empty()) source = openSource(*o);  // rewind past the probe frame
     const TrackSummary s = runTracking(*source, camera, model, config, o->track);
-    printTrackSummary(s, config);
+    printTrackSummary(s, config, o->track.timings);
   });
 }
 
@@ -235,7 +241,7 @@ void addDemoCommand(CLI::App& app) {
     auto source = openSequenceDir(so.outDir);
     const TrackSummary s = runTracking(*source, StereoCamera::load((fs::path(so.outDir) / "calib.yml").string()),
                                        model, config, to);
-    printTrackSummary(s, config);
+    printTrackSummary(s, config, true);
     const auto truth = readJsonLines((fs::path(so.outDir) / "truth.jsonl").string());
     const auto est = readJsonLines(to.outPath);
     const EvalReport report = evaluate(truth, est, EvalOptions{});

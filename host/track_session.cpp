@@ -131,6 +131,7 @@ std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandMo
 
 TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
                          const HandModel& model, TrackerConfig config, const TrackOptions& o) {
+  const Clock::time_point setupStart = Clock::now();
   OpenClOptions opencl = o.opencl;
   if (opencl.maxImageWidth == 0) opencl.maxImageWidth = config.cues.processing.width;
   std::unique_ptr<RatingBackend> backend = makeBackend(o.backend, model, config.rating, opencl);
@@ -145,11 +146,17 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   std::vector<double> robotDeg, gifuDeg;  // empty until the first valid estimate
   int badRun = 0;
   const Clock::time_point start = Clock::now();
+  summary.setupMs = std::chrono::duration<double, std::milli>(start - setupStart).count();
+  Clock::time_point firstRead{};
   const bool tty = isatty(fileno(stderr)) != 0;
   StereoFrame frame;
+  StageTimings& times = summary.timings;
   while (o.maxFrames < 0 || summary.frames < o.maxFrames) {
     const Clock::time_point t0 = Clock::now();
+    LapClock clock;
     const ReadStatus status = source.read(frame);
+    times.readMs += clock.lap();
+    if (firstRead == Clock::time_point{}) firstRead = Clock::now();
     if (status == ReadStatus::kEnd) break;
     if (status == ReadStatus::kSkipped) {
       ++summary.skipped;
@@ -169,9 +176,12 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
       for (int v = 0; v < 2; ++v) cues[v] = std::make_unique<CueExtractor>(camera, v, config.cues);
       tracker = std::make_unique<Tracker>(model, config, *backend);
     }
+    clock.lap();
     cues[0]->extract(frame.left, views[0]);
     cues[1]->extract(frame.right, views[1]);
+    times.cuesMs += clock.lap();
     const TrackResult r = tracker->track(views[0], views[1]);
+    clock.lap();
     // Robot commands come from valid estimates only; while the hand is lost the last valid
     // command is held (the UDP sink says so in each datagram).
     if (r.valid) {
@@ -213,13 +223,27 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
       if (outputs.window) outputs.window->show(both);
     }
 
+    times.outputMs += clock.lap();
     ++summary.frames;
+    if (r.valid && summary.firstValidMs < 0) summary.firstValidMs = msSince(firstRead);
     summary.invalid += r.valid ? 0 : 1;
     summary.latencyMs.push_back(msSince(t0));
     summary.seconds = msSince(start) / 1000.0;
     if (o.progress) printProgress(summary.frames, source.frameCount(), summary.fps(), tty);
   }
   if (o.progress) std::fprintf(stderr, "\n");
+  if (tracker) {
+    const StageTimings& t = tracker->timings();
+    times.detectMs = t.detectMs;
+    times.diffuseMs = t.diffuseMs;
+    times.rateMs = t.rateMs;
+    times.estimateMs = t.estimateMs;
+    times.resampleMs = t.resampleMs;
+    times.initialiseMs = t.initialiseMs;
+    times.initialisations = t.initialisations;
+    times.iterations = t.iterations;
+  }
+  times.frames = summary.frames;
   return summary;
 }
 

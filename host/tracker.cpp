@@ -41,6 +41,7 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& left, const Vie
 
 HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
                            double lambdaScale, const PartitionedResampler& resampler) {
+  LapClock clock;
   const HandState sigma = config_.filter.sigma * sigmaScale;
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const JointLimits& lim = model_.limits();
@@ -61,7 +62,10 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   std::vector<const ViewCues*> views = {&left, &right};
   if (config_.filter.interleaveViews) views = {iteration_ % 2 == 0 ? &left : &right};
   ++iteration_;
+  timings_.diffuseMs += clock.lap();
   backend_.rate(set_.states, views, ratings_);
+  timings_.rateMs += clock.lap();
+  ++timings_.iterations;
 
   pi_.resize(ratings_.size());
   const double lambda = lambdaScale * config_.rating.lambda;
@@ -81,10 +85,12 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   q.bestArea = b.area;
   q.bestEdge = b.edge;
   q.bestCollision = b.collision;
+  timings_.estimateMs += clock.lap();
 
   ResampledSet next = resampler.resample(set_, mean, rng_);
   set_ = std::move(next.set);
   explore_ = std::move(next.explore);
+  timings_.resampleMs += clock.lap();
   return mean;
 }
 
@@ -105,21 +111,28 @@ void Tracker::predict() {
 TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
   TrackResult r;
   if (!tracking_) {
+    LapClock clock;
     DetectorParams dp;
     dp.minPixels = config_.init.minBlobPixels;
     dp.palmRadiusMm = palmRadiusMm(model_);
     dp.minDepthMm = model_.limits().lo[kTz];
     dp.maxDepthMm = model_.limits().hi[kTz];
     const auto d = detectHand(left, right, dp);
+    const double detectMs = clock.lap();
+    timings_.detectMs += detectMs;
     if (!d) return r;  // no hand yet: not valid, nothing estimated
     initialise(*d, left, right);
+    timings_.initialiseMs += detectMs + clock.lap();
+    ++timings_.initialisations;
     tracking_ = true;
     lowQualityRun_ = 0;
     r.initialised = true;
     hasMotion_ = false;
   } else {
     const HandState before = lastEstimate_;
+    LapClock clock;
     predict();
+    timings_.diffuseMs += clock.lap();
     for (int k = 0; k < config_.filter.iterationsPerFrame; ++k)
       lastEstimate_ = iterate(left, right, 1.0, 1.0, resampler_);
     previousEstimate_ = before;

@@ -14,7 +14,13 @@ Workload makeWorkload(const WorkloadSpec& spec) {
   w.camera = defaultSyntheticCamera();
   w.config = defaultTrackerConfig();
   w.config.filter.particles = spec.particles;
+  if (!spec.processing.empty()) w.config.cues.processing = spec.processing;
   w.truth = posture(w.model, spec.posture, transitionsPose());
+  if (spec.depthMm > 0) {
+    // Along the ray through the hand's origin, so it stays where the camera sees it.
+    const double k = spec.depthMm / w.truth[kTz];
+    for (int i : {kTx, kTy, kTz}) w.truth[i] *= k;
+  }
   RenderOptions ro;
   ro.background = spec.background;
   ro.noiseSigma = spec.noiseSigma;

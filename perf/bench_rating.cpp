@@ -88,6 +88,27 @@ BENCHMARK(BM_Rating_OpenCl)
     ->Args({8, 0, 2})->Args({8, 0, 4})->Args({1, 0, 2})->Args({1, 0, 4})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// Rating cost against the hand's distance (range(0), mm) and the processing width
+// (range(1); 4:3), PoCL defaults and row step 2: what the pixel budget must level out.
+void BM_Rating_OpenCl_Distance(benchmark::State& state) {
+  WorkloadSpec spec;
+  spec.depthMm = static_cast<double>(state.range(0));
+  spec.processing = cv::Size(static_cast<int>(state.range(1)), static_cast<int>(state.range(1)) * 3 / 4);
+  const Workload w = makeWorkload(spec);
+  OpenClBackend b(w.model, w.config.rating, benchDevice());
+  std::vector<ParticleRating> out;
+  b.rate(w.particles, w.views(), out);
+  for (auto _ : state) {
+    b.rate(w.particles, w.views(), out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.counters["stereo_frames/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_Rating_OpenCl_Distance)
+    ->ArgNames({"mm", "width"})
+    ->ArgsProduct({{300, 450, 600, 900}, {320, 240, 160}})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // One tracker frame on the still workload frame: the default config (diffuse, rate both
 // views, weights, mean, resample) with range(0) iterations and range(1) as the row step.
 void trackerFrame(benchmark::State& state, RatingBackend& b) {

@@ -7,6 +7,7 @@
 
 #include "handtrack/hand_model.hpp"
 #include "handtrack/opencl_backend.hpp"
+#include "handtrack/stage_timings.hpp"
 #include "handtrack/stereo_camera.hpp"
 #include "handtrack/stereo_source.hpp"
 #include "handtrack/tracker_config.hpp"
@@ -27,6 +28,7 @@ struct TrackOptions {
   std::string udpTarget;           // also stream to HOST:PORT
   std::string overlayPath;         // overlay video (.mp4 / .avi) or PNG folder
   bool show = false;               // live overlay window, when a display exists
+  bool timings = false;            // print where the time went, stage by stage
 };
 
 struct TrackSummary {
@@ -36,6 +38,9 @@ struct TrackSummary {
   double seconds = 0;      // wall time of the loop
   std::vector<double> latencyMs;  // per frame: read to estimate written
   std::string backendName;
+  StageTimings timings;           // where the time went, stage by stage
+  double setupMs = 0;             // backend (device, kernels) and outputs made ready
+  double firstValidMs = -1;       // first frame read to the first valid estimate written
   double fps() const { return seconds > 0 ? frames / seconds : 0; }
   double latencyPercentile(double p) const;
 };

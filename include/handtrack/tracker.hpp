@@ -8,6 +8,7 @@
 #include "handtrack/particle_set.hpp"
 #include "handtrack/partitioned_resampler.hpp"
 #include "handtrack/rating_backend.hpp"
+#include "handtrack/stage_timings.hpp"
 #include "handtrack/tracker_config.hpp"
 
 namespace handtrack {
@@ -35,6 +36,8 @@ class Tracker {
 
   const ParticleSet& particles() const { return set_; }
   bool tracking() const { return tracking_; }
+  // Time spent in detection, diffusion, rating, estimation and resampling so far.
+  const StageTimings& timings() const { return timings_; }
 
  private:
   void initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right);
@@ -62,6 +65,7 @@ class Tracker {
   bool tracking_ = false;
   int lowQualityRun_ = 0;
   int iteration_ = 0;
+  StageTimings timings_;
 };
 
 }  // namespace handtrack

@@ -32,6 +32,8 @@ struct WorkloadSpec {
   Background background = Background::kPlain;
   double noiseSigma = 0;
   double spread = 1.0;      // particle scatter in units of the filter's diffusion sigma
+  double depthMm = 0;       // > 0: the hand moved along its viewing ray to this depth
+  cv::Size processing{};    // non-empty: cue images at this size instead of the config's
 };
 
 Workload makeWorkload(const WorkloadSpec& spec);

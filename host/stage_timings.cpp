@@ -1,0 +1,41 @@
+#include "handtrack/stage_timings.hpp"
+
+#include <cstdio>
+#include <utility>
+#include <vector>
+
+namespace handtrack {
+
+std::string formatStageTimings(const StageTimings& t, double wallSeconds) {
+  const std::vector<std::pair<const char*, double>> stages = {
+      {"read (decode)", t.readMs},    {"cue images", t.cuesMs},     {"hand detection", t.detectMs},
+      {"diffusion", t.diffuseMs},     {"rating", t.rateMs},         {"weights and mean", t.estimateMs},
+      {"resampling", t.resampleMs},   {"output", t.outputMs}};
+  const double wallMs = wallSeconds * 1000.0;
+  const double frames = t.frames > 0 ? t.frames : 1;
+  std::string s;
+  char line[160];
+  std::snprintf(line, sizeof line, "stage timings over %d frames (%d filter iterations):\n",
+                t.frames, t.iterations);
+  s += line;
+  std::snprintf(line, sizeof line, "  %-18s %10s %12s %7s\n", "stage", "total ms", "ms / frame", "share");
+  s += line;
+  double sum = 0;
+  for (const auto& [name, ms] : stages) {
+    sum += ms;
+    std::snprintf(line, sizeof line, "  %-18s %10.1f %12.2f %6.1f%%\n", name, ms, ms / frames,
+                  wallMs > 0 ? 100.0 * ms / wallMs : 0.0);
+    s += line;
+  }
+  std::snprintf(line, sizeof line, "  %-18s %10.1f %12.2f %6.1f%%\n", "other", wallMs - sum,
+                (wallMs - sum) / frames, wallMs > 0 ? 100.0 * (wallMs - sum) / wallMs : 0.0);
+  s += line;
+  std::snprintf(line, sizeof line,
+                "  of which initialising: %d frames, %.1f ms (%.1f ms each: detection and annealed iterations)\n",
+                t.initialisations, t.initialiseMs,
+                t.initialisations > 0 ? t.initialiseMs / t.initialisations : 0.0);
+  s += line;
+  return s;
+}
+
+}  // namespace handtrack

@@ -1,0 +1,42 @@
+// Where a tracking run's time goes (`handtrack track --timings`): wall time per stage of the
+// pipeline, summed over the run, so a slow run can be blamed on a stage and not guessed at.
+#pragma once
+#include <chrono>
+#include <string>
+
+namespace handtrack {
+
+struct StageTimings {
+  // Per frame, in the order the data flows (ms, summed over the run).
+  double readMs = 0;      // frame grab or file decode
+  double cuesMs = 0;      // undistortion, skin mask, edge image (both views)
+  double detectMs = 0;    // skin blob search for a new hand
+  double diffuseMs = 0;   // prediction, diffusion and jumps of every particle
+  double rateMs = 0;      // the rating backend: projection, z-buffers, cue sums, eq. 5
+  double estimateMs = 0;  // weights, weighted mean, quality
+  double resampleMs = 0;  // partitioned resampling
+  double outputMs = 0;    // keypoints, robot commands, JSON Lines, sinks, overlays
+  double initialiseMs = 0;  // frames on which the hand was (re)found: detection + annealing
+  int frames = 0;
+  int initialisations = 0;
+  int iterations = 0;       // particle-filter iterations (ratings of the whole set)
+};
+
+// Laps of a steady clock: each call returns the ms since the one before.
+class LapClock {
+ public:
+  double lap() {
+    const auto now = std::chrono::steady_clock::now();
+    const double ms = std::chrono::duration<double, std::milli>(now - last_).count();
+    last_ = now;
+    return ms;
+  }
+
+ private:
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
+
+// A table of the stages: total, ms a frame, share of the run's wall time.
+std::string formatStageTimings(const StageTimings& t, double wallSeconds);
+
+}  // namespace handtrack
