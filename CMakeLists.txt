@@ -16,6 +16,7 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(OpenCL REQUIRED)
+find_package(Threads REQUIRED)
 
 include(cmake/Warnings.cmake)
 include(cmake/EmbedFiles.cmake)
@@ -55,6 +56,7 @@ add_library(handtrack_core STATIC
   host/tracker.cpp
   host/stereo_source.cpp
   host/parallel_backend.cpp
+  host/pixel_budget.cpp
   host/stage_timings.cpp
   host/track_session.cpp
   host/workload.cpp
@@ -66,7 +68,7 @@ add_library(handtrack_core STATIC
 )
 target_include_directories(handtrack_core PUBLIC include PRIVATE kernels)
 target_link_libraries(handtrack_core
-  PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json
+  PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE handtrack_embedded handtrack_kernels OpenCL::OpenCL)
 handtrack_warnings(handtrack_core)
 

@@ -8,3 +8,6 @@ filter:
   iterations_per_frame: 2
 rating:
   row_step: 1
+cues:
+  # Every tracked frame at the full processing size (no pixel budget).
+  hand_pixel_budget: 0

@@ -22,7 +22,11 @@ filter:
   interleave_views: 0
 init:
   min_blob_pixels: 150
-  iterations: 40
+  # Annealed iterations on the frame where the hand is found, at cues.search_scale: ten at
+  # half size give the first estimate in under a second on two cores (40 at the full size
+  # took 5-6 s) and track as accurately after it (perf/RESULTS.md); eight were too few to
+  # find a hand again reliably.
+  iterations: 10
   sigma_scale: 3.0
   # Annealing (as in Deutscher's annealed particle filter): the first iterations on a new
   # hand use a softer likelihood, so particles do not collapse onto a wrong pose.
@@ -46,6 +50,16 @@ rating:
 cues:
   processing_width: 320
   processing_height: 240
+  # Pixel budget: a tracked hand is rated at the processing size scaled (in sixteenths) so
+  # that its box covers about this many pixels, never more than the processing size: a hand
+  # at 300 mm then costs about what one at 600 mm does. 9000 is an open hand at about 520 mm
+  # (the synthetic sequences' 450 mm hand is rated at about 270 x 200). 0: always the full
+  # processing size.
+  hand_pixel_budget: 9000
+  budget_min_scale: 0.25
+  budget_max_scale: 1.0
+  # A hand being found (and the annealing after it) is seen at this share of the size.
+  search_scale: 0.5
   # OpenCV HSV: hue 0..179 (wraps through red when hue_lo > hue_hi), sat and val 0..255
   hue_lo: 172
   hue_hi: 25

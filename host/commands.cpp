@@ -166,6 +166,7 @@ void addTrackCommand(CLI::App& app) {
     std::unique_ptr<StereoSource> source = openSource(*o);
     StereoCamera camera = loadCamera(*o, *source);
     if (!o->intrinsics.empty()) source = openSource(*o);  // rewind past the probe frame
+    source = readAhead(std::move(source));
     const TrackSummary s = runTracking(*source, camera, model, config, o->track);
     printTrackSummary(s, config, o->track.timings);
   });
@@ -238,7 +239,7 @@ void addDemoCommand(CLI::App& app) {
     if (*particles > 0) config.filter.particles = *particles;
     TrackOptions to;
     to.outPath = (fs::path(*dir) / "estimate.jsonl").string();
-    auto source = openSequenceDir(so.outDir);
+    auto source = readAhead(openSequenceDir(so.outDir));
     const TrackSummary s = runTracking(*source, StereoCamera::load((fs::path(so.outDir) / "calib.yml").string()),
                                        model, config, to);
     printTrackSummary(s, config, true);

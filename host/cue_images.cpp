@@ -198,6 +198,7 @@ SkinThresholds learnSkinThresholds(const cv::Mat& frameBgr, const cv::Rect& regi
 
 CueExtractor::CueExtractor(const StereoCamera& camera, int view, const CueParams& params)
     : index_(view),
+      camera_(camera),
       view_(camera.pinholeView(view, params.processing)),
       params_(params),
       fullSize_(camera.imageSize()) {
@@ -208,18 +209,30 @@ CueExtractor::CueExtractor(const StereoCamera& camera, int view, const CueParams
   // Undistort at full resolution: the gradient is taken there and then averaged down, so
   // the faint contour of a finger lying over the palm stays where it is instead of being
   // smeared by a gradient of an already downsampled image.
-  camera.undistortMaps(view, fullSize_, map1_, map2_);
+  const cv::Mat& d = camera.intrinsics(view).distortion;
+  distorted_ = !d.empty() && cv::countNonZero(d) > 0;
+  if (distorted_) camera.undistortMaps(view, fullSize_, map1_, map2_);
   if (params.morphologyRadius > 0) openKernel_ = ellipseKernel(params.morphologyRadius);
   if (params.edgeMaskDilation > 0) edgeKernel_ = ellipseKernel(params.edgeMaskDilation);
 }
 
 void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out) {
+  extract(frameBgr, out, params_.processing);
+}
+
+void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size processing) {
   // Messages are built only on failure: a good frame costs no string.
   if (!supportedType(frameBgr) || frameBgr.size() != fullSize_)
     throw Error(std::string(index_ == kLeft ? "left camera" : "right camera") + ": " + frameProblem(frameBgr, fullSize_));
 
-  cv::remap(asBgr(frameBgr, bgr_), undistortedFull_, map1_, map2_, cv::INTER_LINEAR);
-  cv::resize(undistortedFull_, small_, params_.processing, 0, 0, cv::INTER_AREA);
+  if (processing.width > fullSize_.width || processing.height > fullSize_.height || processing.empty())
+    throw Error(std::string(index_ == kLeft ? "left camera" : "right camera") + ": processing size " +
+                sizeText(processing) + " must be non-empty and at most the frame's " + sizeText(fullSize_));
+  if (view_.width != processing.width || view_.height != processing.height)
+    view_ = camera_.pinholeView(index_, processing);
+  if (distorted_) cv::remap(asBgr(frameBgr, bgr_), undistortedFull_, map1_, map2_, cv::INTER_LINEAR);
+  else undistortedFull_ = asBgr(frameBgr, bgr_);  // no lens distortion: nothing to undo
+  cv::resize(undistortedFull_, small_, processing, 0, 0, cv::INTER_AREA);
   cv::cvtColor(small_, hsv_, cv::COLOR_BGR2HSV);
   thresholdSkin(hsv_, params_.skin, out.skin);
   if (!openKernel_.empty()) {
@@ -238,7 +251,7 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out) {
   cv::Sobel(grey_, gradX_, CV_32F, 1, 0, 3);
   cv::Sobel(grey_, gradY_, CV_32F, 0, 1, 3);
   cv::magnitude(gradX_, gradY_, magnitudeFull_);
-  cv::resize(magnitudeFull_, magnitude_, params_.processing, 0, 0, cv::INTER_AREA);
+  cv::resize(magnitudeFull_, magnitude_, processing, 0, 0, cv::INTER_AREA);
   if (edgeKernel_.empty()) out.skin.copyTo(dilated_);
   else cv::dilate(out.skin, dilated_, edgeKernel_);
 

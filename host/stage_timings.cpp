@@ -35,6 +35,9 @@ std::string formatStageTimings(const StageTimings& t, double wallSeconds) {
                 t.initialisations, t.initialiseMs,
                 t.initialisations > 0 ? t.initialiseMs / t.initialisations : 0.0);
   s += line;
+  std::snprintf(line, sizeof line, "  processing size: %.0f pixels a view on average (pixel budget)\n",
+                t.processingPixels / frames);
+  s += line;
   return s;
 }
 

@@ -1,6 +1,8 @@
 #include "handtrack/stereo_source.hpp"
 
 #include <filesystem>
+#include <future>
+#include <utility>
 #include <opencv2/imgcodecs.hpp>
 
 #include "handtrack/errors.hpp"
@@ -151,6 +153,42 @@ std::unique_ptr<StereoSource> openSideBySide(const std::string& v) {
 }
 std::unique_ptr<StereoSource> openCameraPair(int l, int r) {
   return std::make_unique<CameraPairSource>(l, r);
+}
+
+namespace {
+
+class ReadAheadSource final : public StereoSource {
+ public:
+  explicit ReadAheadSource(std::unique_ptr<StereoSource> inner) : inner_(std::move(inner)) {}
+  ~ReadAheadSource() override {
+    if (next_.valid()) next_.wait();  // the inner source outlives its last read
+  }
+  ReadStatus read(StereoFrame& out) override {
+    if (!next_.valid()) start();
+    std::pair<ReadStatus, StereoFrame> r = next_.get();  // rethrows the read's error
+    out = std::move(r.second);
+    if (r.first != ReadStatus::kEnd) start();
+    return r.first;
+  }
+  std::string describe() const override { return inner_->describe(); }
+  int frameCount() const override { return inner_->frameCount(); }
+
+ private:
+  void start() {
+    next_ = std::async(std::launch::async, [this] {
+      std::pair<ReadStatus, StereoFrame> r;
+      r.first = inner_->read(r.second);
+      return r;
+    });
+  }
+  std::unique_ptr<StereoSource> inner_;
+  std::future<std::pair<ReadStatus, StereoFrame>> next_;
+};
+
+}  // namespace
+
+std::unique_ptr<StereoSource> readAhead(std::unique_ptr<StereoSource> inner) {
+  return std::make_unique<ReadAheadSource>(std::move(inner));
 }
 
 }  // namespace handtrack

@@ -15,6 +15,7 @@
 #include "handtrack/robot_hand.hpp"
 #include "handtrack_embedded.hpp"
 #include "handtrack/parallel_backend.hpp"
+#include "handtrack/pixel_budget.hpp"
 #include "handtrack/sequence_io.hpp"
 #include "handtrack/tracker.hpp"
 
@@ -133,7 +134,8 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
                          const HandModel& model, TrackerConfig config, const TrackOptions& o) {
   const Clock::time_point setupStart = Clock::now();
   OpenClOptions opencl = o.opencl;
-  if (opencl.maxImageWidth == 0) opencl.maxImageWidth = config.cues.processing.width;
+  const int maxStep = maxBudgetStep(config.cues.budget, config.cues.processing, camera.imageSize());
+  if (opencl.maxImageWidth == 0) opencl.maxImageWidth = sizeAtStep(config.cues.processing, maxStep).width;
   std::unique_ptr<RatingBackend> backend = makeBackend(o.backend, model, config.rating, opencl);
   Outputs outputs = makeOutputs(o, config);
   JsonLinesWriter out(o.outPath);
@@ -145,6 +147,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   HandState last = HandState::Zero();
   std::vector<double> robotDeg, gifuDeg;  // empty until the first valid estimate
   int badRun = 0;
+  int budgetStepNow = 0;  // the pixel budget's last step (0: none yet)
   const Clock::time_point start = Clock::now();
   summary.setupMs = std::chrono::duration<double, std::milli>(start - setupStart).count();
   Clock::time_point firstRead{};
@@ -177,8 +180,17 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
       tracker = std::make_unique<Tracker>(model, config, *backend);
     }
     clock.lap();
-    cues[0]->extract(frame.left, views[0]);
-    cues[1]->extract(frame.right, views[1]);
+    // The pixel budget: a hand being tracked sets the size from its last box; a hand being
+    // searched for is seen at the search scale.
+    const PixelBudget& budget = config.cues.budget;
+    budgetStepNow = tracker->tracking()
+        ? budgetStep(budget, handBoxPixels(camera, model.keypoints(tracker->estimate()), config.cues.processing),
+                     budgetStepNow, maxStep)
+        : std::clamp(static_cast<int>(std::lround(budget.searchScale * kBudgetSteps)), 1, kBudgetSteps);
+    const cv::Size processing = sizeAtStep(config.cues.processing, budgetStepNow);
+    cues[0]->extract(frame.left, views[0], processing);
+    cues[1]->extract(frame.right, views[1], processing);
+    times.processingPixels += static_cast<double>(processing.area());
     times.cuesMs += clock.lap();
     const TrackResult r = tracker->track(views[0], views[1]);
     clock.lap();

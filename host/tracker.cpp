@@ -113,7 +113,10 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
   if (!tracking_) {
     LapClock clock;
     DetectorParams dp;
-    dp.minPixels = config_.init.minBlobPixels;
+    // min_blob_pixels is counted at the configured processing size; the pixel budget may
+    // have chosen a coarser one for this frame.
+    const double share = static_cast<double>(left.view.width) / config_.cues.processing.width;
+    dp.minPixels = std::max(1, static_cast<int>(std::lround(config_.init.minBlobPixels * share * share)));
     dp.palmRadiusMm = palmRadiusMm(model_);
     dp.minDepthMm = model_.limits().lo[kTz];
     dp.maxDepthMm = model_.limits().hi[kTz];

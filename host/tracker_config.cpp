@@ -100,6 +100,19 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["cues.sat_hi"] = hsv(q.skin.satHi, 255);
   s["cues.val_lo"] = hsv(q.skin.valLo, 255);
   s["cues.val_hi"] = hsv(q.skin.valHi, 255);
+  s["cues.hand_pixel_budget"] = [&](auto& n, auto& k) { q.budget.handPixels = p.integer(n, k, 0); };
+  s["cues.budget_min_scale"] = [&](auto& n, auto& k) {
+    q.budget.minScale = p.fraction(n, k);
+    if (q.budget.minScale * kBudgetSteps < 1) throwFileError(p.source, k, "must be at least 1/16");
+  };
+  s["cues.budget_max_scale"] = [&](auto& n, auto& k) {
+    q.budget.maxScale = p.number(n, k);
+    if (q.budget.maxScale * kBudgetSteps < 1) throwFileError(p.source, k, "must be at least 1/16");
+  };
+  s["cues.search_scale"] = [&](auto& n, auto& k) {
+    q.budget.searchScale = p.fraction(n, k);
+    if (q.budget.searchScale * kBudgetSteps < 1) throwFileError(p.source, k, "must be at least 1/16");
+  };
   s["cues.morphology_radius"] = [&](auto& n, auto& k) { q.morphologyRadius = p.integer(n, k, 0); };
   s["cues.edge_mask_dilation"] = [&](auto& n, auto& k) { q.edgeMaskDilation = p.integer(n, k, 0); };
   OutputParams& out = c.output;

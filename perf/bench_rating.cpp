@@ -11,6 +11,7 @@
 #include "handtrack/synthetic_sequence.hpp"
 #include "handtrack/opencl_backend.hpp"
 #include "handtrack/parallel_backend.hpp"
+#include "handtrack/pixel_budget.hpp"
 #include "handtrack/track_session.hpp"
 #include "handtrack/tracker.hpp"
 #include "handtrack/workload.hpp"
@@ -88,25 +89,33 @@ BENCHMARK(BM_Rating_OpenCl)
     ->Args({8, 0, 2})->Args({8, 0, 4})->Args({1, 0, 2})->Args({1, 0, 4})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// Rating cost against the hand's distance (range(0), mm) and the processing width
-// (range(1); 4:3), PoCL defaults and row step 2: what the pixel budget must level out.
-void BM_Rating_OpenCl_Distance(benchmark::State& state) {
+// A tracker frame (default config, both views) against the hand's distance (range(0), mm),
+// with the default pixel budget (range(1) = 1) or at the full processing size (0): the
+// budget's images are the size that track would choose for that hand.
+void BM_TrackerFrame_Distance(benchmark::State& state) {
   WorkloadSpec spec;
   spec.depthMm = static_cast<double>(state.range(0));
-  spec.processing = cv::Size(static_cast<int>(state.range(1)), static_cast<int>(state.range(1)) * 3 / 4);
+  const TrackerConfig defaults = defaultTrackerConfig();
+  if (state.range(1) != 0) {
+    const Workload probe = makeWorkload(WorkloadSpec{.particles = 1, .depthMm = spec.depthMm});
+    const double box = handBoxPixels(probe.camera, probe.model.keypoints(probe.truth), defaults.cues.processing);
+    const PixelBudget& b = defaults.cues.budget;
+    const int step = budgetStep(b, box, 0, maxBudgetStep(b, defaults.cues.processing, probe.camera.imageSize()));
+    spec.processing = sizeAtStep(defaults.cues.processing, step);
+  }
   const Workload w = makeWorkload(spec);
   OpenClBackend b(w.model, w.config.rating, benchDevice());
-  std::vector<ParticleRating> out;
-  b.rate(w.particles, w.views(), out);
-  for (auto _ : state) {
-    b.rate(w.particles, w.views(), out);
-    benchmark::DoNotOptimize(out.data());
-  }
-  state.counters["stereo_frames/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+  TrackerConfig c = w.config;
+  c.init.iterations = 1;
+  Tracker t(w.model, c, b);
+  t.track(w.cues[0], w.cues[1]);  // initialisation
+  for (auto _ : state) benchmark::DoNotOptimize(t.track(w.cues[0], w.cues[1]));
+  state.SetLabel(std::to_string(w.cues[0].skin.cols) + "x" + std::to_string(w.cues[0].skin.rows));
+  state.counters["frames/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
 }
-BENCHMARK(BM_Rating_OpenCl_Distance)
-    ->ArgNames({"mm", "width"})
-    ->ArgsProduct({{300, 450, 600, 900}, {320, 240, 160}})
+BENCHMARK(BM_TrackerFrame_Distance)
+    ->ArgNames({"mm", "budget"})
+    ->ArgsProduct({{300, 450, 600, 900}, {1, 0}})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One tracker frame on the still workload frame: the default config (diffuse, rate both

@@ -14,6 +14,7 @@ add_executable(handtrack_tests
   test_tracking.cpp
   test_robot_output.cpp
   test_opencl.cpp
+  test_pixel_budget.cpp
 )
 target_link_libraries(handtrack_tests PRIVATE handtrack_core GTest::gtest GTest::gtest_main)
 # Tests find the project's files (shared sample data, configs) through these.

@@ -19,6 +19,7 @@
 #include "handtrack/evaluation.hpp"
 #include "handtrack/motion.hpp"
 #include "handtrack/parallel_backend.hpp"
+#include "handtrack/pixel_budget.hpp"
 #include "handtrack/sequence_io.hpp"
 #include "handtrack/synthetic_sequence.hpp"
 #include "handtrack/tracker.hpp"
@@ -28,10 +29,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Cue images of rendered frames, ready for the tracker.
+// Cue images of rendered frames, ready for the tracker: at the processing size, and at the
+// search scale that `handtrack track` gives the tracker while it looks for the hand.
 struct Clip {
   std::vector<FrameRecord> truth;
   std::vector<std::array<ViewCues, 2>> cues;
+  std::vector<std::array<ViewCues, 2>> searchCues;
 };
 
 Clip renderClip(const HandModel& model, const std::vector<MotionFrame>& motion, size_t first,
@@ -43,9 +46,16 @@ Clip renderClip(const HandModel& model, const std::vector<MotionFrame>& motion, 
   Clip c;
   for (size_t i = first; i < first + count; ++i) {
     const Segments segs = model.segments(motion[i].state);
-    std::array<ViewCues, 2> v;
-    for (int k = 0; k < 2; ++k) ex[k].extract(renderer.render(segs, k, static_cast<int>(i)).colour, v[static_cast<size_t>(k)]);
+    const cv::Size search = sizeAtStep(
+        config.cues.processing, static_cast<int>(std::lround(config.cues.budget.searchScale * kBudgetSteps)));
+    std::array<ViewCues, 2> v, w;
+    for (int k = 0; k < 2; ++k) {
+      const cv::Mat frame = renderer.render(segs, k, static_cast<int>(i)).colour;
+      ex[k].extract(frame, w[static_cast<size_t>(k)], search);
+      ex[k].extract(frame, v[static_cast<size_t>(k)]);
+    }
     c.cues.push_back(v);
+    c.searchCues.push_back(w);
     FrameRecord t;
     t.frame = static_cast<int>(i - first);
     t.state = motion[i].state;
@@ -63,7 +73,8 @@ std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& conf
   Tracker tracker(model, config, backend);
   std::vector<FrameRecord> out;
   for (size_t i = 0; i < clip.cues.size(); ++i) {
-    const TrackResult r = tracker.track(clip.cues[i][0], clip.cues[i][1]);
+    const auto& cues = tracker.tracking() ? clip.cues[i] : clip.searchCues[i];
+    const TrackResult r = tracker.track(cues[0], cues[1]);
     FrameRecord e;
     e.frame = static_cast<int>(i);
     e.state = r.estimate;
@@ -163,7 +174,8 @@ TEST(Tracking, RealStbFrameFromAutomaticInitialisation) {
 }
 
 // The hand leaves the view (cue images with no skin) and comes back: the frames without it
-// are marked invalid, and the tracker finds the hand again by itself.
+// are marked invalid, and the tracker finds the hand again by itself. At the time of writing
+// the last frame's keypoint error was 4.1 mm (8 annealing iterations: 17.5 mm, 16: 4.3 mm).
 TEST(Tracking, LosesAndFindsTheHandAgain) {
   const HandModel model = HandModel::defaultModel();
   const auto motion = makeMotion("transitions", model, 300, 1);
@@ -171,12 +183,15 @@ TEST(Tracking, LosesAndFindsTheHandAgain) {
   ro.seed = 2;
   Clip clip = renderClip(model, motion, 0, 24, ro);
   for (size_t i = 8; i < 16; ++i)
-    for (ViewCues& v : clip.cues[i]) {
-      v.skin.setTo(0);
-      v.edge.setTo(0);
-      v.skinPixels = 0;
-    }
-  const auto est = track(model, smallConfig(500), clip);
+    for (auto* views : {&clip.cues[i], &clip.searchCues[i]})
+      for (ViewCues& v : *views) {
+        v.skin.setTo(0);
+        v.edge.setTo(0);
+        v.skinPixels = 0;
+      }
+  // The default 3000 particles: the short annealing (10 iterations at the search scale)
+  // needs them; with 500 the re-found hand stayed 50 mm off.
+  const auto est = track(model, smallConfig(3000), clip);
   EXPECT_TRUE(est[7].valid);
   int invalid = 0;
   for (size_t i = 8; i < 16; ++i) invalid += est[i].valid ? 0 : 1;

@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 #include <string>
 
+#include "handtrack/pixel_budget.hpp"
 #include "handtrack/rating_backend.hpp"
 #include "handtrack/stereo_camera.hpp"
 
@@ -28,6 +29,7 @@ struct CueParams {
   SkinThresholds skin;
   int morphologyRadius = 1;  // opening then closing of the skin mask, pixels
   int edgeMaskDilation = 2;  // the edge image keeps gradients this close to skin, pixels
+  PixelBudget budget{9000, 0.25, 1.0, 0.5};  // per-frame processing size (pixel_budget.hpp)
 };
 
 // Thresholds learnt from a region of a frame that shows only skin (--skin-sample X,Y,W,H):
@@ -44,6 +46,8 @@ class CueExtractor {
   // throws handtrack::Error otherwise). Fills out.skin, out.edge, out.skinPixels,
   // out.maxIntensity and out.view.
   void extract(const cv::Mat& frameBgr, ViewCues& out);
+  // The same at another processing size (at most the frame's own), the pixel budget's choice.
+  void extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size processing);
 
   // The undistorted processing-resolution colour image of the last extract() (overlays).
   const cv::Mat& undistorted() const { return small_; }
@@ -51,7 +55,9 @@ class CueExtractor {
  private:
   int index_;  // kLeft or kRight, for messages
   int64_t frames_ = 0;
-  PinholeView view_;
+  StereoCamera camera_;
+  PinholeView view_;     // at the size of the last extract()
+  bool distorted_ = true;  // false: the lens has no distortion and undistortion is skipped
   CueParams params_;
   cv::Size fullSize_;
   cv::Mat map1_, map2_;

@@ -20,6 +20,7 @@ struct StageTimings {
   int frames = 0;
   int initialisations = 0;
   int iterations = 0;       // particle-filter iterations (ratings of the whole set)
+  double processingPixels = 0;  // summed over frames: the pixel budget's choice of image size
 };
 
 // Laps of a steady clock: each call returns the ms since the one before.

@@ -34,4 +34,9 @@ std::unique_ptr<StereoSource> openVideoPair(const std::string& left, const std::
 std::unique_ptr<StereoSource> openSideBySide(const std::string& video);
 std::unique_ptr<StereoSource> openCameraPair(int left, int right);
 
+// Reads frame k+1 on a thread of its own while the caller works on frame k, so decoding
+// overlaps the rating instead of adding to it. Frames, skips, the end and errors arrive in
+// the order `inner` gives them; an error is raised by the read() that would have met it.
+std::unique_ptr<StereoSource> readAhead(std::unique_ptr<StereoSource> inner);
+
 }  // namespace handtrack

@@ -36,6 +36,8 @@ class Tracker {
 
   const ParticleSet& particles() const { return set_; }
   bool tracking() const { return tracking_; }
+  // The last frame's estimate (meaningful while tracking()).
+  const HandState& estimate() const { return lastEstimate_; }
   // Time spent in detection, diffusion, rating, estimation and resampling so far.
   const StageTimings& timings() const { return timings_; }
 
