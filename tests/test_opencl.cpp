@@ -227,3 +227,33 @@ TEST(OpenCl, KernelThatFailsToBuildShowsTheLog) {
     EXPECT_NE(m.find("nonsense"), std::string::npos) << "the build log should name the error: " << m;
   }
 }
+
+TEST(OpenCl, SameSumsWhenThePixelBudgetChangesTheImageSize) {
+  // One backend (as in a tracking run) rates frames of 320x240, 140x105 and 320x240 again,
+  // whole views and bands: the sums follow each size and equal the reference's.
+  const HandModel model = HandModel::defaultModel();
+  OpenClOptions banded = testOptions();
+  banded.bandRows = 8;
+  const RatingParams rating = defaultTrackerConfig().rating;
+  OpenClBackend whole(model, rating, testOptions()), bands(model, rating, banded);
+  ReferenceBackend ref(model, rating);
+  for (const cv::Size size : {cv::Size(320, 240), cv::Size(140, 105), cv::Size(320, 240)}) {
+    WorkloadSpec spec;
+    spec.particles = 120;
+    spec.depthMm = 300;
+    spec.processing = size;
+    const Workload w = makeWorkload(spec);
+    std::vector<ParticleRating> a, b, c;
+    ref.rate(w.particles, w.views(), a);
+    whole.rate(w.particles, w.views(), b);
+    bands.rate(w.particles, w.views(), c);
+    int drawn = 0;
+    for (size_t n = 0; n < a.size(); ++n)
+      for (size_t v = 0; v < 2; ++v) {
+        drawn += a[n].views[v].areaPixels > 0 ? 1 : 0;
+        ASSERT_TRUE(a[n].views[v] == b[n].views[v]) << size << " particle " << n << " view " << v;
+        ASSERT_TRUE(a[n].views[v] == c[n].views[v]) << size << " bands, particle " << n << " view " << v;
+      }
+    EXPECT_GT(drawn, 200) << size;
+  }
+}
