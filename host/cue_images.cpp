@@ -222,11 +222,12 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out) {
 
 void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size processing) {
   // Messages are built only on failure: a good frame costs no string.
+  const char* camera = index_ == kLeft ? "left camera" : "right camera";
   if (!supportedType(frameBgr) || frameBgr.size() != fullSize_)
-    throw Error(std::string(index_ == kLeft ? "left camera" : "right camera") + ": " + frameProblem(frameBgr, fullSize_));
+    throw Error(std::string(camera) + ": " + frameProblem(frameBgr, fullSize_));
 
   if (processing.width > fullSize_.width || processing.height > fullSize_.height || processing.empty())
-    throw Error(std::string(index_ == kLeft ? "left camera" : "right camera") + ": processing size " +
+    throw Error(std::string(camera) + ": processing size " +
                 sizeText(processing) + " must be non-empty and at most the frame's " + sizeText(fullSize_));
   if (view_.width != processing.width || view_.height != processing.height)
     view_ = camera_.pinholeView(index_, processing);

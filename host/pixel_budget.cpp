@@ -35,6 +35,10 @@ int budgetStep(const PixelBudget& b, double boxPixels, int previousStep, int max
   return std::clamp(static_cast<int>(std::floor(ideal)), lo, hi);
 }
 
+int searchStep(const PixelBudget& b) {
+  return std::clamp(static_cast<int>(std::lround(b.searchScale * kBudgetSteps)), 1, kBudgetSteps);
+}
+
 cv::Size sizeAtStep(cv::Size processing, int step) {
   step = std::max(step, 1);
   return {std::max(1, (processing.width * step + kBudgetSteps / 2) / kBudgetSteps),

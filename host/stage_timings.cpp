@@ -6,6 +6,23 @@
 
 namespace handtrack {
 
+StageTimings& StageTimings::operator+=(const StageTimings& o) {
+  readMs += o.readMs;
+  cuesMs += o.cuesMs;
+  detectMs += o.detectMs;
+  diffuseMs += o.diffuseMs;
+  rateMs += o.rateMs;
+  estimateMs += o.estimateMs;
+  resampleMs += o.resampleMs;
+  outputMs += o.outputMs;
+  initialiseMs += o.initialiseMs;
+  frames += o.frames;
+  initialisations += o.initialisations;
+  iterations += o.iterations;
+  processingPixels += o.processingPixels;
+  return *this;
+}
+
 std::string formatStageTimings(const StageTimings& t, double wallSeconds) {
   const std::vector<std::pair<const char*, double>> stages = {
       {"read (decode)", t.readMs},    {"cue images", t.cuesMs},     {"hand detection", t.detectMs},

@@ -186,7 +186,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     budgetStepNow = tracker->tracking()
         ? budgetStep(budget, handBoxPixels(camera, model.keypoints(tracker->estimate()), config.cues.processing),
                      budgetStepNow, maxStep)
-        : std::clamp(static_cast<int>(std::lround(budget.searchScale * kBudgetSteps)), 1, kBudgetSteps);
+        : searchStep(budget);
     const cv::Size processing = sizeAtStep(config.cues.processing, budgetStepNow);
     cues[0]->extract(frame.left, views[0], processing);
     cues[1]->extract(frame.right, views[1], processing);
@@ -244,17 +244,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     if (o.progress) printProgress(summary.frames, source.frameCount(), summary.fps(), tty);
   }
   if (o.progress) std::fprintf(stderr, "\n");
-  if (tracker) {
-    const StageTimings& t = tracker->timings();
-    times.detectMs = t.detectMs;
-    times.diffuseMs = t.diffuseMs;
-    times.rateMs = t.rateMs;
-    times.estimateMs = t.estimateMs;
-    times.resampleMs = t.resampleMs;
-    times.initialiseMs = t.initialiseMs;
-    times.initialisations = t.initialisations;
-    times.iterations = t.iterations;
-  }
+  if (tracker) times += tracker->timings();  // the filter's stages, timed inside it
   times.frames = summary.frames;
   return summary;
 }

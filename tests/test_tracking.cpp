@@ -46,8 +46,7 @@ Clip renderClip(const HandModel& model, const std::vector<MotionFrame>& motion, 
   Clip c;
   for (size_t i = first; i < first + count; ++i) {
     const Segments segs = model.segments(motion[i].state);
-    const cv::Size search = sizeAtStep(
-        config.cues.processing, static_cast<int>(std::lround(config.cues.budget.searchScale * kBudgetSteps)));
+    const cv::Size search = sizeAtStep(config.cues.processing, searchStep(config.cues.budget));
     std::array<ViewCues, 2> v, w;
     for (int k = 0; k < 2; ++k) {
       const cv::Mat frame = renderer.render(segs, k, static_cast<int>(i)).colour;

@@ -31,6 +31,8 @@ int maxBudgetStep(const PixelBudget& b, cv::Size processing, cv::Size frame);
 // The step k for a hand whose box covers boxPixels at the configured processing size, at
 // most maxStep; previousStep (0: none) is kept while the ideal step is within one of it.
 int budgetStep(const PixelBudget& b, double boxPixels, int previousStep, int maxStep);
+// The step at which a hand being (re)found is seen: searchScale in sixteenths.
+int searchStep(const PixelBudget& b);
 // The configured size at step k.
 cv::Size sizeAtStep(cv::Size processing, int step);
 

@@ -21,6 +21,9 @@ struct StageTimings {
   int initialisations = 0;
   int iterations = 0;       // particle-filter iterations (ratings of the whole set)
   double processingPixels = 0;  // summed over frames: the pixel budget's choice of image size
+
+  // Adds another part of the pipeline's timings (the tracker's to the session's).
+  StageTimings& operator+=(const StageTimings& o);
 };
 
 // Laps of a steady clock: each call returns the ms since the one before.
