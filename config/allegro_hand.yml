@@ -1,7 +1,7 @@
 %YAML:1.0
 ---
 # Allegro Hand (Wonik Robotics), right hand: 4 fingers x 4 joints, no little finger.
-# Joint names and limits: /work/shared/data/robot_hands/allegro/allegro_hand_right.urdf
+# Joint names and limits: tests/data/robot_hands/allegro/allegro_hand_right.urdf
 # (dexsuite/dex-urdf @ 93505db3c0b29b4a80bd359048de7d39c9ea3218, robots/hands/allegro_hand,
 # BSD licence; also listed in ../joint_summary.txt). The URDF's <limit lower upper> are in
 # rad; here they are converted to degrees (rad * 180 / pi, rounded to 0.01 deg).

@@ -5,7 +5,7 @@
 # Hand III", ICCAS 2002): 5 fingers, 20 joints, 16 DOF. Not confirmed, assumed here: the
 # split of 4 joints / 4 DOF for the thumb and 4 joints / 3 DOF for each other finger, with
 # J4 coupled to J3. No public URDF or joint-range table was found, so EVERY range below is
-# assumed (see /work/shared/data/README.md); measure the real hand before trusting them.
+# assumed (see tests/data/README.md); measure the real hand before trusting them.
 #
 # Per finger: J1 abduction, J2 MCP flexion, J3 PIP flexion, J4 DIP (mechanically coupled).
 # Our model bends MCP = PIP (paper IV.B), so J2 and J3 both follow the finger's flexion.

@@ -17,10 +17,10 @@ add_executable(handtrack_tests
   test_pixel_budget.cpp
 )
 target_link_libraries(handtrack_tests PRIVATE handtrack_core GTest::gtest GTest::gtest_main)
-# Tests find the project's files (shared sample data, configs) through these.
+# Tests find the project's files (sample data in tests/data, configs) through these.
 target_compile_definitions(handtrack_tests PRIVATE
   HANDTRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  HANDTRACK_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+  HANDTRACK_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
   HANDTRACK_BINARY="$<TARGET_FILE:handtrack>")
 add_dependencies(handtrack_tests handtrack)
 handtrack_warnings(handtrack_tests)

@@ -20,7 +20,7 @@ using handtrack::kRight;
 using handtrack::StereoCamera;
 using handtrack::ViewCues;
 
-const std::string kStb = std::string(HANDTRACK_SHARED_DATA_DIR) + "/stb_b1counting_frame0";
+const std::string kStb = std::string(HANDTRACK_TEST_DATA_DIR) + "/stb_b1counting_frame0";
 const cv::Size kFull(640, 480);
 const cv::Size kSmall(320, 240);
 const cv::Scalar kBlue(180, 90, 40);     // BGR: hue about 105, far from skin

@@ -1142,7 +1142,7 @@ TEST(HandDetector, InitialStatePointsTheFingersAlongTheBlob) {
   }
 }
 
-const std::string kStb = std::string(HANDTRACK_SHARED_DATA_DIR) + "/stb_b1counting_frame0";
+const std::string kStb = std::string(HANDTRACK_TEST_DATA_DIR) + "/stb_b1counting_frame0";
 
 Eigen::Vector3d stbPalmCentre() {
   std::ifstream in(kStb + "/truth.jsonl");

@@ -84,7 +84,7 @@ TEST(RobotHand, GifuHasTwentyJointsInOrder) {
 }
 
 TEST(RobotHand, GifuEveryRangeSaysAssumed) {
-  // The README of the shared data: no public range table, so each range must say so.
+  // The README of the sample data (tests/data): no public range table, so each range must say so.
   std::istringstream in(readText(sourcePath("config/gifu_hand3.yml")));
   std::string line, comments;
   int joints = 0;
@@ -210,7 +210,7 @@ std::map<std::string, std::pair<double, double>> urdfLimits(const std::string& p
 TEST(RobotHand, AllegroLimitsAreTheUrdfs) {
   const RobotHand h = RobotHand::load(sourcePath("config/allegro_hand.yml"));
   const auto urdf =
-      urdfLimits(std::string(HANDTRACK_SHARED_DATA_DIR) + "/robot_hands/allegro/allegro_hand_right.urdf");
+      urdfLimits(std::string(HANDTRACK_TEST_DATA_DIR) + "/robot_hands/allegro/allegro_hand_right.urdf");
   ASSERT_EQ(urdf.size(), 16u);
   ASSERT_EQ(h.joints().size(), 16u);
   for (const RobotJoint& j : h.joints()) {

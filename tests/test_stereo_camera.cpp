@@ -26,7 +26,7 @@ using handtrack::kRight;
 using handtrack::StereoCamera;
 namespace fs = std::filesystem;
 
-const std::string kData = HANDTRACK_SHARED_DATA_DIR;
+const std::string kData = HANDTRACK_TEST_DATA_DIR;
 const std::string kStbCalib = kData + "/stb_b1counting_frame0/calib.yml";
 const std::string kGen46 = kData + "/opencv_stereo_calib/generated_by_stereo_calib_4.6.0";
 const std::string kIntr46 = kGen46 + "/intrinsics.yml";

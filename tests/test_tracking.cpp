@@ -146,12 +146,12 @@ TEST(Tracking, ShortTransitionsSequenceStaysAccurate) {
   EXPECT_LT(r.table.averageFrames, 4.65);  // the paper's Table I average
 }
 
-// The real frame of ../shared/data/stb_b1counting_frame0 (a left hand before a skin-coloured
+// The real frame of tests/data/stb_b1counting_frame0 (a left hand before a skin-coloured
 // floral background, the subject's face the largest skin blob in view), repeated 30 times,
 // from automatic initialisation. Its truth is keypoints only; keypoint 0 is STB's palm centre,
 // so fingers (5-20) are compared.
 TEST(Tracking, RealStbFrameFromAutomaticInitialisation) {
-  const std::string dir = std::string(HANDTRACK_SHARED_DATA_DIR) + "/stb_b1counting_frame0";
+  const std::string dir = std::string(HANDTRACK_TEST_DATA_DIR) + "/stb_b1counting_frame0";
   const StereoCamera cam = StereoCamera::load(dir + "/calib.yml");
   const HandModel model = HandModel::defaultModel().withSide(HandSide::kLeft);
   TrackerConfig config = smallConfig(1500);
