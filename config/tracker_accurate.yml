@@ -6,6 +6,8 @@
 # --config config/tracker_accurate.yml.
 filter:
   iterations_per_frame: 2
+  # Every particle rated in both views.
+  second_view_share: 1
 rating:
   row_step: 1
 cues:

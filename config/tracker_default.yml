@@ -20,6 +20,12 @@ filter:
   # is followed without lag; the rest cover a stop or a turn.
   velocity_fraction: 0.5
   interleave_views: 0
+  # Second-view cascade: every particle is rated in one view (left and right taking turns),
+  # the best half by it also in the other; the rest keep their one view's rating, moved by
+  # the median change the second view made to the others. Three quarters of the rating work
+  # for accuracy within 0.3 mm of rating every particle in both views (perf/RESULTS.md);
+  # 1 rates all in both.
+  second_view_share: 0.5
 init:
   min_blob_pixels: 150
   # Annealed iterations on the frame where the hand is found, at cues.search_scale: ten at

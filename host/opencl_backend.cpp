@@ -177,13 +177,17 @@ struct OpenClBackend::Impl {
   int wg = 64;
   int bandRows = 0;  // 0: the image height, one work-item per (particle, view)
   int maskWords = 16;  // words a row mask holds in the kernels (HT_MAX_WORDS)
-  cl::Buffer geometry, views, particles, outlines, collision, cueBits, edgeEnergy, sums;
+  cl::Buffer geometry, views, particles, outlines, collision, cueBits, edgeEnergy, sums, pairs;
   size_t capacityParticles = 0, capacityViews = 0;
   cv::Size imageSize;
   // Which cue images are on the device: re-uploaded only when they change.
   std::vector<const uchar*> uploadedSkin;
   std::vector<int64_t> uploadedSequence;
-  std::vector<double> hostParticles, hostViews;
+  std::vector<double> hostParticles, hostViews, packedParticles, packedViews;
+  // The outlines on the device are those of hostParticles in hostViews: a second call on
+  // the same particles (the tracker's second view) rates from them without kinematics.
+  bool outlinesCurrent = false;
+  std::vector<uint32_t> hostPairs;
   std::vector<uint32_t> hostSums;
   std::vector<float> hostCollision;
   std::vector<RowCues> hostRowCues;  // kept alive until the non-blocking writes finish
@@ -268,8 +272,10 @@ struct OpenClBackend::Impl {
       cueBits = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * rows * kCueRowWords * sizeof(uint64_t));
       edgeEnergy = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * rows * static_cast<size_t>(size.width) * sizeof(uint16_t));
       sums = cl::Buffer(context, CL_MEM_WRITE_ONLY, pv * 4 * sizeof(uint32_t));
+      pairs = cl::Buffer(context, CL_MEM_READ_ONLY, pv * sizeof(uint32_t));
       return 0;
     });
+    outlinesCurrent = false;
     imageSize = size;
     uploadedSkin.assign(capacityViews, nullptr);
     hostRowCues.assign(capacityViews, {});
@@ -298,32 +304,62 @@ struct OpenClBackend::Impl {
 
   void rate(const std::vector<HandState>& ps, const std::vector<const ViewCues*>& vs,
             std::vector<ParticleRating>& out) {
-    out.resize(ps.size());
-    if (ps.empty() || vs.empty()) return;
-    reserve(ps.size(), vs.size(), vs[0]->skin.size());
-    hostParticles.resize(ps.size() * kStateDim);
+    std::vector<uint32_t>& all = allPairs;
+    all.resize(ps.size() * vs.size());
+    for (size_t p = 0; p < all.size(); ++p) all[p] = static_cast<uint32_t>(p);
+    ratePairs(ps, vs, all, out);
+    for (ParticleRating& r : out) combineRating(vs, params, r);
+  }
+  std::vector<uint32_t> allPairs;
+
+  // Kinematics, projection and collision of every particle in every view, unless the
+  // device already holds them for these particles and views.
+  void project(const std::vector<HandState>& ps, const std::vector<const ViewCues*>& vs) {
+    packedParticles.resize(ps.size() * kStateDim);
     for (size_t n = 0; n < ps.size(); ++n)
-      for (int i = 0; i < kStateDim; ++i) hostParticles[n * kStateDim + static_cast<size_t>(i)] = ps[n][i];
-    hostViews.clear();
-    for (const ViewCues* v : vs) packView(v->view, hostViews);
-    const int numViews = static_cast<int>(vs.size());
-    const int numPV = static_cast<int>(ps.size()) * numViews;
-    hostSums.resize(static_cast<size_t>(numPV) * 4);
-    hostCollision.resize(ps.size());
+      for (int i = 0; i < kStateDim; ++i) packedParticles[n * kStateDim + static_cast<size_t>(i)] = ps[n][i];
+    packedViews.clear();
+    for (const ViewCues* v : vs) packView(v->view, packedViews);
+    if (outlinesCurrent && packedParticles == hostParticles && packedViews == hostViews) return;
+    hostParticles.swap(packedParticles);
+    hostViews.swap(packedViews);
     checked([&] {
       queue.enqueueWriteBuffer(particles, CL_FALSE, 0, hostParticles.size() * sizeof(double), hostParticles.data());
       queue.enqueueWriteBuffer(views, CL_FALSE, 0, hostViews.size() * sizeof(double), hostViews.data());
-      uploadCues(vs);
       fk.setArg(0, particles);
       fk.setArg(1, geometry);
       fk.setArg(2, views);
       fk.setArg(3, static_cast<int>(ps.size()));
-      fk.setArg(4, numViews);
+      fk.setArg(4, static_cast<int>(vs.size()));
       fk.setArg(5, static_cast<double>(params.collision.toleranceMm));
       fk.setArg(6, static_cast<double>(params.collision.scaleMm));
       fk.setArg(7, outlines);
       fk.setArg(8, collision);
       queue.enqueueNDRangeKernel(fk, cl::NullRange, cl::NDRange(ps.size()));
+      return 0;
+    });
+    outlinesCurrent = true;
+  }
+
+  void ratePairs(const std::vector<HandState>& ps, const std::vector<const ViewCues*>& vs,
+                 const std::vector<uint32_t>& list, std::vector<ParticleRating>& out) {
+    out.resize(ps.size());
+    const std::vector<uint32_t> listed = listedViews(ps.size(), vs.size(), list);
+    for (ParticleRating& r : out) {
+      r.views.assign(vs.size(), CueSums{});
+      r.collision = 1.f;
+    }
+    if (ps.empty() || vs.empty() || list.empty()) return;
+    reserve(ps.size(), vs.size(), vs[0]->skin.size());
+    const int numViews = static_cast<int>(vs.size());
+    const int numPV = static_cast<int>(ps.size()) * numViews;
+    hostSums.resize(static_cast<size_t>(numPV) * 4);
+    hostCollision.resize(ps.size());
+    hostPairs = list;
+    uploadCues(vs);
+    project(ps, vs);
+    checked([&] {
+      queue.enqueueWriteBuffer(pairs, CL_FALSE, 0, hostPairs.size() * sizeof(uint32_t), hostPairs.data());
       const int band = bandRows > 0 ? bandRows : imageSize.height;
       const size_t bands = static_cast<size_t>((imageSize.height + band - 1) / band);
       if (bands > 1) queue.enqueueFillBuffer(sums, 0u, 0, hostSums.size() * sizeof(uint32_t));
@@ -333,12 +369,13 @@ struct OpenClBackend::Impl {
       raster.setArg(3, imageSize.width);
       raster.setArg(4, imageSize.height);
       raster.setArg(5, numViews);
-      raster.setArg(6, numPV);
-      raster.setArg(7, params.zbuffer.edgeDepthGapMm);
-      raster.setArg(8, rowShift(params.zbuffer));
-      raster.setArg(9, band);
-      raster.setArg(10, sums);
-      const size_t items = static_cast<size_t>(numPV) * bands;
+      raster.setArg(6, pairs);
+      raster.setArg(7, static_cast<int>(hostPairs.size()));
+      raster.setArg(8, params.zbuffer.edgeDepthGapMm);
+      raster.setArg(9, rowShift(params.zbuffer));
+      raster.setArg(10, band);
+      raster.setArg(11, sums);
+      const size_t items = hostPairs.size() * bands;
       const size_t local = static_cast<size_t>(wg);
       queue.enqueueNDRangeKernel(raster, cl::NullRange, cl::NDRange((items + local - 1) / local * local),
                                  cl::NDRange(local));
@@ -347,14 +384,14 @@ struct OpenClBackend::Impl {
       return 0;
     });
     for (size_t n = 0; n < ps.size(); ++n) {
+      if (listed[n] == 0u) continue;
       ParticleRating& r = out[n];
-      r.views.resize(vs.size());
       for (size_t v = 0; v < vs.size(); ++v) {
+        if (!((listed[n] >> v) & 1u)) continue;
         const uint32_t* s = &hostSums[(n * vs.size() + v) * 4];
         r.views[v] = {s[0], s[1], s[2], s[3]};
       }
       r.collision = hostCollision[n];
-      combineRating(vs, params, r);
     }
   }
 };
@@ -372,6 +409,12 @@ std::string OpenClBackend::name() const {
 void OpenClBackend::rate(const std::vector<HandState>& particles,
                          const std::vector<const ViewCues*>& views, std::vector<ParticleRating>& out) {
   impl_->rate(particles, views, out);
+}
+
+void OpenClBackend::ratePairs(const std::vector<HandState>& particles,
+                              const std::vector<const ViewCues*>& views,
+                              const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) {
+  impl_->ratePairs(particles, views, pairs, out);
 }
 
 const std::vector<uint32_t>& OpenClBackend::lastSums() const { return impl_->hostSums; }

@@ -17,6 +17,20 @@ std::string ParallelCpuBackend::name() const {
 void ParallelCpuBackend::rate(const std::vector<HandState>& particles,
                               const std::vector<const ViewCues*>& views,
                               std::vector<ParticleRating>& out) {
+  const uint32_t all = views.size() >= 32 ? ~0u : (1u << views.size()) - 1u;
+  rateListed(particles, views, std::vector<uint32_t>(particles.size(), all), out);
+  for (ParticleRating& r : out) combineRating(views, params_, r);
+}
+
+void ParallelCpuBackend::ratePairs(const std::vector<HandState>& particles,
+                                   const std::vector<const ViewCues*>& views,
+                                   const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) {
+  rateListed(particles, views, listedViews(particles.size(), views.size(), pairs), out);
+}
+
+void ParallelCpuBackend::rateListed(const std::vector<HandState>& particles,
+                                    const std::vector<const ViewCues*>& views,
+                                    const std::vector<uint32_t>& listed, std::vector<ParticleRating>& out) {
   out.resize(particles.size());
   // Row cues once per frame and view (ViewCues::sequence says when images change).
   rowCues_.resize(views.size());
@@ -38,13 +52,16 @@ void ParallelCpuBackend::rate(const std::vector<HandState>& particles,
       const size_t begin = std::min(particles.size(), static_cast<size_t>(c) * per);
       const size_t end = std::min(particles.size(), begin + per);
       for (size_t n = begin; n < end; ++n) {
-        const Segments segs = model_.segments(particles[n]);
         ParticleRating& pr = out[n];
         pr.views.resize(views.size());
+        std::fill(pr.views.begin(), pr.views.end(), CueSums{});
+        pr.collision = 1.f;
+        if (listed[n] == 0u) continue;
+        const Segments segs = model_.segments(particles[n]);
         for (size_t v = 0; v < views.size(); ++v)
-          pr.views[v] = rateViewByRows(projectSegments(segs, views[v]->view), rowCues_[v], params_.zbuffer);
+          if ((listed[n] >> v) & 1u)
+            pr.views[v] = rateViewByRows(projectSegments(segs, views[v]->view), rowCues_[v], params_.zbuffer);
         pr.collision = static_cast<float>(collisionCue(segs, params_.collision));
-        combineRating(views, params_, pr);
       }
     }
   }, chunks);

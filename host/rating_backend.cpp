@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+
+#include "handtrack/errors.hpp"
 
 namespace handtrack {
 
@@ -38,6 +41,44 @@ void combineRating(const std::vector<const ViewCues*>& views, const RatingParams
   r.pi = static_cast<float>(std::exp(-double(p.lambda) * (1.0 - mix)));  // eq. 5
 }
 
+std::vector<uint32_t> listedViews(size_t particles, size_t views, const std::vector<uint32_t>& pairs) {
+  if (views > 32) throw Error("ratePairs: at most 32 views");
+  std::vector<uint32_t> m(particles, 0u);
+  for (const uint32_t p : pairs) {
+    if (p >= particles * views)
+      throw Error("ratePairs: pair " + std::to_string(p) + " beyond " + std::to_string(particles) +
+                  " particles in " + std::to_string(views) + " views");
+    m[p / views] |= 1u << (p % views);
+  }
+  return m;
+}
+
+void RatingBackend::ratePairs(const std::vector<HandState>& particles,
+                              const std::vector<const ViewCues*>& views,
+                              const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) {
+  const std::vector<uint32_t> listed = listedViews(particles.size(), views.size(), pairs);
+  out.assign(particles.size(), ParticleRating{});
+  for (ParticleRating& r : out) r.views.assign(views.size(), CueSums{});
+  std::vector<HandState> subset;
+  std::vector<size_t> index;
+  std::vector<ParticleRating> rated;
+  for (size_t v = 0; v < views.size(); ++v) {
+    subset.clear();
+    index.clear();
+    for (size_t i = 0; i < particles.size(); ++i)
+      if ((listed[i] >> v) & 1u) {
+        subset.push_back(particles[i]);
+        index.push_back(i);
+      }
+    if (subset.empty()) continue;
+    rate(subset, {views[v]}, rated);
+    for (size_t j = 0; j < index.size(); ++j) {
+      out[index[j]].views[v] = rated[j].views[0];
+      out[index[j]].collision = rated[j].collision;
+    }
+  }
+}
+
 ReferenceBackend::ReferenceBackend(HandModel model, RatingParams params)
     : model_(std::move(model)), params_(params) {}
 
@@ -66,6 +107,22 @@ void ReferenceBackend::rate(const std::vector<HandState>& particles,
                             std::vector<ParticleRating>& out) {
   out.resize(particles.size());
   rateRange(particles, views, 0, particles.size(), out);
+}
+
+void ReferenceBackend::ratePairs(const std::vector<HandState>& particles,
+                                 const std::vector<const ViewCues*>& views,
+                                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) {
+  const std::vector<uint32_t> listed = listedViews(particles.size(), views.size(), pairs);
+  out.assign(particles.size(), ParticleRating{});
+  for (size_t n = 0; n < particles.size(); ++n) {
+    ParticleRating& r = out[n];
+    r.views.assign(views.size(), CueSums{});
+    if (listed[n] == 0u) continue;
+    const Segments segs = model_.segments(particles[n]);
+    for (size_t v = 0; v < views.size(); ++v)
+      if ((listed[n] >> v) & 1u) r.views[v] = rateView(segs, *views[v], scratch_);
+    r.collision = static_cast<float>(collisionCue(segs, params_.collision));
+  }
 }
 
 void ReferenceBackend::rateRange(const std::vector<HandState>& particles,

@@ -63,7 +63,12 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   if (config_.filter.interleaveViews) views = {iteration_ % 2 == 0 ? &left : &right};
   ++iteration_;
   timings_.diffuseMs += clock.lap();
-  backend_.rate(set_.states, views, ratings_);
+  fullyRated_.clear();
+  if (views.size() == 2 && config_.filter.secondViewShare < 1.0) {
+    rateCascade(left, right);
+  } else {
+    backend_.rate(set_.states, views, ratings_);
+  }
   timings_.rateMs += clock.lap();
   ++timings_.iterations;
 
@@ -75,8 +80,14 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   normaliseWeights(pi_, set_.weights);
   const HandState mean = weightedMean(set_);
 
-  const auto best = std::max_element(pi_.begin(), pi_.end()) - pi_.begin();
-  const ParticleRating& b = ratings_[static_cast<size_t>(best)];
+  // The quality is that of the best particle rated in every view: it is what says whether
+  // the estimate explains the images.
+  size_t best = pi_.size();
+  for (size_t i = 0; i < pi_.size(); ++i) {
+    if (!fullyRated_.empty() && !fullyRated_[i]) continue;
+    if (best == pi_.size() || pi_[i] > pi_[best]) best = i;
+  }
+  const ParticleRating& b = ratings_[best];
   FrameQuality& q = lastQuality_;
   q.ess = effectiveSampleSize(set_.weights);
   q.bestPi = b.pi;
@@ -92,6 +103,63 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   explore_ = std::move(next.explore);
   timings_.resampleMs += clock.lap();
   return mean;
+}
+
+void Tracker::rateCascade(const ViewCues& left, const ViewCues& right) {
+  const std::vector<const ViewCues*> both = {&left, &right};
+  // The view rated first alternates, so neither camera's errors decide every selection.
+  const uint32_t first = iteration_ % 2 == 0 ? 0u : 1u, second = 1u - first;
+  const size_t n = set_.size();
+  pairs_.resize(n);
+  for (size_t i = 0; i < n; ++i) pairs_[i] = static_cast<uint32_t>(2 * i) + first;
+  backend_.ratePairs(set_.states, both, pairs_, ratings_);
+  // Each particle's rating by its first view alone.
+  const std::vector<const ViewCues*> one = {both[first]};
+  ParticleRating single;
+  const auto rateByFirst = [&](size_t i) {
+    single.views.assign(1, ratings_[i].views[first]);
+    single.collision = ratings_[i].collision;
+    combineRating(one, config_.rating, single);
+    return single;
+  };
+  firstMix_.resize(n);
+  for (size_t i = 0; i < n; ++i) firstMix_[i] = rateByFirst(i).mix;
+  // The best share by it (ties by index: deterministic) is rated in the second view too.
+  std::vector<uint32_t> order(n);
+  std::iota(order.begin(), order.end(), 0u);
+  const size_t k = std::clamp<size_t>(
+      static_cast<size_t>(std::lround(config_.filter.secondViewShare * static_cast<double>(n))), 1, n);
+  std::nth_element(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k - 1), order.end(),
+                   [&](uint32_t a, uint32_t b) {
+                     return firstMix_[a] != firstMix_[b] ? firstMix_[a] > firstMix_[b] : a < b;
+                   });
+  order.resize(k);
+  std::sort(order.begin(), order.end());
+  pairs_.resize(k);
+  for (size_t j = 0; j < k; ++j) pairs_[j] = 2 * order[j] + second;
+  backend_.ratePairs(set_.states, both, pairs_, secondRatings_);
+  std::vector<float> shift(k);
+  for (size_t j = 0; j < k; ++j) {
+    ParticleRating& r = ratings_[order[j]];
+    r.views[second] = secondRatings_[order[j]].views[second];
+    combineRating(both, config_.rating, r);
+    shift[j] = r.mix - firstMix_[order[j]];
+  }
+  // The rest are rated by their first view, moved by the median change the second view made
+  // to the selected: their weights stay on the scale of the fully rated ones.
+  std::nth_element(shift.begin(), shift.begin() + static_cast<std::ptrdiff_t>(k / 2), shift.end());
+  const float median = shift[k / 2];
+  fullyRated_.assign(n, 0);
+  for (const uint32_t i : order) fullyRated_[i] = 1;
+  for (size_t i = 0; i < n; ++i) {
+    if (fullyRated_[i]) continue;
+    ParticleRating& r = ratings_[i];
+    const ParticleRating& s = rateByFirst(i);
+    r.area = s.area;
+    r.edge = s.edge;
+    r.mix = std::clamp(s.mix + median, 0.f, 1.f);
+    r.pi = static_cast<float>(std::exp(-double(config_.rating.lambda) * (1.0 - r.mix)));
+  }
 }
 
 void Tracker::predict() {

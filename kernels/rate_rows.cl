@@ -9,15 +9,18 @@
 
 // outlines: numPV x 19 x OUTLINE_FLOATS (fk_project's layout; field 11 < 0: not drawn);
 // cueBits: numViews x height x HT_CUE_ROW_WORDS words (Phi^a bits, Phi^e != 0 bits); edgeEnergy: numViews x
-// height x width Phi^e squared; sums: numPV x 4, zeroed by the host (area pixels, skin hits, edge pixels, energy).
+// height x width Phi^e squared; pairs: the numPairs (particle, view) indices pv = particle x
+// numViews + view to rate; sums: numPV x 4 (area pixels, skin hits, edge pixels, energy),
+// zeroed by the host when bands share them.
 __kernel void rate_rows(__global const float* outlines, __global const ulong* cueBits,
                         __global const ushort* edgeEnergy, const int width, const int height,
-                        const int numViews, const int numPV, const float edgeGap,
-                        const int rowShift, const int bandRows, __global uint* sums) {
+                        const int numViews, __global const uint* pairs, const int numPairs,
+                        const float edgeGap, const int rowShift, const int bandRows,
+                        __global uint* sums) {
   const int bands = (height + bandRows - 1) / bandRows;
   const int item = get_global_id(0);
-  if (item >= numPV * bands) return;
-  const int pv = item / bands, band = item % bands;
+  if (item >= numPairs * bands) return;
+  const int pv = (int)pairs[item / bands], band = item % bands;
   const int view = pv % numViews;
   __global const float* o = outlines + (size_t)pv * HT_NUM_SEGMENTS * OUTLINE_FLOATS;
   HtShape shapes[HT_NUM_SEGMENTS];

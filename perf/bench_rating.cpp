@@ -37,6 +37,8 @@ OpenClOptions benchDevice() {
   OpenClOptions o;
   const char* d = std::getenv("HANDTRACK_BENCH_DEVICE");
   o.device = d ? d : "";
+  // Row masks as wide as the workload's images, as track builds them (its widest size).
+  o.maxImageWidth = workload().config.cues.processing.width;
   o.verbose = false;
   return o;
 }

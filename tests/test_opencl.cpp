@@ -190,6 +190,94 @@ TEST(OpenCl, OneViewAsWhenInterleaving) {
   }
 }
 
+// A batch rated pair by pair, as the tracker's second-view cascade does: every particle in
+// one view, then a chosen few on the same particles in the other (a device backend then
+// rates from the outlines it already holds), then a new batch, which must not be rated from
+// the old outlines. Each backend, and the default of RatingBackend, gives the sums of the
+// listed pairs exactly as rating every view does, and zero for the rest.
+TEST(OpenCl, RatesListedPairsAsAWholeBatchDoes) {
+  WorkloadSpec spec;
+  spec.particles = 120;
+  spec.spread = 2.0;
+  const Workload w = makeWorkload(spec);
+  ReferenceBackend ref(w.model, w.config.rating);
+  std::vector<HandState> other = w.particles;
+  for (HandState& s : other) s[kTx] += 4.0;
+  std::vector<ParticleRating> whole, wholeOther;
+  ref.rate(w.particles, w.views(), whole);
+  ref.rate(other, w.views(), wholeOther);
+  std::vector<uint32_t> firstView, fewInSecond;
+  for (uint32_t i = 0; i < w.particles.size(); ++i) {
+    firstView.push_back(2 * i + 1);  // the right view first, as on odd iterations
+    if (i % 3 == 0) fewInSecond.push_back(2 * i);
+  }
+  // Only rate(): the default ratePairs, through it.
+  class RateOnly : public RatingBackend {
+   public:
+    explicit RateOnly(ReferenceBackend& r) : r_(r) {}
+    std::string name() const override { return "rate() only"; }
+    void rate(const std::vector<HandState>& p, const std::vector<const ViewCues*>& v,
+              std::vector<ParticleRating>& out) override { r_.rate(p, v, out); }
+   private:
+    ReferenceBackend& r_;
+  };
+  auto backends = fastBackends(w.model, w.config.rating);
+  backends.emplace_back("reference", std::make_unique<ReferenceBackend>(w.model, w.config.rating));
+  backends.emplace_back("default", std::make_unique<RateOnly>(ref));
+  int pairsSeen = 0;
+  for (auto& [name, backend] : backends) {
+    const auto check = [&](const std::vector<HandState>& ps, const std::vector<uint32_t>& pairs,
+                           const std::vector<ParticleRating>& truth, const std::string& call) {
+      std::vector<ParticleRating> got;
+      backend->ratePairs(ps, w.views(), pairs, got);
+      ASSERT_EQ(got.size(), ps.size()) << name << " " << call;
+      const std::vector<uint32_t> listed = listedViews(ps.size(), 2, pairs);
+      for (size_t n = 0; n < ps.size(); ++n) {
+        for (size_t v = 0; v < 2; ++v) {
+          const bool on = (listed[n] >> v) & 1u;
+          EXPECT_EQ(got[n].views[v], on ? truth[n].views[v] : CueSums{}) << name << " " << call << " " << n << " " << v;
+          pairsSeen += on && truth[n].views[v].areaPixels > 0 ? 1 : 0;
+        }
+        if (listed[n] != 0u) {
+          EXPECT_NEAR(got[n].collision, truth[n].collision, 1e-4) << name << " " << n;
+        }
+      }
+    };
+    check(w.particles, firstView, whole, "first view");
+    check(w.particles, fewInSecond, whole, "second view, same particles");
+    check(other, fewInSecond, wholeOther, "new particles");
+  }
+  EXPECT_GT(pairsSeen, 6 * 120);  // the batches drew something
+  // A pair beyond the batch is refused, naming it.
+  try {
+    std::vector<ParticleRating> out;
+    ref.ratePairs(w.particles, w.views(), {240}, out);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("pair 240"), std::string::npos) << e.what();
+  }
+}
+
+// The cascade rates fewer pairs but rates them the same way: with the same seed, the
+// reference and OpenCL trackers agree, as without it.
+TEST(OpenCl, TrackerWithTheSecondViewCascadeGivesTheSameEstimatesOnBothBackends) {
+  WorkloadSpec spec;
+  spec.particles = 300;
+  const Workload w = makeWorkload(spec);
+  TrackerConfig c = w.config;
+  c.filter.particles = 300;
+  c.filter.secondViewShare = 0.5;
+  c.init.iterations = 6;
+  ReferenceBackend ref(w.model, c.rating);
+  OpenClBackend ocl(w.model, c.rating, testOptions());
+  Tracker a(w.model, c, ref), b(w.model, c, ocl);
+  for (int frame = 0; frame < 4; ++frame) {
+    const TrackResult ra = a.track(w.cues[0], w.cues[1]);
+    const TrackResult rb = b.track(w.cues[0], w.cues[1]);
+    EXPECT_LT((ra.estimate - rb.estimate).cwiseAbs().maxCoeff(), 1e-6) << "frame " << frame;
+  }
+}
+
 TEST(OpenCl, TrackerGivesTheSameEstimatesOnBothBackends) {
   WorkloadSpec spec;
   spec.particles = 300;

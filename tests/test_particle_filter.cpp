@@ -627,6 +627,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.hand_jump_fraction", [](const TrackerConfig& c) { return c.filter.handJumpFraction; }},
       {"filter.velocity_fraction", [](const TrackerConfig& c) { return c.filter.velocityFraction; }},
       {"filter.interleave_views", [](const TrackerConfig& c) { return c.filter.interleaveViews ? 1.0 : 0.0; }},
+      {"filter.second_view_share", [](const TrackerConfig& c) { return c.filter.secondViewShare; }},
       {"init.min_blob_pixels", [](const TrackerConfig& c) { return double(c.init.minBlobPixels); }},
       {"init.iterations", [](const TrackerConfig& c) { return double(c.init.iterations); }},
       {"init.sigma_scale", [](const TrackerConfig& c) { return c.init.sigmaScale; }},

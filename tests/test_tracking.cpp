@@ -303,11 +303,84 @@ class RecordingBackend : public RatingBackend {
     batches.push_back(particles);
     inner_.rate(particles, views, out);
   }
+  void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) override {
+    batches.push_back(particles);
+    inner_.ratePairs(particles, views, pairs, out);
+  }
   std::vector<std::vector<HandState>> batches;
 
  private:
   ParallelCpuBackend inner_;
 };
+
+// Keeps every pair list the tracker asks to be rated, with what came back.
+class PairRecorder : public RatingBackend {
+ public:
+  PairRecorder(const HandModel& model, const RatingParams& p) : inner_(model, p) {}
+  std::string name() const override { return "pair recorder"; }
+  void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+            std::vector<ParticleRating>& out) override {
+    inner_.rate(particles, views, out);
+  }
+  void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) override {
+    inner_.ratePairs(particles, views, pairs, out);
+    calls.push_back({pairs, out});
+  }
+  std::vector<std::pair<std::vector<uint32_t>, std::vector<ParticleRating>>> calls;
+
+ private:
+  ParallelCpuBackend inner_;
+};
+
+// The second-view cascade: each iteration rates every particle in one view (left and right
+// taking turns), then the quarter best by that view alone in the other, and no other pair.
+TEST(Tracking, SecondViewCascadeRatesTheBestByTheFirstViewInTheOther) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  const Clip clip = renderClip(model, motion, 0, 3, RenderOptions{});
+  TrackerConfig c = smallConfig(400);
+  c.init.iterations = 3;
+  c.filter.secondViewShare = 0.25;
+  PairRecorder backend(model, c.rating);
+  Tracker tracker(model, c, backend);
+  for (size_t i = 0; i < clip.cues.size(); ++i) {
+    const auto& cues = tracker.tracking() ? clip.cues[i] : clip.searchCues[i];
+    tracker.track(cues[0], cues[1]);
+  }
+  ASSERT_EQ(backend.calls.size(), 2u * 5u);  // 3 initialising iterations, then one a frame
+  for (size_t it = 0; it < 5; ++it) {
+    const auto& [all, rated] = backend.calls[2 * it];
+    const auto& [best, unused] = backend.calls[2 * it + 1];
+    ASSERT_EQ(all.size(), 400u);
+    const uint32_t first = all[0] % 2;
+    if (it > 0) {
+      EXPECT_NE(first, backend.calls[2 * it - 2].first[0] % 2) << "iteration " << it;
+    }
+    ASSERT_EQ(best.size(), 100u);
+    std::vector<char> chosen(400, 0);
+    for (uint32_t j = 0; j < 400; ++j) EXPECT_EQ(all[j], 2 * j + first);
+    for (const uint32_t p : best) {
+      EXPECT_EQ(p % 2, 1 - first);
+      chosen[p / 2] = 1;
+    }
+    // Each chosen particle rates at least as well by the first view alone as any other (the
+    // hand is found on frame 0, whose search-size cues the initialising iterations rate).
+    const ViewCues& view = it < 3 ? clip.searchCues[0][first] : clip.cues[it - 2][first];
+    float worstChosen = 1.f, bestOther = 0.f;
+    for (size_t n = 0; n < 400; ++n) {
+      ParticleRating r;
+      r.views = {rated[n].views[first]};
+      r.collision = rated[n].collision;
+      combineRating({&view}, c.rating, r);
+      if (chosen[n]) worstChosen = std::min(worstChosen, r.mix);
+      else bestOther = std::max(bestOther, r.mix);
+    }
+    EXPECT_GE(worstChosen, bestOther) << "iteration " << it;
+    EXPECT_GT(bestOther, 0.f) << "iteration " << it;
+  }
+}
 
 // With every finger-searching particle jumping, each of them has its four flexions at one
 // share of their ranges, while the pose-searching ones keep the mean fingers; without

@@ -59,8 +59,11 @@ class OpenClBackend final : public RatingBackend {
   std::string name() const override;
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
             std::vector<ParticleRating>& out) override;
+  void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) override;
 
-  // The cue sums of the last rate() call, (particle, view) major (tests).
+  // The cue sums of the last rate() call, (particle, view) major (tests); pairs a
+  // ratePairs() call did not list hold whatever the device left there.
   const std::vector<uint32_t>& lastSums() const;
 
  private:

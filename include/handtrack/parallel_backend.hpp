@@ -16,8 +16,14 @@ class ParallelCpuBackend final : public RatingBackend {
   std::string name() const override;
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
             std::vector<ParticleRating>& out) override;
+  void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) override;
 
  private:
+  // Sums and collision of each particle in the views its mask lists.
+  void rateListed(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+                  const std::vector<uint32_t>& listed, std::vector<ParticleRating>& out);
+
   HandModel model_;
   RatingParams params_;
   int threads_ = 1;

@@ -72,7 +72,19 @@ class RatingBackend {
   virtual void rate(const std::vector<HandState>& particles,
                     const std::vector<const ViewCues*>& views,
                     std::vector<ParticleRating>& out) = 0;
+  // Rates only the listed (particle, view) pairs, pair p being particle p / views.size() in
+  // view p % views.size(): out[i].views[v] holds the sums of pair (i, v) where listed and
+  // zero elsewhere, out[i].collision the collision cue of every particle with a listed pair;
+  // area, edge, mix and pi are left to the caller, who knows which views it rated (the
+  // second-view cascade of the tracker). The default rates each view's particles through
+  // rate(); backends that keep every view's images loaded between calls override it.
+  virtual void ratePairs(const std::vector<HandState>& particles,
+                         const std::vector<const ViewCues*>& views, const std::vector<uint32_t>& pairs,
+                         std::vector<ParticleRating>& out);
 };
+
+// Which views of each particle `pairs` lists (RatingBackend::ratePairs), as bit masks.
+std::vector<uint32_t> listedViews(size_t particles, size_t views, const std::vector<uint32_t>& pairs);
 
 // The plain single-threaded C++ implementation: the oracle every other backend is tested
 // against. Clarity over speed.
@@ -82,6 +94,8 @@ class ReferenceBackend final : public RatingBackend {
   std::string name() const override { return "cpu-reference"; }
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
             std::vector<ParticleRating>& out) override;
+  void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) override;
 
   // Rates particles [begin, end) into out[begin, end); out must already be sized.
   void rateRange(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,

@@ -47,6 +47,8 @@ class Tracker {
   // lambdaScale softens the likelihood: weights are exp(-lambdaScale * lambda * (1 - mix)).
   HandState iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
                     double lambdaScale, const PartitionedResampler& resampler);
+  // Rates every particle in one view and the best share also in the other.
+  void rateCascade(const ViewCues& left, const ViewCues& right);
   // Moves the velocity share of the particles by the last frame's motion.
   void predict();
 
@@ -58,7 +60,12 @@ class Tracker {
   std::mt19937_64 rng_;
   ParticleSet set_;
   std::vector<Explore> explore_;
-  std::vector<ParticleRating> ratings_;
+  std::vector<ParticleRating> ratings_, secondRatings_;
+  // The second-view cascade's work: pairs to rate, first-view mixes, which particles were
+  // rated in both views (empty: all were).
+  std::vector<uint32_t> pairs_;
+  std::vector<float> firstMix_;
+  std::vector<char> fullyRated_;
   std::vector<float> pi_;
   FrameQuality lastQuality_;
   HandState lastEstimate_ = HandState::Zero();

@@ -28,6 +28,9 @@ struct FilterParams {
   // steady motion is then followed without lag, while the rest still cover a stop.
   double velocityFraction = 0.0;
   bool interleaveViews = false;  // rate one view per iteration, alternating (IV.F)
+  // Share of the particles rated in the second view: all are rated in one view (alternating
+  // per iteration), the best of them by that view also in the other (1: all in both).
+  double secondViewShare = 0.5;
 };
 
 struct InitParams {
