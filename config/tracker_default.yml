@@ -33,6 +33,10 @@ init:
   # took 5-6 s) and track as accurately after it (perf/RESULTS.md); eight were too few to
   # find a hand again reliably.
   iterations: 10
+  # The second-view cascade's share in those iterations (filter.second_view_share): a
+  # quarter found the hand about 100 ms sooner but left the fingers off for many frames after
+  # (perf/RESULTS.md).
+  second_view_share: 0.5
   sigma_scale: 3.0
   # Annealing (as in Deutscher's annealed particle filter): the first iterations on a new
   # hand use a softer likelihood, so particles do not collapse onto a wrong pose.

@@ -35,12 +35,13 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& left, const Vie
     const double f = iters == 1 ? 1.0 : double(k) / (iters - 1);
     const double sigmaScale = config_.init.sigmaScale * (1.0 - f) + f;
     const double lambdaScale = config_.init.lambdaScale * (1.0 - f) + f;
-    lastEstimate_ = iterate(left, right, sigmaScale, lambdaScale, initResampler_);
+    lastEstimate_ = iterate(left, right, sigmaScale, lambdaScale, config_.init.secondViewShare, initResampler_);
   }
 }
 
 HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
-                           double lambdaScale, const PartitionedResampler& resampler) {
+                           double lambdaScale, double secondViewShare,
+                           const PartitionedResampler& resampler) {
   LapClock clock;
   const HandState sigma = config_.filter.sigma * sigmaScale;
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -64,8 +65,8 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   ++iteration_;
   timings_.diffuseMs += clock.lap();
   fullyRated_.clear();
-  if (views.size() == 2 && config_.filter.secondViewShare < 1.0) {
-    rateCascade(left, right);
+  if (views.size() == 2 && secondViewShare < 1.0) {
+    rateCascade(left, right, secondViewShare);
   } else {
     backend_.rate(set_.states, views, ratings_);
   }
@@ -105,7 +106,7 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   return mean;
 }
 
-void Tracker::rateCascade(const ViewCues& left, const ViewCues& right) {
+void Tracker::rateCascade(const ViewCues& left, const ViewCues& right, double share) {
   const std::vector<const ViewCues*> both = {&left, &right};
   // The view rated first alternates, so neither camera's errors decide every selection.
   const uint32_t first = iteration_ % 2 == 0 ? 0u : 1u, second = 1u - first;
@@ -128,7 +129,7 @@ void Tracker::rateCascade(const ViewCues& left, const ViewCues& right) {
   std::vector<uint32_t> order(n);
   std::iota(order.begin(), order.end(), 0u);
   const size_t k = std::clamp<size_t>(
-      static_cast<size_t>(std::lround(config_.filter.secondViewShare * static_cast<double>(n))), 1, n);
+      static_cast<size_t>(std::lround(share * static_cast<double>(n))), 1, n);
   std::nth_element(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k - 1), order.end(),
                    [&](uint32_t a, uint32_t b) {
                      return firstMix_[a] != firstMix_[b] ? firstMix_[a] > firstMix_[b] : a < b;
@@ -205,7 +206,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     predict();
     timings_.diffuseMs += clock.lap();
     for (int k = 0; k < config_.filter.iterationsPerFrame; ++k)
-      lastEstimate_ = iterate(left, right, 1.0, 1.0, resampler_);
+      lastEstimate_ = iterate(left, right, 1.0, 1.0, config_.filter.secondViewShare, resampler_);
     previousEstimate_ = before;
     hasMotion_ = true;
   }

@@ -68,6 +68,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   InitParams& i = c.init;
   s["init.min_blob_pixels"] = [&](auto& n, auto& k) { i.minBlobPixels = p.integer(n, k, 1); };
   s["init.iterations"] = [&](auto& n, auto& k) { i.iterations = p.integer(n, k, 0); };
+  s["init.second_view_share"] = [&](auto& n, auto& k) { i.secondViewShare = p.fraction(n, k); };
   s["init.sigma_scale"] = [&](auto& n, auto& k) { i.sigmaScale = p.positive(n, k); };
   s["init.lambda_scale"] = [&](auto& n, auto& k) { i.lambdaScale = p.positive(n, k); };
   s["init.palm_centre_depth_mm"] = [&](auto& n, auto& k) { i.palmCentreDepthMm = p.number(n, k); };

@@ -3,7 +3,7 @@
 # `handtrack track` on the same frames, in one invocation. Makes its own virtual environment
 # (build/peer-venv, mediapipe==0.10.14 from PyPI, whose models ship in the wheel) and
 # builds handtrack first if needed.
-#   perf/peer_benchmark.sh SEQUENCE_DIR... [--frames N] [--json FILE] [-- handtrack options]
+#   perf/peer_benchmark.sh SEQUENCE_DIR... [--frames N] [--rounds N] [--json FILE] [-- handtrack options]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=build/peer-venv

@@ -138,6 +138,9 @@ def main():
     ap.add_argument("--frames", type=int, default=0, help="frames of each sequence (0: all)")
     ap.add_argument("--out", default="build/peer", help="folder for both runs' JSON Lines")
     ap.add_argument("--json", help="also write the figures as JSON to this file")
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="runs of each, alternating which goes first (this kind of VM drifts by "
+                         "tens of percent within minutes); figures are the median round")
     ap.epilog = "Options after -- go to handtrack track (e.g. -- --config FILE)."
     argv = sys.argv[1:]
     cut = argv.index("--") if "--" in argv else len(argv)
@@ -151,12 +154,22 @@ def main():
         name = os.path.basename(os.path.normpath(seq))
         mp_out = os.path.join(a.out, f"{name}.mediapipe.jsonl")
         ht_out = os.path.join(a.out, f"{name}.handtrack.jsonl")
-        mp = run_mediapipe(seq, frames, mp_out)
-        ht = run_handtrack(a.handtrack, seq, frames, ht_out, extra)
+        mps, hts = [], []
+        for r in range(max(1, a.rounds)):
+            # Round by round the other goes first, so a drift of the machine's speed does not
+            # always favour the same one.
+            if r % 2 == 0:
+                mps.append(run_mediapipe(seq, frames, mp_out))
+                hts.append(run_handtrack(a.handtrack, seq, frames, ht_out, extra))
+            else:
+                hts.append(run_handtrack(a.handtrack, seq, frames, ht_out, extra))
+                mps.append(run_mediapipe(seq, frames, mp_out))
+        ratios = [h["fps"] / m["fps"] if m["fps"] > 0 and h["fps"] else 0.0 for m, h in zip(mps, hts)]
+        median = sorted(range(len(ratios)), key=lambda i: ratios[i])[len(ratios) // 2]
+        mp, ht, ratio = mps[median], hts[median], ratios[median]
         mp["keypoint_error_mm"] = mean_keypoint_error(a.handtrack, seq, mp_out)
         ht["keypoint_error_mm"] = mean_keypoint_error(a.handtrack, seq, ht_out)
-        ratio = ht["fps"] / mp["fps"] if mp["fps"] > 0 and ht["fps"] else 0.0
-        print(f"{name}: {frames} stereo frames")
+        print(f"{name}: {frames} stereo frames, {len(ratios)} rounds (the median round's figures)")
         print(f"  MediaPipe Hands x2 + triangulation: {mp['fps']:.2f} frames/s, p50 {mp['p50_ms']:.1f} ms, "
               f"p95 {mp['p95_ms']:.1f} ms; hand in both views on {mp['found']} frames; "
               f"models loaded in {mp['load_s']:.2f} s"
@@ -165,9 +178,13 @@ def main():
               f"p95 {ht['p95_ms']:.1f} ms; first valid estimate {ht['first_valid_ms']:.0f} ms after the first "
               f"frame (set-up {ht['setup_ms']:.0f} ms)"
               + (f"; keypoint error {ht['keypoint_error_mm']:.1f} mm" if ht["keypoint_error_mm"] else ""))
-        print(f"  handtrack / MediaPipe frame rate: {ratio:.2f}x")
-        ht.pop("log")
-        report.append({"sequence": seq, "frames": frames, "mediapipe": mp, "handtrack": ht, "ratio": ratio})
+        print(f"  handtrack / MediaPipe frame rate: {ratio:.2f}x (rounds: "
+              + ", ".join(f"{m['fps']:.2f} vs {h['fps']:.2f} = {q:.2f}x" for m, h, q in zip(mps, hts, ratios)) + ")")
+        for h in hts:
+            h.pop("log")
+        report.append({"sequence": seq, "frames": frames, "mediapipe": mp, "handtrack": ht, "ratio": ratio,
+                       "rounds": [{"mediapipe_fps": m["fps"], "handtrack_fps": h["fps"], "ratio": q}
+                                  for m, h, q in zip(mps, hts, ratios)]})
     if a.json:
         with open(a.json, "w") as f:
             json.dump(report, f, indent=2)

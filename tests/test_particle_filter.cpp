@@ -630,6 +630,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.second_view_share", [](const TrackerConfig& c) { return c.filter.secondViewShare; }},
       {"init.min_blob_pixels", [](const TrackerConfig& c) { return double(c.init.minBlobPixels); }},
       {"init.iterations", [](const TrackerConfig& c) { return double(c.init.iterations); }},
+      {"init.second_view_share", [](const TrackerConfig& c) { return c.init.secondViewShare; }},
       {"init.sigma_scale", [](const TrackerConfig& c) { return c.init.sigmaScale; }},
       {"init.lambda_scale", [](const TrackerConfig& c) { return c.init.lambdaScale; }},
       {"init.palm_centre_depth_mm", [](const TrackerConfig& c) { return c.init.palmCentreDepthMm; }},

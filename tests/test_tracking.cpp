@@ -343,6 +343,7 @@ TEST(Tracking, SecondViewCascadeRatesTheBestByTheFirstViewInTheOther) {
   TrackerConfig c = smallConfig(400);
   c.init.iterations = 3;
   c.filter.secondViewShare = 0.25;
+  c.init.secondViewShare = 0.25;
   PairRecorder backend(model, c.rating);
   Tracker tracker(model, c, backend);
   for (size_t i = 0; i < clip.cues.size(); ++i) {

@@ -45,10 +45,11 @@ class Tracker {
   void initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right);
   // One particle-filter iteration; returns the weighted mean.
   // lambdaScale softens the likelihood: weights are exp(-lambdaScale * lambda * (1 - mix)).
+  // secondViewShare: of the particles rated in both views (rateCascade).
   HandState iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
-                    double lambdaScale, const PartitionedResampler& resampler);
-  // Rates every particle in one view and the best share also in the other.
-  void rateCascade(const ViewCues& left, const ViewCues& right);
+                    double lambdaScale, double secondViewShare, const PartitionedResampler& resampler);
+  // Rates every particle in one view and the best share of them also in the other.
+  void rateCascade(const ViewCues& left, const ViewCues& right, double share);
   // Moves the velocity share of the particles by the last frame's motion.
   void predict();
 

@@ -36,6 +36,7 @@ struct FilterParams {
 struct InitParams {
   int minBlobPixels = 150;          // at processing resolution, per view
   int iterations = 10;              // filter iterations on the frame where the hand is found
+  double secondViewShare = 0.5;     // FilterParams::secondViewShare for those iterations
   double sigmaScale = 3.0;          // initial spread, in units of FilterParams::sigma, annealed to 1
   double lambdaScale = 0.25;        // initial lambda, as a share of rating.lambda, annealed to 1
   double palmCentreDepthMm = 10.0;  // palm axis behind the skin seen at the palm centre
