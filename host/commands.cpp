@@ -1,5 +1,6 @@
 #include "commands.hpp"
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -67,7 +68,12 @@ struct TrackCliOptions {
   double squareSizeMm = 0;
   int particles = 0;  // 0: as in the config
   long long seed = -1;
-  TrackOptions track;
+  // Made when the command line is declared, before it is parsed: the program's start.
+  TrackOptions track = [] {
+    TrackOptions t;
+    t.programStart = std::chrono::steady_clock::now();
+    return t;
+  }();
   HandOptions hand;
 };
 
@@ -148,8 +154,10 @@ void printTrackSummary(const TrackSummary& s, const TrackerConfig& c, bool print
                s.frames, s.skipped, s.invalid, c.filter.particles, s.backendName.c_str(), s.fps(),
                s.latencyPercentile(50), s.latencyPercentile(95), s.latencyPercentile(99));
   if (s.firstValidMs >= 0)
-    std::fprintf(stderr, "handtrack track: first valid estimate %.0f ms after the first frame was read (setup before it %.0f ms)\n",
-                 s.firstValidMs, s.setupMs);
+    std::fprintf(stderr,
+                 "handtrack track: first valid estimate %.0f ms after the first frame was read, %.0f ms "
+                 "after the program started (setup before it %.0f ms)\n",
+                 s.firstValidMs, s.firstValidSinceStartMs, s.setupMs);
   if (s.timings.frames > 0 && printTimings)
     std::fputs(formatStageTimings(s.timings, s.seconds).c_str(), stderr);
 }

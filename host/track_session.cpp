@@ -133,6 +133,7 @@ std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandMo
 TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
                          const HandModel& model, TrackerConfig config, const TrackOptions& o) {
   const Clock::time_point setupStart = Clock::now();
+  const Clock::time_point programStart = o.programStart == Clock::time_point{} ? setupStart : o.programStart;
   OpenClOptions opencl = o.opencl;
   const int maxStep = maxBudgetStep(config.cues.budget, config.cues.processing, camera.imageSize());
   if (opencl.maxImageWidth == 0) opencl.maxImageWidth = sizeAtStep(config.cues.processing, maxStep).width;
@@ -237,7 +238,10 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
 
     times.outputMs += clock.lap();
     ++summary.frames;
-    if (r.valid && summary.firstValidMs < 0) summary.firstValidMs = msSince(firstRead);
+    if (r.valid && summary.firstValidMs < 0) {
+      summary.firstValidMs = msSince(firstRead);
+      summary.firstValidSinceStartMs = msSince(programStart);
+    }
     summary.invalid += r.valid ? 0 : 1;
     summary.latencyMs.push_back(msSince(t0));
     summary.seconds = msSince(start) / 1000.0;

@@ -118,6 +118,7 @@ def run_handtrack(binary, seq, frames, out_path, extra):
         return float(m.group(1)) if m else None
     return {"fps": grab(r"([0-9.]+) frames/s"), "p50_ms": grab(r"p50 ([0-9.]+) ms"),
             "p95_ms": grab(r"p95 ([0-9.]+) ms"), "first_valid_ms": grab(r"first valid estimate ([0-9.]+) ms"),
+            "first_valid_since_start_ms": grab(r"([0-9.]+) ms after the program started"),
             "setup_ms": grab(r"setup before it ([0-9.]+) ms"), "process_s": wall, "log": p.stderr}
 
 
@@ -176,7 +177,7 @@ def main():
               + (f"; keypoint error {mp['keypoint_error_mm']:.1f} mm" if mp["keypoint_error_mm"] else ""))
         print(f"  handtrack track:                    {ht['fps']:.2f} frames/s, p50 {ht['p50_ms']:.1f} ms, "
               f"p95 {ht['p95_ms']:.1f} ms; first valid estimate {ht['first_valid_ms']:.0f} ms after the first "
-              f"frame (set-up {ht['setup_ms']:.0f} ms)"
+              f"frame, {ht['first_valid_since_start_ms']:.0f} ms after the program started (set-up {ht['setup_ms']:.0f} ms)"
               + (f"; keypoint error {ht['keypoint_error_mm']:.1f} mm" if ht["keypoint_error_mm"] else ""))
         print(f"  handtrack / MediaPipe frame rate: {ratio:.2f}x (rounds: "
               + ", ".join(f"{m['fps']:.2f} vs {h['fps']:.2f} = {q:.2f}x" for m, h, q in zip(mps, hts, ratios)) + ")")

@@ -1,6 +1,7 @@
 // One tracking run from a stereo source to JSON Lines: what `handtrack track` and
 // `handtrack demo` do. Kept out of the command line so tests can run it directly.
 #pragma once
+#include <chrono>
 #include <memory>
 #include <string>
 #include <vector>
@@ -29,6 +30,9 @@ struct TrackOptions {
   std::string overlayPath;         // overlay video (.mp4 / .avi) or PNG folder
   bool show = false;               // live overlay window, when a display exists
   bool timings = false;            // print where the time went, stage by stage
+  // When the program started (its command line was being read), for the first estimate's
+  // delay counted from there; unset: from when runTracking began.
+  std::chrono::steady_clock::time_point programStart{};
 };
 
 struct TrackSummary {
@@ -41,6 +45,7 @@ struct TrackSummary {
   StageTimings timings;           // where the time went, stage by stage
   double setupMs = 0;             // backend (device, kernels) and outputs made ready
   double firstValidMs = -1;       // first frame read to the first valid estimate written
+  double firstValidSinceStartMs = -1;  // TrackOptions::programStart to the same
   double fps() const { return seconds > 0 ? frames / seconds : 0; }
   double latencyPercentile(double p) const;
 };
