@@ -58,6 +58,7 @@ add_library(handtrack_core STATIC
   host/parallel_backend.cpp
   host/pixel_budget.cpp
   host/stage_timings.cpp
+  host/stop_signal.cpp
   host/track_session.cpp
   host/workload.cpp
   host/robot_hand.cpp

@@ -10,6 +10,7 @@
 #include "handtrack/evaluation.hpp"
 #include "handtrack/hand_model.hpp"
 #include "handtrack/sequence_io.hpp"
+#include "handtrack/stop_signal.hpp"
 #include "handtrack/synthetic_sequence.hpp"
 #include "handtrack/track_session.hpp"
 
@@ -175,7 +176,13 @@ void addTrackCommand(CLI::App& app) {
     StereoCamera camera = loadCamera(*o, *source);
     if (!o->intrinsics.empty()) source = openSource(*o);  // rewind past the probe frame
     source = readAhead(std::move(source));
-    const TrackSummary s = runTracking(*source, camera, model, config, o->track);
+    const StopSignals stop;
+    TrackOptions to = o->track;
+    to.stopRequested = [&stop] { return stop.received(); };
+    const TrackSummary s = runTracking(*source, camera, model, config, to);
+    if (s.stoppedBy != 0)
+      std::fprintf(stderr, "\nhandtrack track: stopped by %s after %d frames; %s is complete\n",
+                   StopSignals::name(s.stoppedBy).c_str(), s.frames, to.outPath.c_str());
     printTrackSummary(s, config, o->track.timings);
   });
 }

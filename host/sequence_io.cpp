@@ -1,6 +1,10 @@
 #include "handtrack/sequence_io.hpp"
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <fcntl.h>
+#include <unistd.h>
 #include <filesystem>
 
 #include "handtrack/errors.hpp"
@@ -108,14 +112,24 @@ std::vector<FrameRecord> readJsonLines(const std::string& path) {
   return records;
 }
 
-JsonLinesWriter::JsonLinesWriter(const std::string& path) : path_(path), out_(path) {
-  if (!out_) throw Error(path + ": cannot open for writing");
+JsonLinesWriter::JsonLinesWriter(const std::string& path)
+    : path_(path), fd_(::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644)) {
+  if (fd_ < 0) throw Error(path + ": cannot open for writing (" + std::strerror(errno) + ")");
+}
+
+JsonLinesWriter::~JsonLinesWriter() {
+  if (fd_ >= 0) ::close(fd_);
 }
 
 void JsonLinesWriter::write(const nlohmann::json& j) {
-  out_ << j.dump() << '\n';
-  out_.flush();
-  if (!out_) throw Error(path_ + ": write failed");
+  const std::string line = j.dump() + '\n';
+  size_t done = 0;
+  while (done < line.size()) {  // more than one write only when the disk fills up
+    const ssize_t n = ::write(fd_, line.data() + done, line.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw Error(path_ + ": write failed (" + std::strerror(n < 0 ? errno : ENOSPC) + ")");
+    done += static_cast<size_t>(n);
+  }
 }
 
 std::string framePath(const std::string& dir, int view, int frame) {

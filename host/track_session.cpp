@@ -156,6 +156,10 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   StereoFrame frame;
   StageTimings& times = summary.timings;
   while (o.maxFrames < 0 || summary.frames < o.maxFrames) {
+    if (o.stopRequested) {
+      summary.stoppedBy = o.stopRequested();
+      if (summary.stoppedBy != 0) break;
+    }
     const Clock::time_point t0 = Clock::now();
     LapClock clock;
     const ReadStatus status = source.read(frame);

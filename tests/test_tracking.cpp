@@ -4,8 +4,15 @@
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <chrono>
+#include <thread>
 
 #include <cmath>
 #include <cstdlib>
@@ -13,6 +20,7 @@
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 #include <sstream>
 
 #include "handtrack/cue_images.hpp"
@@ -566,6 +574,66 @@ TEST_F(TrackCommand, StreamsEveryFrameToARobotOverUdp) {
 // Without any OpenCL platform (the ICD loader pointed at an empty vendor folder): the opencl
 // backend stops with a plain message and a non-zero exit, and auto says that it rates on
 // the CPU instead rather than falling back silently.
+// Lines of a JSON Lines file that parse, and whether every line did.
+std::pair<int, bool> parsedLines(const fs::path& p) {
+  std::ifstream in(p);
+  std::string line;
+  int n = 0;
+  bool all = true;
+  while (std::getline(in, line)) {
+    ++n;
+    all = all && nlohmann::json::accept(line);
+  }
+  return {n, all};
+}
+
+// Ctrl-C (SIGINT) or SIGTERM in the middle of a run: it stops at a frame boundary, writes
+// the overlay video's trailer (the video then reads back with one frame a line), prints the
+// usual summary, and exits 0; every line written is whole JSON.
+TEST_F(TrackCommand, SigintAndSigtermStopAtAFrameKeepingEveryOutput) {
+  std::string err;
+  const fs::path longer = dir_ / "longer";
+  ASSERT_EQ(run("synth --out " + longer.string() + " --frames 60 --seed 4", err, dir_), 0) << err;
+  for (const int sig : {SIGINT, SIGTERM}) {
+    SCOPED_TRACE(sig == SIGINT ? "SIGINT" : "SIGTERM");
+    const fs::path out = dir_ / "stopped.jsonl", video = dir_ / "stopped.avi", errFile = dir_ / "stopped.txt";
+    fs::remove(out);
+    std::vector<std::string> args = {HANDTRACK_BINARY, "track", "--sequence", longer.string(), "--out",
+                                     out.string(), "--overlay", video.string(), "--no-progress",
+                                     "--particles", "1500"};
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 2, errFile.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    pid_t pid = 0;
+    ASSERT_EQ(posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ), 0);
+    posix_spawn_file_actions_destroy(&actions);
+    // Once a few frames are out, ask it to stop.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    while (parsedLines(out).first < 3 && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    kill(pid, sig);
+    int status = 0;
+    ASSERT_EQ(waitpid(pid, &status, 0), pid);
+    err = readFile(errFile.string());
+    ASSERT_TRUE(WIFEXITED(status)) << err;
+    EXPECT_EQ(WEXITSTATUS(status), 0) << err;
+    EXPECT_NE(err.find(std::string("stopped by ") + (sig == SIGINT ? "SIGINT" : "SIGTERM")), std::string::npos) << err;
+    EXPECT_NE(err.find("frames/s"), std::string::npos) << err;
+    const auto [lines, whole] = parsedLines(out);
+    EXPECT_TRUE(whole);
+    EXPECT_GE(lines, 3);
+    EXPECT_LT(lines, 60) << "it ran to the end: the stop was not tested";
+    cv::VideoCapture cap(video.string());
+    ASSERT_TRUE(cap.isOpened()) << video;
+    int frames = 0;
+    for (cv::Mat f; cap.read(f);) ++frames;
+    EXPECT_EQ(frames, lines);
+  }
+}
+
 TEST_F(TrackCommand, NoOpenClPlatformIsSaidPlainly) {
   const fs::path empty = dir_ / "no-icd";
   fs::create_directories(empty);

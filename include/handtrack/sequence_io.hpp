@@ -38,15 +38,20 @@ std::vector<FrameRecord> readJsonLines(const std::string& path);
 
 // Appends one JSON object per line and flushes it, so a crash or a kill leaves a valid file
 // holding every frame written so far.
+// Each line reaches the file in one write(2), newline included: a reader, or a program
+// killed at any moment, sees only whole lines.
 class JsonLinesWriter {
  public:
   explicit JsonLinesWriter(const std::string& path);
+  ~JsonLinesWriter();
+  JsonLinesWriter(const JsonLinesWriter&) = delete;
+  JsonLinesWriter& operator=(const JsonLinesWriter&) = delete;
   void write(const nlohmann::json& j);
   const std::string& path() const { return path_; }
 
  private:
   std::string path_;
-  std::ofstream out_;
+  int fd_ = -1;
 };
 
 // DIR/left/000123.png and DIR/right/000123.png.

@@ -2,6 +2,7 @@
 // `handtrack demo` do. Kept out of the command line so tests can run it directly.
 #pragma once
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -33,6 +34,9 @@ struct TrackOptions {
   // When the program started (its command line was being read), for the first estimate's
   // delay counted from there; unset: from when runTracking began.
   std::chrono::steady_clock::time_point programStart{};
+  // Asked before each frame: a non-zero answer (the signal that asked, e.g. SIGINT) ends
+  // the run there, its outputs finished as at the end of the input. Empty: never.
+  std::function<int()> stopRequested;
 };
 
 struct TrackSummary {
@@ -46,6 +50,7 @@ struct TrackSummary {
   double setupMs = 0;             // backend (device, kernels) and outputs made ready
   double firstValidMs = -1;       // first frame read to the first valid estimate written
   double firstValidSinceStartMs = -1;  // TrackOptions::programStart to the same
+  int stoppedBy = 0;              // the stop request's answer, if one ended the run early
   double fps() const { return seconds > 0 ? frames / seconds : 0; }
   double latencyPercentile(double p) const;
 };
