@@ -86,7 +86,9 @@ struct Outputs {
   std::unique_ptr<LiveWindow> window;
 };
 
-Outputs makeOutputs(const TrackOptions& o, const TrackerConfig& c) {
+// viewSize: each camera's image size; the overlay (both views side by side) is opened at
+// twice its width, so an unwritable overlay is refused before the first frame.
+Outputs makeOutputs(const TrackOptions& o, const TrackerConfig& c, cv::Size viewSize) {
   const RobotHand gifu =
       RobotHand::fromYaml(std::string(embedded::gifu_hand3_yml), "<embedded gifu_hand3.yml>");
   Outputs out{gifu, gifu, false, {}, nullptr, nullptr, nullptr};
@@ -99,7 +101,8 @@ Outputs makeOutputs(const TrackOptions& o, const TrackerConfig& c) {
   if (c.output.smoothing)
     out.smoother = std::make_unique<OneEuroVectorFilter>(
         OneEuroParams{c.output.minCutoffHz, c.output.beta, c.output.dCutoffHz});
-  if (!o.overlayPath.empty()) out.overlay = std::make_unique<OverlayWriter>(o.overlayPath, o.fps);
+  if (!o.overlayPath.empty())
+    out.overlay = std::make_unique<OverlayWriter>(o.overlayPath, o.fps, cv::Size(2 * viewSize.width, viewSize.height));
   if (o.show) out.window = std::make_unique<LiveWindow>("handtrack");
   return out;
 }
@@ -138,7 +141,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   const int maxStep = maxBudgetStep(config.cues.budget, config.cues.processing, camera.imageSize());
   if (opencl.maxImageWidth == 0) opencl.maxImageWidth = sizeAtStep(config.cues.processing, maxStep).width;
   std::unique_ptr<RatingBackend> backend = makeBackend(o.backend, model, config.rating, opencl);
-  Outputs outputs = makeOutputs(o, config);
+  Outputs outputs = makeOutputs(o, config, camera.imageSize());
   JsonLinesWriter out(o.outPath);
   TrackSummary summary;
   summary.backendName = backend->name();

@@ -634,6 +634,28 @@ TEST_F(TrackCommand, SigintAndSigtermStopAtAFrameKeepingEveryOutput) {
   }
 }
 
+// An output that cannot be written is refused before the first frame is tracked, naming
+// the file: a path under a regular file cannot be made, even by root.
+TEST_F(TrackCommand, UnwritableOutputsAreRefusedBeforeTheFirstFrame) {
+  const fs::path blocker = dir_ / "a_file";
+  std::ofstream(blocker) << "not a folder";
+  const std::string bad = (blocker / "x").string();
+  for (const std::string opt : {"--out", "--csv", "--overlay"}) {
+    SCOPED_TRACE(opt);
+    const std::string path = bad + (opt == "--out" ? ".jsonl" : opt == "--csv" ? ".csv" : ".avi");
+    std::string err;
+    fs::remove(out());
+    const int rc = opt == "--out" ? run("track --sequence " + seq_.string() + " --out " + path +
+                                            " --config " + config_.string() + " --no-progress",
+                                        err, dir_)
+                                  : track(opt + " " + path, err);
+    EXPECT_NE(rc, 0) << err;
+    EXPECT_NE(err.find(path), std::string::npos) << err;
+    EXPECT_EQ(err.find("frames/s"), std::string::npos) << "it tracked: " << err;
+    EXPECT_EQ(parsedLines(out()).first, 0);
+  }
+}
+
 TEST_F(TrackCommand, NoOpenClPlatformIsSaidPlainly) {
   const fs::path empty = dir_ / "no-icd";
   fs::create_directories(empty);
