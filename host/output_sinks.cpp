@@ -149,8 +149,16 @@ void UdpSink::write(const FrameOutput& f) {
   addr.sin_family = AF_INET;
   addr.sin_port = htons(static_cast<uint16_t>(target_.port));
   inet_pton(AF_INET, target_.ipv4.c_str(), &addr.sin_addr);
-  const ssize_t n = ::sendto(fd_, msg.data(), msg.size(), 0,
+  const ssize_t n = ::sendto(fd_, msg.data(), msg.size(), MSG_DONTWAIT,
                              reinterpret_cast<const sockaddr*>(&addr), sizeof addr);
+  if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS || errno == ECONNREFUSED ||
+                errno == EHOSTUNREACH || errno == ENETUNREACH || errno == EHOSTDOWN || errno == ENETDOWN)) {
+    if (dropped_++ == 0)
+      std::fprintf(stderr, "\nhandtrack: warning: --udp %s:%d: frame %d not sent (%s); tracking goes on, "
+                           "later drops are counted\n", target_.host.c_str(), target_.port, f.frame,
+                   std::strerror(errno));
+    return;
+  }
   if (n != static_cast<ssize_t>(msg.size()))
     throw Error("--udp " + target_.host + ":" + std::to_string(target_.port) +
                 ": sending frame " + std::to_string(f.frame) + " failed (" +

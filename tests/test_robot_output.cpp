@@ -529,6 +529,30 @@ struct Receiver {
 
 }  // namespace
 
+// Nobody listening (a port that was just free again), or a receiver that never reads: the
+// sink neither throws nor waits, so tracking goes on; the receiver that does not read holds
+// at most its queue.
+TEST(OutputSinks, UdpToAnAbsentOrStalledReceiverNeverStopsTheSink) {
+  const RobotHand robot = gifu();
+  const HandModel model = HandModel::defaultModel();
+  int absentPort = 0;
+  {
+    Receiver gone;
+    absentPort = gone.port;
+  }
+  Receiver stalled;  // bound, never read
+  ASSERT_GT(absentPort, 0);
+  ASSERT_GT(stalled.port, 0);
+  for (const int port : {absentPort, stalled.port}) {
+    UdpSink sink("127.0.0.1", port);
+    for (int i = 0; i < 5000; ++i) EXPECT_NO_THROW(sink.write(frameFor(robot, model, i, true))) << "frame " << i;
+  }
+  // The stalled receiver got the first datagrams, whole.
+  const std::optional<std::string> first = stalled.receive();
+  ASSERT_TRUE(first);
+  EXPECT_EQ(nlohmann::ordered_json::parse(*first).at("frame").get<int>(), 0);
+}
+
 TEST(OutputSinks, UdpSendsEveryFrameAndHoldsTheLastValidCommand) {
   const RobotHand robot = gifu();
   const HandModel model = HandModel::defaultModel();

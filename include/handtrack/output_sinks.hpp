@@ -69,8 +69,11 @@ class UdpSink : public OutputSink {
   UdpSink& operator=(const UdpSink&) = delete;
 
   // Throws std::invalid_argument for a valid frame without joint angles (a programming
-  // error: a UDP sink needs a robot), handtrack::Error when the datagram cannot be sent.
+  // error: a UDP sink needs a robot), handtrack::Error when the datagram cannot be sent at
+  // all (a bad socket, too long). Never waits: a receiver that is absent, unreachable or
+  // slow costs the datagram (counted, the first said on stderr), never the tracking.
   void write(const FrameOutput& f) override;
+  int dropped() const { return dropped_; }
   // The datagram write(f) would send, advancing the hold state the same way.
   std::string datagram(const FrameOutput& f);
   const UdpTarget& target() const { return target_; }
@@ -78,6 +81,7 @@ class UdpSink : public OutputSink {
  private:
   UdpTarget target_;
   int fd_ = -1;
+  int dropped_ = 0;
   bool haveCommand_ = false;
   std::string robotName_;
   std::vector<std::string> heldNames_;
