@@ -226,6 +226,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
       rec.extra["robot_deg"] = jointsJson(outputs.robot.jointNames(), robotDeg);
     }
     if (r.initialised) rec.extra["initialised"] = true;
+    if (!r.valid) rec.extra["invalid_reason"] = r.reason;
     out.write(toJson(rec));
     if (!outputs.sinks.empty()) {
       FrameOutput fo{rec.frame, rec.timeMs, rec.valid, rec.state, rec.keypoints,

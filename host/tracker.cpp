@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 
 namespace handtrack {
@@ -192,7 +193,10 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     const auto d = detectHand(left, right, dp);
     const double detectMs = clock.lap();
     timings_.detectMs += detectMs;
-    if (!d) return r;  // no hand yet: not valid, nothing estimated
+    if (!d) {  // no hand yet: not valid, nothing estimated
+      r.reason = "no hand found in both views";
+      return r;
+    }
     initialise(*d, left, right);
     timings_.initialiseMs += detectMs + clock.lap();
     ++timings_.initialisations;
@@ -212,12 +216,21 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
   }
   r.estimate = lastEstimate_;
   r.quality = lastQuality_;
-  lowQualityRun_ = r.quality.bestMix < config_.init.lossQuality ? lowQualityRun_ + 1 : 0;
-  r.valid = true;
+  const bool poor = r.quality.bestMix < config_.init.lossQuality;
+  lowQualityRun_ = poor ? lowQualityRun_ + 1 : 0;
+  // A pose that does not explain the images is not given to a robot, even while the
+  // tracker still holds on to it for the frames until it calls the hand lost.
+  r.valid = !poor;
+  if (poor) {
+    char text[128];
+    std::snprintf(text, sizeof text, "poor fit: best cue mix %.3f below init.loss_quality %.3f",
+                  r.quality.bestMix, config_.init.lossQuality);
+    r.reason = text;
+  }
   if (lowQualityRun_ >= config_.init.lossFrames) {
     // Lost: say so for this frame, and search afresh from the next.
     tracking_ = false;
-    r.valid = false;
+    r.reason = "hand lost: " + std::to_string(lowQualityRun_) + " poor fits in a row";
   }
   return r;
 }

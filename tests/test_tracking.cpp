@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <thread>
 
@@ -75,13 +76,16 @@ Clip renderClip(const HandModel& model, const std::vector<MotionFrame>& motion, 
   return c;
 }
 
-std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& config, const Clip& clip) {
+// reasons, if given, gets each frame's TrackResult::reason.
+std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& config, const Clip& clip,
+                               std::vector<std::string>* reasons = nullptr) {
   ParallelCpuBackend backend(model, config.rating);
   Tracker tracker(model, config, backend);
   std::vector<FrameRecord> out;
   for (size_t i = 0; i < clip.cues.size(); ++i) {
     const auto& cues = tracker.tracking() ? clip.cues[i] : clip.searchCues[i];
     const TrackResult r = tracker.track(cues[0], cues[1]);
+    if (reasons) reasons->push_back(r.reason);
     FrameRecord e;
     e.frame = static_cast<int>(i);
     e.state = r.estimate;
@@ -198,11 +202,18 @@ TEST(Tracking, LosesAndFindsTheHandAgain) {
       }
   // The default 3000 particles: the short annealing (10 iterations at the search scale)
   // needs them; with 500 the re-found hand stayed 50 mm off.
-  const auto est = track(model, smallConfig(3000), clip);
+  std::vector<std::string> reasons;
+  const auto est = track(model, smallConfig(3000), clip, &reasons);
   EXPECT_TRUE(est[7].valid);
-  int invalid = 0;
-  for (size_t i = 8; i < 16; ++i) invalid += est[i].valid ? 0 : 1;
-  EXPECT_GE(invalid, 3) << "blank frames must be reported as lost";
+  EXPECT_EQ(reasons[7], "");
+  // Every blank frame is invalid, from the first: a poor fit at once, then the loss, then
+  // no hand to be found.
+  for (size_t i = 8; i < 16; ++i) EXPECT_FALSE(est[i].valid) << "blank frame " << i << " called valid";
+  EXPECT_EQ(reasons[8].rfind("poor fit: best cue mix", 0), 0u) << reasons[8];
+  EXPECT_NE(std::find_if(reasons.begin() + 8, reasons.begin() + 16,
+                         [](const std::string& s) { return s.rfind("hand lost:", 0) == 0; }),
+            reasons.begin() + 16);
+  EXPECT_EQ(reasons[15], "no hand found in both views");
   ASSERT_TRUE(est.back().valid) << "the hand must be found again";
   const Keypoints& t = clip.truth.back().keypoints;
   double sum = 0;
@@ -463,6 +474,24 @@ TEST_F(TrackCommand, WritesOneValidLinePerFrame) {
   EXPECT_TRUE(est[9].extra.contains("quality"));
   EXPECT_NE(err.find("frames/s"), std::string::npos);
   EXPECT_NE(err.find("p95"), std::string::npos);
+  // A frame called invalid says why; a valid one has no reason.
+  for (const FrameRecord& r : est) EXPECT_EQ(r.extra.contains("invalid_reason"), !r.valid) << "frame " << r.frame;
+}
+
+// Blank frames (the hand gone from both views) are written invalid, each with its reason.
+TEST_F(TrackCommand, FramesWithoutTheHandSayWhyTheyAreInvalid) {
+  const cv::Mat blank(480, 640, CV_8UC3, cv::Scalar(40, 40, 40));
+  for (int f = 6; f < 10; ++f)
+    for (const int v : {kLeft, kRight}) ASSERT_TRUE(cv::imwrite(framePath(seq_.string(), v, f), blank));
+  std::string err;
+  ASSERT_EQ(track("", err), 0) << err;
+  const auto est = readJsonLines(out().string());
+  ASSERT_EQ(est.size(), 10u);
+  for (int f = 6; f < 10; ++f) {
+    EXPECT_FALSE(est[static_cast<size_t>(f)].valid) << "frame " << f;
+    ASSERT_TRUE(est[static_cast<size_t>(f)].extra.contains("invalid_reason")) << "frame " << f;
+    EXPECT_FALSE(est[static_cast<size_t>(f)].extra["invalid_reason"].get<std::string>().empty());
+  }
 }
 
 TEST_F(TrackCommand, UnreadableFrameIsSkippedWithAWarning) {

@@ -2,6 +2,7 @@
 // both views, estimate by the weighted mean (eq. 6), and resample (IV.E). It finds the hand
 // by itself, notices when it has lost it, and finds it again.
 #pragma once
+#include <string>
 #include <random>
 
 #include "handtrack/hand_detector.hpp"
@@ -23,7 +24,10 @@ struct FrameQuality {
 
 struct TrackResult {
   HandState estimate = HandState::Zero();
-  bool valid = false;          // false while no hand is found or the hand is lost
+  // False while no hand is found, when the estimate does not explain this frame's images
+  // (its best cue mix below init.loss_quality), and when the hand is lost; `reason` says which.
+  bool valid = false;
+  std::string reason;
   bool initialised = false;    // the hand was (re)found in this frame
   FrameQuality quality;
 };
