@@ -11,6 +11,14 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
 
+# -DHANDTRACK_SANITIZE=address,undefined (any comma list the compiler knows): every target
+# built and linked with those sanitizers, frame pointers kept for their stack traces.
+set(HANDTRACK_SANITIZE "" CACHE STRING "comma list of sanitizers to build with (e.g. address,undefined)")
+if(HANDTRACK_SANITIZE)
+  add_compile_options(-fsanitize=${HANDTRACK_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${HANDTRACK_SANITIZE})
+endif()
+
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui calib3d)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
