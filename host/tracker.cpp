@@ -115,17 +115,19 @@ void Tracker::rateCascade(const ViewCues& left, const ViewCues& right, double sh
   pairs_.resize(n);
   for (size_t i = 0; i < n; ++i) pairs_[i] = static_cast<uint32_t>(2 * i) + first;
   backend_.ratePairs(set_.states, both, pairs_, ratings_);
-  // Each particle's rating by its first view alone.
+  // Each particle's rating by its first view alone: its cues stay those of the particles
+  // not rated again.
   const std::vector<const ViewCues*> one = {both[first]};
   ParticleRating single;
-  const auto rateByFirst = [&](size_t i) {
+  firstMix_.resize(n);
+  for (size_t i = 0; i < n; ++i) {
     single.views.assign(1, ratings_[i].views[first]);
     single.collision = ratings_[i].collision;
     combineRating(one, config_.rating, single);
-    return single;
-  };
-  firstMix_.resize(n);
-  for (size_t i = 0; i < n; ++i) firstMix_[i] = rateByFirst(i).mix;
+    ratings_[i].area = single.area;
+    ratings_[i].edge = single.edge;
+    firstMix_[i] = single.mix;
+  }
   // The best share by it (ties by index: deterministic) is rated in the second view too.
   std::vector<uint32_t> order(n);
   std::iota(order.begin(), order.end(), 0u);
@@ -156,10 +158,7 @@ void Tracker::rateCascade(const ViewCues& left, const ViewCues& right, double sh
   for (size_t i = 0; i < n; ++i) {
     if (fullyRated_[i]) continue;
     ParticleRating& r = ratings_[i];
-    const ParticleRating& s = rateByFirst(i);
-    r.area = s.area;
-    r.edge = s.edge;
-    r.mix = std::clamp(s.mix + median, 0.f, 1.f);
+    r.mix = std::clamp(firstMix_[i] + median, 0.f, 1.f);
     r.pi = static_cast<float>(std::exp(-double(config_.rating.lambda) * (1.0 - r.mix)));
   }
 }

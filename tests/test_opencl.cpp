@@ -258,42 +258,29 @@ TEST(OpenCl, RatesListedPairsAsAWholeBatchDoes) {
   }
 }
 
-// The cascade rates fewer pairs but rates them the same way: with the same seed, the
-// reference and OpenCL trackers agree, as without it.
-TEST(OpenCl, TrackerWithTheSecondViewCascadeGivesTheSameEstimatesOnBothBackends) {
-  WorkloadSpec spec;
-  spec.particles = 300;
-  const Workload w = makeWorkload(spec);
-  TrackerConfig c = w.config;
-  c.filter.particles = 300;
-  c.filter.secondViewShare = 0.5;
-  c.init.iterations = 6;
-  ReferenceBackend ref(w.model, c.rating);
-  OpenClBackend ocl(w.model, c.rating, testOptions());
-  Tracker a(w.model, c, ref), b(w.model, c, ocl);
-  for (int frame = 0; frame < 4; ++frame) {
-    const TrackResult ra = a.track(w.cues[0], w.cues[1]);
-    const TrackResult rb = b.track(w.cues[0], w.cues[1]);
-    EXPECT_LT((ra.estimate - rb.estimate).cwiseAbs().maxCoeff(), 1e-6) << "frame " << frame;
-  }
-}
-
+// Rating every particle in both views, and the second-view cascade, which rates fewer pairs
+// the same way: with the same seed, the reference and OpenCL trackers agree.
 TEST(OpenCl, TrackerGivesTheSameEstimatesOnBothBackends) {
   WorkloadSpec spec;
   spec.particles = 300;
   const Workload w = makeWorkload(spec);
-  TrackerConfig c = w.config;
-  c.filter.particles = 300;
-  c.init.iterations = 6;
-  ReferenceBackend ref(w.model, c.rating);
-  OpenClBackend ocl(w.model, c.rating, testOptions());
-  Tracker a(w.model, c, ref), b(w.model, c, ocl);
-  for (int frame = 0; frame < 4; ++frame) {
-    const TrackResult ra = a.track(w.cues[0], w.cues[1]);
-    const TrackResult rb = b.track(w.cues[0], w.cues[1]);
-    // Identical sums, so identical weights up to the last bits of pi: the estimates agree
-    // to far below a millimetre or a milliradian.
-    EXPECT_LT((ra.estimate - rb.estimate).cwiseAbs().maxCoeff(), 1e-6) << "frame " << frame;
+  for (const double share : {1.0, 0.5}) {
+    SCOPED_TRACE("second-view share " + std::to_string(share));
+    TrackerConfig c = w.config;
+    c.filter.particles = 300;
+    c.filter.secondViewShare = share;
+    c.init.secondViewShare = share;
+    c.init.iterations = 6;
+    ReferenceBackend ref(w.model, c.rating);
+    OpenClBackend ocl(w.model, c.rating, testOptions());
+    Tracker a(w.model, c, ref), b(w.model, c, ocl);
+    for (int frame = 0; frame < 4; ++frame) {
+      const TrackResult ra = a.track(w.cues[0], w.cues[1]);
+      const TrackResult rb = b.track(w.cues[0], w.cues[1]);
+      // Identical sums, so identical weights up to the last bits of pi: the estimates agree
+      // to far below a millimetre or a milliradian.
+      EXPECT_LT((ra.estimate - rb.estimate).cwiseAbs().maxCoeff(), 1e-6) << "frame " << frame;
+    }
   }
 }
 
