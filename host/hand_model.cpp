@@ -171,7 +171,7 @@ HandModel HandModel::defaultModel() {
 }
 
 HandModel HandModel::fromYaml(const std::string& text, const std::string& source) {
-  return HandModel(parse(text, source));
+  return namingSource(source, [&] { return HandModel(parse(text, source)); });
 }
 
 HandModel HandModel::load(const std::string& path) {

@@ -126,6 +126,10 @@ RobotJoint readJoint(const Reader& r, const cv::FileNode& n, int index,
 }  // namespace
 
 RobotHand RobotHand::fromYaml(const std::string& text, const std::string& source) {
+  return namingSource(source, [&] { return parse(text, source); });
+}
+
+RobotHand RobotHand::parse(const std::string& text, const std::string& source) {
   const cv::FileStorage fs = openYamlText(text, source, "robot-hand file");
   const Reader r{source};
   const cv::FileNode root = fs.root();

@@ -104,10 +104,10 @@ std::vector<FrameRecord> readJsonLines(const std::string& path) {
     nlohmann::json j;
     try {
       j = nlohmann::json::parse(line);
-    } catch (const nlohmann::json::parse_error& e) {
+    } catch (const nlohmann::json::exception& e) {  // syntax, or a number out of range
       throw Error(where + ": not valid JSON (" + e.what() + ")");
     }
-    records.push_back(frameRecordFromJson(j, where));
+    records.push_back(namingSource(where, [&] { return frameRecordFromJson(j, where); }));
   }
   return records;
 }

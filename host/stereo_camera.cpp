@@ -104,6 +104,15 @@ cv::Mat readMatrix(const cv::FileStorage& fs, const std::string& file, const std
   } else if (n.isMap()) {
     if (n["rows"].isNone() || n["cols"].isNone() || n["dt"].isNone() || n["data"].isNone())
       throwFileError(file, key, "not an opencv-matrix (needs rows, cols, dt and data)");
+    // OpenCV allocates rows x cols before it reads the data: a typo must not ask for
+    // gigabytes. Calibration matrices are at most 3x3 or 1x14.
+    constexpr int kMaxSide = 64;
+    const cv::FileNode rows = n["rows"], cols = n["cols"], data = n["data"];
+    if (!rows.isInt() || !cols.isInt() || static_cast<int>(rows) < 0 ||
+        static_cast<int>(cols) < 0 || static_cast<int>(rows) > kMaxSide || static_cast<int>(cols) > kMaxSide)
+      throwFileError(file, key, "rows and cols must be whole numbers from 0 to " + std::to_string(kMaxSide));
+    if (!data.isSeq() || data.size() != static_cast<size_t>(static_cast<int>(rows)) * static_cast<int>(cols))
+      throwFileError(file, key, "data must list rows x cols numbers");
     try {
       n >> m;
     } catch (const cv::Exception& e) {
@@ -231,49 +240,53 @@ void checkTargetSize(cv::Size own, cv::Size target, const char* what) {
 }  // namespace
 
 StereoCamera StereoCamera::load(const std::string& path) {
-  cv::FileStorage fs;
-  openForRead(fs, path);
-  StereoCamera cam;
-  try {
-    cam.imageSize_ = {readInt(fs, path, "image_width"), readInt(fs, path, "image_height")};
-    cam.left_ = readIntrinsics(fs, path, "M1", "D1");
-    cam.right_ = readIntrinsics(fs, path, "M2", "D2");
-    cam.R_ = toMatx33(readMatrix(fs, path, "R"), path, "R");
-    cam.T_ = toVec3(readMatrix(fs, path, "T"), path, "T");
-  } catch (const cv::Exception& e) {
-    // Node access should not throw, but no raw OpenCV error may reach the user.
-    throwFileError(path, "", "unreadable calibration (" + oneLine(e.err) + ")");
-  }
-  validate(cam.imageSize_, cam.left_, cam.right_, cam.R_, cam.T_, sameOrigin(path));
-  return cam;
+  return namingSource(path, [&] {
+    cv::FileStorage fs;
+    openForRead(fs, path);
+    StereoCamera cam;
+    try {
+      cam.imageSize_ = {readInt(fs, path, "image_width"), readInt(fs, path, "image_height")};
+      cam.left_ = readIntrinsics(fs, path, "M1", "D1");
+      cam.right_ = readIntrinsics(fs, path, "M2", "D2");
+      cam.R_ = toMatx33(readMatrix(fs, path, "R"), path, "R");
+      cam.T_ = toVec3(readMatrix(fs, path, "T"), path, "T");
+    } catch (const cv::Exception& e) {
+      // Node access should not throw, but no raw OpenCV error may reach the user.
+      throwFileError(path, "", "unreadable calibration (" + oneLine(e.err) + ")");
+    }
+    validate(cam.imageSize_, cam.left_, cam.right_, cam.R_, cam.T_, sameOrigin(path));
+    return cam;
+  });
 }
 
 StereoCamera StereoCamera::loadStereoCalibPair(const std::string& intrinsicsPath,
                                                const std::string& extrinsicsPath,
                                                double squareSizeMm, cv::Size imageSize) {
-  if (!std::isfinite(squareSizeMm) || squareSizeMm <= 0)
-    throwFileError(extrinsicsPath, "T",
-                   "square size must be a positive number of mm to convert T from chessboard "
-                   "squares, got " + num(squareSizeMm));
-  cv::FileStorage fi, fe;
-  openForRead(fi, intrinsicsPath);
-  openForRead(fe, extrinsicsPath);
-  StereoCamera cam;
-  cam.imageSize_ = imageSize;
-  try {
-    cam.left_ = readIntrinsics(fi, intrinsicsPath, "M1", "D1");
-    cam.right_ = readIntrinsics(fi, intrinsicsPath, "M2", "D2");
-    cam.R_ = toMatx33(readMatrix(fe, extrinsicsPath, "R"), extrinsicsPath, "R");
-    cam.T_ = toVec3(readMatrix(fe, extrinsicsPath, "T"), extrinsicsPath, "T") * squareSizeMm;
-  } catch (const cv::Exception& e) {
-    throwFileError(intrinsicsPath + " / " + extrinsicsPath, "",
-                   "unreadable calibration (" + oneLine(e.err) + ")");
-  }
-  // The files hold no image size; the caller's goes by the intrinsics file's name.
-  const Origins o{intrinsicsPath + " (image size given by the caller)", intrinsicsPath,
-                  extrinsicsPath};
-  validate(cam.imageSize_, cam.left_, cam.right_, cam.R_, cam.T_, o);
-  return cam;
+  return namingSource(intrinsicsPath + " / " + extrinsicsPath, [&] {
+    if (!std::isfinite(squareSizeMm) || squareSizeMm <= 0)
+      throwFileError(extrinsicsPath, "T",
+                     "square size must be a positive number of mm to convert T from chessboard "
+                     "squares, got " + num(squareSizeMm));
+    cv::FileStorage fi, fe;
+    openForRead(fi, intrinsicsPath);
+    openForRead(fe, extrinsicsPath);
+    StereoCamera cam;
+    cam.imageSize_ = imageSize;
+    try {
+      cam.left_ = readIntrinsics(fi, intrinsicsPath, "M1", "D1");
+      cam.right_ = readIntrinsics(fi, intrinsicsPath, "M2", "D2");
+      cam.R_ = toMatx33(readMatrix(fe, extrinsicsPath, "R"), extrinsicsPath, "R");
+      cam.T_ = toVec3(readMatrix(fe, extrinsicsPath, "T"), extrinsicsPath, "T") * squareSizeMm;
+    } catch (const cv::Exception& e) {
+      throwFileError(intrinsicsPath + " / " + extrinsicsPath, "",
+                     "unreadable calibration (" + oneLine(e.err) + ")");
+    }
+    // The files hold no image size; the caller's goes by the intrinsics file's name.
+    const Origins o{intrinsicsPath + " (image size given by the caller)", intrinsicsPath,
+                    extrinsicsPath};
+    validate(cam.imageSize_, cam.left_, cam.right_, cam.R_, cam.T_, o);
+    return cam;
+  });
 }
 
 void StereoCamera::save(const std::string& path) const {

@@ -125,10 +125,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   return s;
 }
 
-}  // namespace
-
-TrackerConfig parseTrackerConfig(const std::string& yaml, const std::string& source,
-                                 TrackerConfig base) {
+TrackerConfig parseConfig(const std::string& yaml, const std::string& source, TrackerConfig base) {
   const cv::FileStorage fs = openYamlText(yaml, source, "config");
   const Parser p{source};
   const auto table = setters(base, p);
@@ -151,6 +148,13 @@ TrackerConfig parseTrackerConfig(const std::string& yaml, const std::string& sou
   if (!(r.weightEdge + r.weightArea + r.weightCollision > 0))
     throwFileError(source, "rating.weight_*", "the weights must not all be zero");
   return base;
+}
+
+}  // namespace
+
+TrackerConfig parseTrackerConfig(const std::string& yaml, const std::string& source,
+                                 TrackerConfig base) {
+  return namingSource(source, [&] { return parseConfig(yaml, source, base); });
 }
 
 TrackerConfig defaultTrackerConfig() {

@@ -15,8 +15,11 @@ add_executable(handtrack_tests
   test_robot_output.cpp
   test_opencl.cpp
   test_pixel_budget.cpp
+  test_fuzz_regressions.cpp
+  ../fuzz/fuzz_targets.cpp
 )
 target_link_libraries(handtrack_tests PRIVATE handtrack_core GTest::gtest GTest::gtest_main)
+target_include_directories(handtrack_tests PRIVATE ${PROJECT_SOURCE_DIR}/fuzz)
 # Tests find the project's files (sample data in tests/data, configs) through these.
 target_compile_definitions(handtrack_tests PRIVATE
   HANDTRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

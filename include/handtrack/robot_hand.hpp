@@ -46,6 +46,7 @@ class RobotHand {
   std::vector<double> anglesDeg(const HandState& s) const;
 
  private:
+  static RobotHand parse(const std::string& text, const std::string& source);
   std::string name_;
   std::vector<RobotJoint> joints_;
 };

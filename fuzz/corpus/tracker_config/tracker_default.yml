@@ -1,0 +1,88 @@
+%YAML:1.0
+---
+# handtrack tracker defaults. A --config file may set any subset of these keys.
+filter:
+  particles: 3000
+  seed: 1
+  # Diffusion per iteration, state order of DESIGN.md (mm for t, rad for the rest).
+  sigma: [6., 6., 8., 0.06, 0.06, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06]
+  # partitioned (paper IV.E) or factored (plain resampling, for comparison)
+  resampling: partitioned
+  pose_fraction: 0.5
+  # One iteration a frame is the real-time trade on two cores (perf/RESULTS.md); two
+  # (config/tracker_accurate.yml, which also rates every row) follow a fast closing or
+  # opening of the hand a frame or two sooner, at about a third of the frame rate.
+  iterations_per_frame: 1
+  finger_jump_fraction: 0.1
+  # Share of them that redraw all four flexions together (a whole hand closing or opening).
+  hand_jump_fraction: 0.05
+  # Share of particles moved by the last frame's motion before diffusion, so steady motion
+  # is followed without lag; the rest cover a stop or a turn.
+  velocity_fraction: 0.5
+  interleave_views: 0
+  # Second-view cascade: every particle is rated in one view (left and right taking turns),
+  # the best half by it also in the other; the rest keep their one view's rating, moved by
+  # the median change the second view made to the others. Three quarters of the rating work
+  # for accuracy within 0.3 mm of rating every particle in both views (perf/RESULTS.md);
+  # 1 rates all in both.
+  second_view_share: 0.5
+init:
+  min_blob_pixels: 150
+  # Annealed iterations on the frame where the hand is found, at cues.search_scale: ten at
+  # half size give the first estimate in under a second on two cores (40 at the full size
+  # took 5-6 s) and track as accurately after it (perf/RESULTS.md); eight were too few to
+  # find a hand again reliably.
+  iterations: 10
+  # The second-view cascade's share in those iterations (filter.second_view_share): a
+  # quarter found the hand about 100 ms sooner but left the fingers off for many frames after
+  # (perf/RESULTS.md).
+  second_view_share: 0.5
+  sigma_scale: 3.0
+  # Annealing (as in Deutscher's annealed particle filter): the first iterations on a new
+  # hand use a softer likelihood, so particles do not collapse onto a wrong pose.
+  lambda_scale: 0.25
+  palm_centre_depth_mm: 10.
+  loss_quality: 0.25
+  loss_frames: 5
+rating:
+  lambda: 150.
+  weight_edge: 0.35
+  weight_area: 0.55
+  weight_collision: 0.10
+  edge_depth_gap_mm: 12.
+  # Rate every row_step-th image row (1, 2 or 4); the lattice's vertical neighbours are
+  # row_step rows apart. 2 rates half the rows in about 2/3 of the time; with 3000
+  # particles it measured within 0.5 mm of every row, better on some sequences, worse on
+  # others (perf/RESULTS.md).
+  row_step: 2
+  collision_tolerance_mm: 1.5
+  collision_scale_mm: 10.
+cues:
+  processing_width: 320
+  processing_height: 240
+  # Pixel budget: a tracked hand is rated at the processing size scaled (in sixteenths) so
+  # that its box covers about this many pixels, never more than the processing size: a hand
+  # at 300 mm then costs about what one at 600 mm does. 9000 is an open hand at about 520 mm
+  # (the synthetic sequences' 450 mm hand is rated at about 270 x 200). 0: always the full
+  # processing size.
+  hand_pixel_budget: 9000
+  budget_min_scale: 0.25
+  budget_max_scale: 1.0
+  # A hand being found (and the annealing after it) is seen at this share of the size.
+  search_scale: 0.5
+  # OpenCV HSV: hue 0..179 (wraps through red when hue_lo > hue_hi), sat and val 0..255
+  hue_lo: 172
+  hue_hi: 25
+  sat_lo: 40
+  sat_hi: 200
+  val_lo: 25
+  val_hi: 255
+  morphology_radius: 1
+  edge_mask_dilation: 2
+output:
+  # One Euro filter (Casiez et al. 2012) on the robot joint angles, so jitter does not reach
+  # the motors: 1 to switch it on. Lower min_cutoff_hz smooths more; higher beta lags less.
+  smoothing: 0
+  min_cutoff_hz: 1.0
+  beta: 0.05
+  d_cutoff_hz: 1.0
