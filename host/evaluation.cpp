@@ -122,6 +122,12 @@ FrameError frameError(const FramePair& p) {
   f.phase = p.truth->phase;
   f.present = p.estimate != nullptr;
   f.evaluated = f.present && p.estimate->valid;
+  f.writtenKeypointMeanMm = kNaN;
+  if (f.present) {
+    double sum = 0;
+    for (double v : keypointErrors(p.estimate->keypoints, p.truth->keypoints)) sum += v;
+    f.writtenKeypointMeanMm = sum / kNumKeypoints;
+  }
   if (!f.evaluated) {
     f.mcpMseRad2 = f.wristMm = f.orientationRad = f.keypointMeanMm = kNaN;
     return f;
@@ -143,6 +149,23 @@ FrameError frameError(const FramePair& p) {
 }
 
 // ---- statistics ----
+
+ValidityStats validityStats(const std::vector<FrameError>& frames) {
+  ValidityStats v;
+  for (const FrameError& f : frames) {
+    if (!f.present || std::isnan(f.writtenKeypointMeanMm)) continue;
+    ++v.frames;
+    v.valid += f.evaluated ? 1 : 0;
+    if (f.writtenKeypointMeanMm > v.wrongMm) {
+      ++v.wrong;
+      v.wrongValid += f.evaluated ? 1 : 0;
+    } else if (f.writtenKeypointMeanMm < v.rightMm) {
+      ++v.right;
+      v.rightInvalid += f.evaluated ? 0 : 1;
+    }
+  }
+  return v;
+}
 
 ErrorStats statsOf(std::vector<double> v) {
   ErrorStats s;
@@ -447,7 +470,8 @@ nlohmann::json frameJson(const FrameError& f) {
           {"mcp_mse_rad2", f.mcpMseRad2},
           {"wrist_mm", f.wristMm},
           {"orientation_rad", f.orientationRad},
-          {"keypoint_mean_mm", f.keypointMeanMm}};
+          {"keypoint_mean_mm", f.keypointMeanMm},
+          {"written_keypoint_mean_mm", f.writtenKeypointMeanMm}};
 }
 
 // ---- plotting ----
@@ -651,6 +675,7 @@ EvalReport evaluate(const std::vector<FrameRecord>& truth,
   stateStats(pairs, r);
   frameStats(r);
   r.keypoints = keypointStats(pairs, options.pckThresholdsMm);
+  r.validity = validityStats(r.frames);
   r.convergence = convergenceEvents(pairs, r.frames, options);
   r.table = convergenceTable(r.convergence);
   return r;
@@ -704,6 +729,15 @@ std::string formatReport(const EvalReport& r) {
   out += '\n';
   out += pckText("all 21 keypoints", k.pckAll);
   out += pckText("keypoints 5-20", k.pckFingers);
+  const ValidityStats& v = r.validity;
+  out += format("\nvalid as a detector (mean keypoint error of the pose written, valid or not):\n"
+                "  over %s mm: %d frames, %d of them valid (%s %% of them, %s %% of all %d frames)\n"
+                "  under %s mm: %d frames, %d of them invalid (%s %%)\n",
+                num(v.wrongMm, 0).c_str(), v.wrong, v.wrongValid,
+                num(v.wrong ? 100.0 * v.wrongValid / v.wrong : 0.0, 1).c_str(),
+                num(v.frames ? 100.0 * v.wrongValid / v.frames : 0.0, 1).c_str(), v.frames,
+                num(v.rightMm, 0).c_str(), v.right, v.rightInvalid,
+                num(v.right ? 100.0 * v.rightInvalid / v.right : 0.0, 1).c_str());
   if (!r.convergence.empty()) {
     out += '\n';
     out += convergenceText(r);
@@ -732,6 +766,11 @@ nlohmann::json reportToJson(const EvalReport& r) {
       {"counts",
        {{"truth", r.truthFrames}, {"estimate", r.estimateFrames}, {"missing", r.missingFrames},
         {"invalid", r.invalidFrames}, {"evaluated", r.evaluatedFrames}}},
+      {"validity",
+       {{"wrong_mm", r.validity.wrongMm}, {"right_mm", r.validity.rightMm},
+        {"wrong", r.validity.wrong}, {"wrong_valid", r.validity.wrongValid},
+        {"right", r.validity.right}, {"right_invalid", r.validity.rightInvalid},
+        {"valid", r.validity.valid}, {"frames", r.validity.frames}}},
       {"state", state},
       {"orientation_rad", orientation},
       {"wrist_mm", statsJson(r.wristMm)},

@@ -226,6 +226,29 @@ TEST(EvaluationPairing, InvalidFramesAreExcludedAndCounted) {
   EXPECT_DOUBLE_EQ(r.keypoints.pckAll.auc, 1.0);
 }
 
+// `valid` as a detector: frames 0-3 exact (one of them invalid), 4-6 30 mm off and valid
+// (wrong poses a robot would follow), 7-8 30 mm off and invalid, 9 20 mm off (neither).
+TEST(EvaluationValidity, CountsWrongPosesCalledValidAndGoodOnesWithheld) {
+  const auto truth = makeSequence(10);
+  auto estimate = truth;
+  estimate[1].valid = false;
+  for (int f = 4; f <= 9; ++f)
+    for (auto& p : estimate[static_cast<size_t>(f)].keypoints) p.y() += f == 9 ? 20 : 30;
+  estimate[7].valid = estimate[8].valid = false;
+  const ValidityStats v = evaluate(truth, estimate).validity;
+  EXPECT_EQ(v.frames, 10);
+  EXPECT_EQ(v.valid, 7);
+  EXPECT_EQ(v.wrong, 5);
+  EXPECT_EQ(v.wrongValid, 3);
+  EXPECT_EQ(v.right, 4);
+  EXPECT_EQ(v.rightInvalid, 1);
+  EXPECT_NEAR(evaluate(truth, estimate).frames[7].writtenKeypointMeanMm, 30.0, 1e-9);
+  EXPECT_TRUE(std::isnan(evaluate(truth, estimate).frames[7].keypointMeanMm));
+  const std::string text = formatReport(evaluate(truth, estimate));
+  EXPECT_NE(text.find("over 25 mm: 5 frames, 3 of them valid"), std::string::npos) << text;
+  EXPECT_EQ(reportToJson(evaluate(truth, estimate))["validity"]["wrong_valid"], 3);
+}
+
 // ---- frames to converge ----
 
 double postureFlexion(int p) { return 0.3 * p; }  // postures differ by >= 0.09 rad^2 MSE

@@ -44,6 +44,19 @@ struct FrameError {
   double wristMm = 0;         // |t_est - t_true|
   double orientationRad = 0;  // angle of R_est^T R_true
   double keypointMeanMm = 0;  // mean end-point error over the 21 keypoints
+  // The same for the pose written on this frame, valid or not (an invalid frame holds the
+  // last valid pose): what `valid` is judged against. NaN when the estimate has no frame.
+  double writtenKeypointMeanMm = 0;
+};
+
+// `valid` judged as a detector of good estimates, over frames with an estimate: how many of
+// the frames whose written pose is over `wrongMm` off say valid (a robot would follow them),
+// and how many under `rightMm` say invalid (a good pose withheld).
+struct ValidityStats {
+  double wrongMm = 25, rightMm = 15;
+  int wrong = 0, wrongValid = 0;
+  int right = 0, rightInvalid = 0;
+  int valid = 0, frames = 0;
 };
 
 // Fraction of keypoints with error <= threshold, and the normalised trapezoidal area under
@@ -114,6 +127,7 @@ struct EvalReport {
   int holdMcpMseMaxFrame = -1;
 
   KeypointErrors keypoints;
+  ValidityStats validity;
   std::vector<FrameError> frames;  // one per truth frame, in frame order
   std::vector<ConvergenceEvent> convergence;
   ConvergenceTable table;
