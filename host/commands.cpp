@@ -66,6 +66,7 @@ namespace {
 struct TrackCliOptions {
   std::string sequence, left, right, sbs, calib, intrinsics, extrinsics, config;
   std::vector<int> cameras;
+  double cameraTimeoutS = 5.0;
   double squareSizeMm = 0;
   int particles = 0;  // 0: as in the config
   long long seed = -1;
@@ -84,6 +85,9 @@ void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
   auto* r = cmd->add_option("--right", o.right, "right video or image pattern");
   auto* sbs = cmd->add_option("--sbs", o.sbs, "side-by-side stereo video (left view in the left half)");
   auto* cam = cmd->add_option("--camera", o.cameras, "two live cameras: left and right device index")->expected(2);
+  cmd->add_option("--camera-timeout", o.cameraTimeoutS,
+                  "seconds to wait for a live camera's frame before stopping")
+      ->check(CLI::PositiveNumber)->capture_default_str();
   l->needs(r);
   r->needs(l);
   seq->excludes(l)->excludes(sbs)->excludes(cam);
@@ -175,7 +179,9 @@ void addTrackCommand(CLI::App& app) {
     std::unique_ptr<StereoSource> source = openSource(*o);
     StereoCamera camera = loadCamera(*o, *source);
     if (!o->intrinsics.empty()) source = openSource(*o);  // rewind past the probe frame
-    source = readAhead(std::move(source));
+    // Live cameras get a bounded wait for each frame; files never stall.
+    const int timeoutMs = o->cameras.size() == 2 ? static_cast<int>(o->cameraTimeoutS * 1000) : 0;
+    source = readAhead(std::move(source), timeoutMs);
     const StopSignals stop;
     TrackOptions to = o->track;
     to.stopRequested = [&stop] { return stop.received(); };

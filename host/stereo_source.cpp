@@ -1,7 +1,10 @@
 #include "handtrack/stereo_source.hpp"
 
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <future>
+#include <thread>
 #include <utility>
 #include <opencv2/imgcodecs.hpp>
 
@@ -121,20 +124,28 @@ class CameraPairSource final : public StereoSource {
     // grab() both first so the two exposures are as close in time as the driver allows.
     const bool gl = left_.grab(), gr = right_.grab();
     out.index = next_++;
-    if (!gl || !gr) {
-      // A camera that stops delivering is the same as a bad frame until it happens too
-      // often in a row; the caller decides when that is fatal.
-      return ReadStatus::kSkipped;
-    }
+    problem_.clear();
+    // A camera that stops delivering is the same as a bad frame until it happens too
+    // often in a row; the caller decides when that is fatal.
+    if (!gl || !gr) return skip(!gl, !gr, "delivered no frame");
     left_.retrieve(out.left);
     right_.retrieve(out.right);
-    return out.left.empty() || out.right.empty() ? ReadStatus::kSkipped : ReadStatus::kFrame;
+    if (out.left.empty() || out.right.empty()) return skip(out.left.empty(), out.right.empty(), "delivered an empty frame");
+    return ReadStatus::kFrame;
   }
   std::string describe() const override {
     return "cameras " + std::to_string(l_) + " and " + std::to_string(r_);
   }
+  std::string problem() const override { return problem_; }
 
  private:
+  ReadStatus skip(bool leftBad, bool rightBad, const std::string& what) {
+    problem_ = leftBad && rightBad ? "cameras " + std::to_string(l_) + " and " + std::to_string(r_)
+             : "camera " + std::to_string(leftBad ? l_ : r_) + (leftBad ? " (left)" : " (right)");
+    problem_ += " " + what;
+    return ReadStatus::kSkipped;
+  }
+  std::string problem_;
   int l_, r_;
   cv::VideoCapture left_, right_;
   int next_ = 0;
@@ -159,36 +170,67 @@ namespace {
 
 class ReadAheadSource final : public StereoSource {
  public:
-  explicit ReadAheadSource(std::unique_ptr<StereoSource> inner) : inner_(std::move(inner)) {}
+  ReadAheadSource(std::unique_ptr<StereoSource> inner, int timeoutMs)
+      : inner_(std::move(inner)), timeoutMs_(timeoutMs) {}
   ~ReadAheadSource() override {
-    if (next_.valid()) next_.wait();  // the inner source outlives its last read
+    // The inner source outlives its last read; a read abandoned after a timeout keeps it
+    // alive on its own thread instead (it may never return).
+    if (pending_ && !abandoned_) pending_->done.wait();
   }
   ReadStatus read(StereoFrame& out) override {
-    if (!next_.valid()) start();
-    std::pair<ReadStatus, StereoFrame> r = next_.get();  // rethrows the read's error
-    out = std::move(r.second);
-    if (r.first != ReadStatus::kEnd) start();
-    return r.first;
+    if (!pending_) start();
+    std::shared_ptr<Pending> p = pending_;
+    if (timeoutMs_ > 0 &&
+        p->done.wait_for(std::chrono::milliseconds(timeoutMs_)) != std::future_status::ready) {
+      abandoned_ = true;
+      char waited[32];
+      std::snprintf(waited, sizeof(waited), "%.1f s", timeoutMs_ / 1000.0);
+      throw Error(inner_->describe() + ": no frame within " + waited +
+                  " (a camera stopped delivering or was unplugged)");
+    }
+    p->done.get();  // rethrows the read's error
+    out = std::move(p->frame);
+    problem_ = inner_->problem();
+    if (p->status != ReadStatus::kEnd) start();
+    return p->status;
   }
   std::string describe() const override { return inner_->describe(); }
   int frameCount() const override { return inner_->frameCount(); }
+  std::string problem() const override { return problem_; }
 
  private:
+  struct Pending {
+    ReadStatus status = ReadStatus::kEnd;
+    StereoFrame frame;
+    std::shared_future<void> done;
+  };
   void start() {
-    next_ = std::async(std::launch::async, [this] {
-      std::pair<ReadStatus, StereoFrame> r;
-      r.first = inner_->read(r.second);
-      return r;
-    });
+    auto p = std::make_shared<Pending>();
+    auto promise = std::make_shared<std::promise<void>>();
+    p->done = promise->get_future().share();
+    // A detached thread holding the source and the slot, so that a read that never returns
+    // can be left behind.
+    std::thread([source = inner_, p, promise] {
+      try {
+        p->status = source->read(p->frame);
+        promise->set_value();
+      } catch (...) {
+        promise->set_exception(std::current_exception());
+      }
+    }).detach();
+    pending_ = std::move(p);
   }
-  std::unique_ptr<StereoSource> inner_;
-  std::future<std::pair<ReadStatus, StereoFrame>> next_;
+  std::shared_ptr<StereoSource> inner_;
+  int timeoutMs_;
+  std::shared_ptr<Pending> pending_;
+  bool abandoned_ = false;
+  std::string problem_;
 };
 
 }  // namespace
 
-std::unique_ptr<StereoSource> readAhead(std::unique_ptr<StereoSource> inner) {
-  return std::make_unique<ReadAheadSource>(std::move(inner));
+std::unique_ptr<StereoSource> readAhead(std::unique_ptr<StereoSource> inner, int timeoutMs) {
+  return std::make_unique<ReadAheadSource>(std::move(inner), timeoutMs);
 }
 
 }  // namespace handtrack

@@ -165,17 +165,24 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     }
     const Clock::time_point t0 = Clock::now();
     LapClock clock;
-    const ReadStatus status = source.read(frame);
+    ReadStatus status;
+    try {
+      status = source.read(frame);
+    } catch (const Error& e) {  // a camera that stopped: say what was kept
+      throw Error(std::string(e.what()) + "; stopping. " + std::to_string(summary.frames) +
+                  " frames are in " + o.outPath);
+    }
     times.readMs += clock.lap();
     if (firstRead == Clock::time_point{}) firstRead = Clock::now();
     if (status == ReadStatus::kEnd) break;
     if (status == ReadStatus::kSkipped) {
       ++summary.skipped;
-      std::fprintf(stderr, "\nhandtrack: warning: frame %d of %s unreadable, skipped\n",
-                   frame.index, source.describe().c_str());
+      const std::string why = source.problem().empty() ? "" : " (" + source.problem() + ")";
+      std::fprintf(stderr, "\nhandtrack: warning: frame %d of %s unreadable%s, skipped\n",
+                   frame.index, source.describe().c_str(), why.c_str());
       if (++badRun >= o.maxConsecutiveBadFrames)
         throw Error(source.describe() + ": " + std::to_string(badRun) +
-                    " unreadable frames in a row (last: frame " + std::to_string(frame.index) +
+                    " unreadable frames in a row (last: frame " + std::to_string(frame.index) + why +
                     "); giving up. " + std::to_string(summary.frames) + " frames are in " + o.outPath);
       continue;
     }

@@ -4,6 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <thread>
+
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
@@ -187,9 +190,29 @@ class ScriptedSource final : public StereoSource {
   }
   std::string describe() const override { return "scripted"; }
   int frameCount() const override { return n_; }
+  std::string problem() const override {
+    return next_ - 1 == skip_ ? "camera 7 (right) delivered no frame" : "";
+  }
 
  private:
   int n_, skip_, fail_, next_ = 0;
+};
+
+// Two frames, then a read that does not return for `stallMs` (an unplugged camera's driver).
+class StallingSource final : public StereoSource {
+ public:
+  explicit StallingSource(int stallMs) : stallMs_(stallMs) {}
+  ReadStatus read(StereoFrame& out) override {
+    if (next_ == 2) std::this_thread::sleep_for(std::chrono::milliseconds(stallMs_));
+    out.index = next_++;
+    out.left = cv::Mat(4, 4, CV_8UC3, cv::Scalar(1));
+    out.right = out.left.clone();
+    return ReadStatus::kFrame;
+  }
+  std::string describe() const override { return "cameras 3 and 4"; }
+
+ private:
+  int stallMs_, next_ = 0;
 };
 
 }  // namespace
@@ -222,6 +245,43 @@ TEST(ReadAhead, AnErrorArrivesAfterTheFramesBeforeIt) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("frame 3"), std::string::npos) << e.what();
   }
+}
+
+TEST(ReadAhead, SaysWhichCameraMadeAFrameUnreadable) {
+  auto src = readAhead(std::make_unique<ScriptedSource>(4, 1, -1));
+  StereoFrame f;
+  ASSERT_EQ(src->read(f), ReadStatus::kFrame);
+  EXPECT_EQ(src->problem(), "");
+  ASSERT_EQ(src->read(f), ReadStatus::kSkipped);
+  EXPECT_EQ(src->problem(), "camera 7 (right) delivered no frame");
+  ASSERT_EQ(src->read(f), ReadStatus::kFrame);
+  EXPECT_EQ(src->problem(), "");
+}
+
+// The bound is what is tested, not speed: a stall of 20 s against a wait of 0.3 s.
+TEST(ReadAhead, AStalledCameraStopsAfterTheBoundedWaitWithoutHanging) {
+  using Clock = std::chrono::steady_clock;
+  auto src = readAhead(std::make_unique<StallingSource>(20000), 300);
+  StereoFrame f;
+  ASSERT_EQ(src->read(f), ReadStatus::kFrame);
+  ASSERT_EQ(src->read(f), ReadStatus::kFrame);
+  const Clock::time_point t0 = Clock::now();
+  try {
+    src->read(f);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("cameras 3 and 4: no frame within 0.3 s"), std::string::npos)
+        << e.what();
+  }
+  src.reset();  // must not wait for the stuck read
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 10.0);
+}
+
+TEST(ReadAhead, FilesAreNeverTimedOut) {
+  auto src = readAhead(std::make_unique<StallingSource>(600));
+  StereoFrame f;
+  for (int i = 0; i < 3; ++i) ASSERT_EQ(src->read(f), ReadStatus::kFrame);
+  EXPECT_EQ(f.index, 2);
 }
 
 // ---- a whole run with the budget, and its timings ----

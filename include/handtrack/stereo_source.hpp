@@ -25,6 +25,8 @@ class StereoSource {
   virtual std::string describe() const = 0;
   // Total frames when known (files), else -1 (live cameras).
   virtual int frameCount() const { return -1; }
+  // Why the last read() gave kSkipped, naming the camera or file at fault ("" if unknown).
+  virtual std::string problem() const { return {}; }
 };
 
 std::unique_ptr<StereoSource> openSequenceDir(const std::string& dir);
@@ -37,6 +39,9 @@ std::unique_ptr<StereoSource> openCameraPair(int left, int right);
 // Reads frame k+1 on a thread of its own while the caller works on frame k, so decoding
 // overlaps the rating instead of adding to it. Frames, skips, the end and errors arrive in
 // the order `inner` gives them; an error is raised by the read() that would have met it.
-std::unique_ptr<StereoSource> readAhead(std::unique_ptr<StereoSource> inner);
+// A positive `timeoutMs` bounds the wait for a frame (live cameras, whose driver may block
+// for good when a camera is unplugged): read() then throws handtrack::Error naming the
+// source, and the stuck read is abandoned on its thread instead of being waited for.
+std::unique_ptr<StereoSource> readAhead(std::unique_ptr<StereoSource> inner, int timeoutMs = 0);
 
 }  // namespace handtrack
