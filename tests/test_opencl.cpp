@@ -225,7 +225,10 @@ TEST(OpenCl, RatesListedPairsAsAWholeBatchDoes) {
   backends.emplace_back("reference", std::make_unique<ReferenceBackend>(w.model, w.config.rating));
   backends.emplace_back("default", std::make_unique<RateOnly>(ref));
   int pairsSeen = 0;
-  for (auto& [name, backend] : backends) {
+  for (auto& entry : backends) {
+    // Named, not a structured binding: clang 14 cannot capture bindings in the lambda.
+    const std::string& name = entry.first;
+    auto& backend = entry.second;
     const auto check = [&](const std::vector<HandState>& ps, const std::vector<uint32_t>& pairs,
                            const std::vector<ParticleRating>& truth, const std::string& call) {
       std::vector<ParticleRating> got;

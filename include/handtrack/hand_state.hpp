@@ -22,6 +22,14 @@ enum StateIndex : int {
 using HandState = Eigen::Matrix<double, kStateDim, 1>;
 using Keypoints = std::array<Eigen::Vector3d, kNumKeypoints>;
 
+// All 21 at the origin. `Keypoints k{}` is not: Eigen's vectors are left uninitialised by
+// their default constructor, value-initialisation included.
+inline Keypoints zeroKeypoints() {
+  Keypoints k;
+  k.fill(Eigen::Vector3d::Zero());
+  return k;
+}
+
 // Flexion / abduction index of finger f (0 = index ... 3 = little).
 constexpr int flexIndex(int finger) { return kIndexFlex + 2 * finger; }
 constexpr int abdIndex(int finger) { return kIndexAbd + 2 * finger; }

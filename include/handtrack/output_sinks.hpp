@@ -15,7 +15,7 @@ struct FrameOutput {
   double timeMs = 0;
   bool valid = false;                   // false: the tracker had lost the hand
   HandState state = HandState::Zero();  // the estimate (the last valid one when invalid)
-  Keypoints keypoints{};                // mm, left camera frame
+  Keypoints keypoints = zeroKeypoints();  // mm, left camera frame
   std::string robotName;                // e.g. "gifu_hand3"
   std::vector<std::string> jointNames;  // robot joints, in order
   std::vector<double> jointDeg;         // same order; may be empty when there is no robot

@@ -17,7 +17,7 @@ struct FrameRecord {
   double timeMs = 0;
   HandState state = HandState::Zero();
   bool hasState = true;  // false: keypoints only (e.g. real ground truth, no model state)
-  Keypoints keypoints{};
+  Keypoints keypoints = zeroKeypoints();
   bool valid = true;  // false: the tracker had lost the hand in this frame
   // Truth of the `transitions` motion only: "hold" or "change", and the posture pair
   // (1-based, as in the paper's Table I); empty / 0 elsewhere.
