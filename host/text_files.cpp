@@ -1,5 +1,6 @@
 #include "handtrack/text_files.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -15,8 +16,36 @@ std::string readTextFile(const std::string& path, const std::string& what) {
   return ss.str();
 }
 
+namespace {
+
+// OpenCV 4.6's YAML parser loops without end on a document marker after the document has
+// begun (found by fuzzing: fuzz/regressions/*/timeout-*), so such a marker is refused before
+// OpenCV sees the text. The project's files are one document each: '---' may come only
+// before the first key, after blank lines, comments and the %YAML line.
+void refuseSecondDocument(const std::string& text, const std::string& source) {
+  bool begun = false;
+  int line = 1;
+  for (size_t at = 0; at < text.size(); ++line) {
+    const size_t end = std::min(text.find('\n', at), text.size());
+    const size_t first = text.find_first_not_of(" \t\r", at);
+    const bool blank = first == std::string::npos || first >= end;
+    if (text.compare(at, 3, "---") == 0) {
+      if (begun)
+        throwFileError(source, "", "line " + std::to_string(line) +
+                                       ": a second YAML document ('---'); one document per file");
+      begun = true;
+    } else if (!blank && text[first] != '#' && text[first] != '%') {
+      begun = true;
+    }
+    at = end + 1;
+  }
+}
+
+}  // namespace
+
 cv::FileStorage openYamlText(const std::string& text, const std::string& source,
                              const std::string& what) {
+  refuseSecondDocument(text, source);
   cv::FileStorage fs;
   try {
     fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
