@@ -79,6 +79,20 @@ cues:
   val_hi: 255
   morphology_radius: 1
   edge_mask_dilation: 2
+size:
+  # Fit the user's hand size (`track --fit-hand`): each particle carries a size factor, the
+  # hand model scaled about the wrist, diffused and resampled with the global pose; frozen
+  # after settle_frames valid frames, so a fist, whose finger lengths are hidden, cannot
+  # shrink it. Off (the model's size, as in the paper) by default: a hand of the model's
+  # size came out up to 0.3 mm worse with it and one closing right after being found much
+  # worse; a hand 15 % smaller or larger 4-5 mm instead of 23-34 mm (perf/RESULTS.md). Fit
+  # once with the hand open in view, --save-hand the result and track with --hand.
+  fit: 0
+  sigma: 0.02
+  initial_spread: 0.08
+  lo: 0.75
+  hi: 1.35
+  settle_frames: 60
 output:
   # One Euro filter (Casiez et al. 2012) on the robot joint angles, so jitter does not reach
   # the motors: 1 to switch it on. Lower min_cutoff_hz smooths more; higher beta lags less.

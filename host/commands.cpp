@@ -77,6 +77,8 @@ struct TrackCliOptions {
     return t;
   }();
   HandOptions hand;
+  std::string saveHand;  // write the fitted hand model here at the end
+  bool fitHand = false;  // fit the hand's size (size.fit)
 };
 
 void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
@@ -120,6 +122,28 @@ void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
   cmd->add_flag("--show", o.track.show, "show the overlay live (when a display exists)");
   cmd->add_flag("--timings", o.track.timings, "print where the run's time went, stage by stage");
   addHandOptions(cmd, o.hand);
+  cmd->add_flag("--fit-hand", o.fitHand,
+                "fit the size of the user's hand while tracking (frozen after 60 well-explained frames)");
+  cmd->add_option("--save-hand", o.saveHand,
+                  "fit the hand's size and write the hand model with it to this YAML file at the end "
+                  "(reuse with --hand)");
+}
+
+// A hand file that cannot be written is refused before the first frame, not after the run.
+void checkWritable(const std::string& path, const std::string& what) {
+  std::ofstream probe(path, std::ios::app);
+  if (!probe) throw Error(what + " " + path + ": cannot open for writing");
+}
+
+void saveFittedHand(const HandModel& model, const TrackSummary& s, const std::string& path) {
+  HandGeometry g = model.geometry();
+  g.scale = s.handScale;
+  g.sizeFitted = s.handSizeSettled;
+  std::ofstream out(path, std::ios::trunc);
+  out << HandModel(g).toYaml();
+  if (!out) throw Error("--save-hand " + path + ": cannot write");
+  std::fprintf(stderr, "handtrack track: hand model with scale %.3f written to %s%s\n", g.scale, path.c_str(),
+               g.sizeFitted ? "" : " (the fit had not settled: tracking with it fits again)");
 }
 
 std::unique_ptr<StereoSource> openSource(const TrackCliOptions& o) {
@@ -175,7 +199,13 @@ void addTrackCommand(CLI::App& app) {
   addTrackOptions(cmd, *o);
   cmd->callback([o] {
     const HandModel model = loadHand(o->hand);
-    const TrackerConfig config = loadConfig(*o);
+    TrackerConfig config = loadConfig(*o);
+    // A hand whose size was fitted before keeps it unless a fit is asked for again;
+    // --hand-scale always fixes the size.
+    if (model.geometry().sizeFitted) config.size.fit = false;
+    if (o->fitHand || !o->saveHand.empty()) config.size.fit = true;
+    if (o->hand.scale != 0) config.size.fit = false;
+    if (!o->saveHand.empty()) checkWritable(o->saveHand, "--save-hand");
     std::unique_ptr<StereoSource> source = openSource(*o);
     StereoCamera camera = loadCamera(*o, *source);
     if (!o->intrinsics.empty()) source = openSource(*o);  // rewind past the probe frame
@@ -190,6 +220,7 @@ void addTrackCommand(CLI::App& app) {
       std::fprintf(stderr, "\nhandtrack track: stopped by %s after %d frames; %s is complete\n",
                    StopSignals::name(s.stoppedBy).c_str(), s.frames, to.outPath.c_str());
     printTrackSummary(s, config, o->track.timings);
+    if (!o->saveHand.empty()) saveFittedHand(model, s, o->saveHand);
   });
 }
 

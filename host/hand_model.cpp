@@ -101,6 +101,7 @@ HandGeometry parse(const std::string& text, const std::string& source) {
   else if (side == "left") g.side = HandSide::kLeft;
   else throwFileError(source, "side", "must be 'right' or 'left' (got '" + side + "')");
   g.scale = r.number(r.need(root, "scale", "scale"), "scale");
+  if (!root["size_fitted"].empty()) g.sizeFitted = r.number(root["size_fitted"], "size_fitted") != 0;
   g.translationLo = r.vec3(r.need(root, "translation_lo", "translation_lo"), "translation_lo");
   g.translationHi = r.vec3(r.need(root, "translation_hi", "translation_hi"), "translation_hi");
   g.rotationLimit = r.number(r.need(root, "rotation_limit", "rotation_limit"), "rotation_limit");
@@ -178,6 +179,46 @@ HandModel HandModel::load(const std::string& path) {
   return fromYaml(readTextFile(path, "hand file"), path);
 }
 
+std::string HandModel::toYaml() const {
+  cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
+  auto vec3 = [&](const char* key, const Eigen::Vector3d& v) {
+    fs << key << "[:" << v.x() << v.y() << v.z() << "]";
+  };
+  auto numbers = [&](const char* key, const auto& a) {
+    fs << key << "[:";
+    for (double x : a) fs << x;
+    fs << "]";
+  };
+  fs << "side" << (g_.side == HandSide::kLeft ? "left" : "right");
+  fs << "scale" << g_.scale;
+  fs << "size_fitted" << (g_.sizeFitted ? 1 : 0);
+  vec3("translation_lo", g_.translationLo);
+  vec3("translation_hi", g_.translationHi);
+  fs << "rotation_limit" << g_.rotationLimit;
+  fs << "fingers" << "[";
+  for (int f = 0; f < kNumFingers; ++f) {
+    const FingerGeometry& fg = g_.fingers[static_cast<size_t>(f)];
+    fs << "{" << "name" << kFingerNames[static_cast<size_t>(f)];
+    vec3("mcp", fg.mcp);
+    vec3("palm_base", fg.palmBase);
+    numbers("palm_radii", fg.palmRadii);
+    fs << "splay" << fg.splay;
+    numbers("lengths", fg.lengths);
+    numbers("radii", fg.radii);
+    fs << "rest_flex" << fg.restFlex;
+    numbers("flex_limits", std::array<double, 2>{fg.flexLo, fg.flexHi});
+    numbers("abd_limits", std::array<double, 2>{fg.abdLo, fg.abdHi});
+    fs << "}";
+  }
+  fs << "]";
+  fs << "thumb" << "{" << "points" << "[";
+  for (const Eigen::Vector3d& p : g_.thumb.points) fs << "[:" << p.x() << p.y() << p.z() << "]";
+  fs << "]";
+  numbers("radii", g_.thumb.radii);
+  fs << "}";
+  return fs.releaseAndGetString();
+}
+
 HandModel HandModel::withSide(HandSide side) const {
   HandGeometry g = g_;
   g.side = side;
@@ -215,10 +256,10 @@ void HandModel::fingerPoints(const HandState& s, int f, std::array<Eigen::Vector
     p[k + 1] = p[k] + fg.lengths[k] * (std::cos(bend[k]) * d + std::sin(bend[k]) * palmward);
 }
 
-Segments HandModel::segments(const HandState& s) const {
+Segments HandModel::segments(const HandState& s, double size) const {
   const Eigen::Matrix3d R = orientation(s);
   const Eigen::Vector3d t(s[kTx], s[kTy], s[kTz]);
-  const double k = g_.scale;
+  const double k = g_.scale * size;
   auto cam = [&](const Eigen::Vector3d& local) -> Eigen::Vector3d { return R * (k * local) + t; };
   Segments segs;
   for (int f = 0; f < kNumFingers; ++f) {
@@ -240,10 +281,10 @@ Segments HandModel::segments(const HandState& s) const {
   return segs;
 }
 
-Keypoints HandModel::keypoints(const HandState& s) const {
+Keypoints HandModel::keypoints(const HandState& s, double size) const {
   const Eigen::Matrix3d R = orientation(s);
   const Eigen::Vector3d t(s[kTx], s[kTy], s[kTz]);
-  const double k = g_.scale;
+  const double k = g_.scale * size;
   Keypoints kp;
   kp[0] = t;
   for (size_t i = 0; i < 4; ++i) kp[1 + i] = R * (k * g_.thumb.points[i]) + t;

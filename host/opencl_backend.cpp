@@ -264,7 +264,7 @@ struct OpenClBackend::Impl {
     capacityViews = std::max(nViews, capacityViews);
     const size_t pv = capacityParticles * capacityViews;
     checked([&] {
-      particles = cl::Buffer(context, CL_MEM_READ_ONLY, capacityParticles * kStateDim * sizeof(double));
+      particles = cl::Buffer(context, CL_MEM_READ_ONLY, capacityParticles * (kStateDim + 1) * sizeof(double));
       views = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * 16 * sizeof(double));
       outlines = cl::Buffer(context, CL_MEM_READ_WRITE, pv * kNumSegments * kSegFloats * sizeof(float));
       collision = cl::Buffer(context, CL_MEM_WRITE_ONLY, capacityParticles * sizeof(float));
@@ -303,21 +303,26 @@ struct OpenClBackend::Impl {
   }
 
   void rate(const std::vector<HandState>& ps, const std::vector<const ViewCues*>& vs,
-            std::vector<ParticleRating>& out) {
+            std::vector<ParticleRating>& out, const std::vector<double>& sizes) {
     std::vector<uint32_t>& all = allPairs;
     all.resize(ps.size() * vs.size());
     for (size_t p = 0; p < all.size(); ++p) all[p] = static_cast<uint32_t>(p);
-    ratePairs(ps, vs, all, out);
+    ratePairs(ps, vs, all, out, sizes);
     for (ParticleRating& r : out) combineRating(vs, params, r);
   }
   std::vector<uint32_t> allPairs;
 
   // Kinematics, projection and collision of every particle in every view, unless the
   // device already holds them for these particles and views.
-  void project(const std::vector<HandState>& ps, const std::vector<const ViewCues*>& vs) {
-    packedParticles.resize(ps.size() * kStateDim);
-    for (size_t n = 0; n < ps.size(); ++n)
-      for (int i = 0; i < kStateDim; ++i) packedParticles[n * kStateDim + static_cast<size_t>(i)] = ps[n][i];
+  void project(const std::vector<HandState>& ps, const std::vector<const ViewCues*>& vs,
+               const std::vector<double>& sizes) {
+    // The state, then the size factor (fk_project.cl's PARTICLE_DOUBLES).
+    constexpr size_t stride = kStateDim + 1;
+    packedParticles.resize(ps.size() * stride);
+    for (size_t n = 0; n < ps.size(); ++n) {
+      for (int i = 0; i < kStateDim; ++i) packedParticles[n * stride + static_cast<size_t>(i)] = ps[n][i];
+      packedParticles[n * stride + kStateDim] = sizeOf(sizes, n);
+    }
     packedViews.clear();
     for (const ViewCues* v : vs) packView(v->view, packedViews);
     if (outlinesCurrent && packedParticles == hostParticles && packedViews == hostViews) return;
@@ -342,7 +347,9 @@ struct OpenClBackend::Impl {
   }
 
   void ratePairs(const std::vector<HandState>& ps, const std::vector<const ViewCues*>& vs,
-                 const std::vector<uint32_t>& list, std::vector<ParticleRating>& out) {
+                 const std::vector<uint32_t>& list, std::vector<ParticleRating>& out,
+                 const std::vector<double>& sizes) {
+    checkSizes(sizes, ps.size());
     out.resize(ps.size());
     const std::vector<uint32_t> listed = listedViews(ps.size(), vs.size(), list);
     for (ParticleRating& r : out) {
@@ -357,7 +364,7 @@ struct OpenClBackend::Impl {
     hostCollision.resize(ps.size());
     hostPairs = list;
     uploadCues(vs);
-    project(ps, vs);
+    project(ps, vs, sizes);
     checked([&] {
       queue.enqueueWriteBuffer(pairs, CL_FALSE, 0, hostPairs.size() * sizeof(uint32_t), hostPairs.data());
       const int band = bandRows > 0 ? bandRows : imageSize.height;
@@ -407,14 +414,16 @@ std::string OpenClBackend::name() const {
 }
 
 void OpenClBackend::rate(const std::vector<HandState>& particles,
-                         const std::vector<const ViewCues*>& views, std::vector<ParticleRating>& out) {
-  impl_->rate(particles, views, out);
+                         const std::vector<const ViewCues*>& views, std::vector<ParticleRating>& out,
+                         const std::vector<double>& sizes) {
+  impl_->rate(particles, views, out, sizes);
 }
 
 void OpenClBackend::ratePairs(const std::vector<HandState>& particles,
                               const std::vector<const ViewCues*>& views,
-                              const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) {
-  impl_->ratePairs(particles, views, pairs, out);
+                              const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
+                              const std::vector<double>& sizes) {
+  impl_->ratePairs(particles, views, pairs, out, sizes);
 }
 
 const std::vector<uint32_t>& OpenClBackend::lastSums() const { return impl_->hostSums; }

@@ -16,21 +16,24 @@ std::string ParallelCpuBackend::name() const {
 
 void ParallelCpuBackend::rate(const std::vector<HandState>& particles,
                               const std::vector<const ViewCues*>& views,
-                              std::vector<ParticleRating>& out) {
+                              std::vector<ParticleRating>& out, const std::vector<double>& sizes) {
   const uint32_t all = views.size() >= 32 ? ~0u : (1u << views.size()) - 1u;
-  rateListed(particles, views, std::vector<uint32_t>(particles.size(), all), out);
+  rateListed(particles, views, std::vector<uint32_t>(particles.size(), all), out, sizes);
   for (ParticleRating& r : out) combineRating(views, params_, r);
 }
 
 void ParallelCpuBackend::ratePairs(const std::vector<HandState>& particles,
                                    const std::vector<const ViewCues*>& views,
-                                   const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) {
-  rateListed(particles, views, listedViews(particles.size(), views.size(), pairs), out);
+                                   const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
+                                   const std::vector<double>& sizes) {
+  rateListed(particles, views, listedViews(particles.size(), views.size(), pairs), out, sizes);
 }
 
 void ParallelCpuBackend::rateListed(const std::vector<HandState>& particles,
                                     const std::vector<const ViewCues*>& views,
-                                    const std::vector<uint32_t>& listed, std::vector<ParticleRating>& out) {
+                                    const std::vector<uint32_t>& listed, std::vector<ParticleRating>& out,
+                                    const std::vector<double>& sizes) {
+  checkSizes(sizes, particles.size());
   out.resize(particles.size());
   // Row cues once per frame and view (ViewCues::sequence says when images change).
   rowCues_.resize(views.size());
@@ -57,7 +60,7 @@ void ParallelCpuBackend::rateListed(const std::vector<HandState>& particles,
         std::fill(pr.views.begin(), pr.views.end(), CueSums{});
         pr.collision = 1.f;
         if (listed[n] == 0u) continue;
-        const Segments segs = model_.segments(particles[n]);
+        const Segments segs = model_.segments(particles[n], sizeOf(sizes, n));
         for (size_t v = 0; v < views.size(); ++v)
           if ((listed[n] >> v) & 1u)
             pr.views[v] = rateViewByRows(projectSegments(segs, views[v]->view), rowCues_[v], params_.zbuffer);

@@ -65,6 +65,13 @@ HandState weightedMean(const ParticleSet& set) {
   return mean;
 }
 
+double weightedMeanSize(const ParticleSet& set) {
+  if (set.sizes.empty()) return 1.0;
+  double s = 0;
+  for (size_t i = 0; i < set.size(); ++i) s += set.weights[i] * set.sizes[i];
+  return s;
+}
+
 double effectiveSampleSize(const std::vector<double>& weights) {
   double s2 = 0;
   for (double w : weights) s2 += w * w;

@@ -26,23 +26,30 @@ ResampledSet PartitionedResampler::resample(const ParticleSet& rated, const Hand
   ResampledSet out;
   out.set.states.reserve(n);
   out.set.weights.assign(n, n ? 1.0 / static_cast<double>(n) : 0.0);
+  const bool sized = !rated.sizes.empty();
   if (mode_ == ResamplingMode::kFactored) {
-    for (size_t i : systematicResample(rated.weights, n, rng)) out.set.states.push_back(rated.states[i]);
+    for (size_t i : systematicResample(rated.weights, n, rng)) {
+      out.set.states.push_back(rated.states[i]);
+      if (sized) out.set.sizes.push_back(rated.sizes[i]);
+    }
     out.explore.assign(n, Explore::kAll);
     return out;
   }
   const size_t nPose = static_cast<size_t>(std::lround(poseFraction_ * static_cast<double>(n)));
-  // Set 1: pose drawn by weight, fingers at the mean.
+  // Set 1: pose (and size) drawn by weight, fingers at the mean.
   for (size_t i : systematicResample(rated.weights, nPose, rng)) {
     HandState s = mean;
     s.head<kIndexFlex>() = rated.states[i].head<kIndexFlex>();
     out.set.states.push_back(s);
+    if (sized) out.set.sizes.push_back(rated.sizes[i]);
   }
-  // Set 2: fingers drawn by weight, pose at the mean.
+  // Set 2: fingers drawn by weight, pose (and size) at the mean.
+  const double meanSize = weightedMeanSize(rated);
   for (size_t i : systematicResample(rated.weights, n - nPose, rng)) {
     HandState s = rated.states[i];
     s.head<kIndexFlex>() = mean.head<kIndexFlex>();
     out.set.states.push_back(s);
+    if (sized) out.set.sizes.push_back(meanSize);
   }
   out.explore.assign(nPose, Explore::kPose);
   out.explore.resize(n, Explore::kFingers);

@@ -41,6 +41,14 @@ void combineRating(const std::vector<const ViewCues*>& views, const RatingParams
   r.pi = static_cast<float>(std::exp(-double(p.lambda) * (1.0 - mix)));  // eq. 5
 }
 
+void checkSizes(const std::vector<double>& sizes, size_t particles) {
+  if (!sizes.empty() && sizes.size() != particles)
+    throw Error("rating: " + std::to_string(sizes.size()) + " size factors for " +
+                std::to_string(particles) + " particles");
+}
+
+double sizeOf(const std::vector<double>& sizes, size_t n) { return sizes.empty() ? 1.0 : sizes[n]; }
+
 std::vector<uint32_t> listedViews(size_t particles, size_t views, const std::vector<uint32_t>& pairs) {
   if (views > 32) throw Error("ratePairs: at most 32 views");
   std::vector<uint32_t> m(particles, 0u);
@@ -55,23 +63,28 @@ std::vector<uint32_t> listedViews(size_t particles, size_t views, const std::vec
 
 void RatingBackend::ratePairs(const std::vector<HandState>& particles,
                               const std::vector<const ViewCues*>& views,
-                              const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) {
+                              const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
+                              const std::vector<double>& sizes) {
+  checkSizes(sizes, particles.size());
   const std::vector<uint32_t> listed = listedViews(particles.size(), views.size(), pairs);
   out.assign(particles.size(), ParticleRating{});
   for (ParticleRating& r : out) r.views.assign(views.size(), CueSums{});
   std::vector<HandState> subset;
+  std::vector<double> subsetSizes;
   std::vector<size_t> index;
   std::vector<ParticleRating> rated;
   for (size_t v = 0; v < views.size(); ++v) {
     subset.clear();
+    subsetSizes.clear();
     index.clear();
     for (size_t i = 0; i < particles.size(); ++i)
       if ((listed[i] >> v) & 1u) {
         subset.push_back(particles[i]);
+        subsetSizes.push_back(sizeOf(sizes, i));
         index.push_back(i);
       }
     if (subset.empty()) continue;
-    rate(subset, {views[v]}, rated);
+    rate(subset, {views[v]}, rated, subsetSizes);
     for (size_t j = 0; j < index.size(); ++j) {
       out[index[j]].views[v] = rated[j].views[0];
       out[index[j]].collision = rated[j].collision;
@@ -104,21 +117,23 @@ CueSums ReferenceBackend::rateView(const Segments& segs, const ViewCues& v, ZBuf
 
 void ReferenceBackend::rate(const std::vector<HandState>& particles,
                             const std::vector<const ViewCues*>& views,
-                            std::vector<ParticleRating>& out) {
+                            std::vector<ParticleRating>& out, const std::vector<double>& sizes) {
   out.resize(particles.size());
-  rateRange(particles, views, 0, particles.size(), out);
+  rateRange(particles, views, 0, particles.size(), out, sizes);
 }
 
 void ReferenceBackend::ratePairs(const std::vector<HandState>& particles,
                                  const std::vector<const ViewCues*>& views,
-                                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) {
+                                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
+                                 const std::vector<double>& sizes) {
+  checkSizes(sizes, particles.size());
   const std::vector<uint32_t> listed = listedViews(particles.size(), views.size(), pairs);
   out.assign(particles.size(), ParticleRating{});
   for (size_t n = 0; n < particles.size(); ++n) {
     ParticleRating& r = out[n];
     r.views.assign(views.size(), CueSums{});
     if (listed[n] == 0u) continue;
-    const Segments segs = model_.segments(particles[n]);
+    const Segments segs = model_.segments(particles[n], sizeOf(sizes, n));
     for (size_t v = 0; v < views.size(); ++v)
       if ((listed[n] >> v) & 1u) r.views[v] = rateView(segs, *views[v], scratch_);
     r.collision = static_cast<float>(collisionCue(segs, params_.collision));
@@ -127,9 +142,11 @@ void ReferenceBackend::ratePairs(const std::vector<HandState>& particles,
 
 void ReferenceBackend::rateRange(const std::vector<HandState>& particles,
                                  const std::vector<const ViewCues*>& views, size_t begin,
-                                 size_t end, std::vector<ParticleRating>& out) {
+                                 size_t end, std::vector<ParticleRating>& out,
+                                 const std::vector<double>& sizes) {
+  checkSizes(sizes, particles.size());
   for (size_t n = begin; n < end; ++n) {
-    const Segments segs = model_.segments(particles[n]);
+    const Segments segs = model_.segments(particles[n], sizeOf(sizes, n));
     ParticleRating& r = out[n];
     r.views.resize(views.size());
     for (size_t v = 0; v < views.size(); ++v) r.views[v] = rateView(segs, *views[v], scratch_);

@@ -149,6 +149,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   std::unique_ptr<CueExtractor> cues[2];
   ViewCues views[2];
   HandState last = HandState::Zero();
+  double lastSize = 1.0;  // the fitted hand size at the last valid estimate
   std::vector<double> robotDeg, gifuDeg;  // empty until the first valid estimate
   int badRun = 0;
   int budgetStepNow = 0;  // the pixel budget's last step (0: none yet)
@@ -199,7 +200,9 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     // searched for is seen at the search scale.
     const PixelBudget& budget = config.cues.budget;
     budgetStepNow = tracker->tracking()
-        ? budgetStep(budget, handBoxPixels(camera, model.keypoints(tracker->estimate()), config.cues.processing),
+        ? budgetStep(budget,
+                     handBoxPixels(camera, model.keypoints(tracker->estimate(), tracker->handSize()),
+                                   config.cues.processing),
                      budgetStepNow, maxStep)
         : searchStep(budget);
     const cv::Size processing = sizeAtStep(config.cues.processing, budgetStepNow);
@@ -213,6 +216,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     // command is held (the UDP sink says so in each datagram).
     if (r.valid) {
       last = r.estimate;
+      lastSize = tracker->handSize();
       robotDeg = outputs.robot.anglesDeg(last);
       if (outputs.smoother) robotDeg = outputs.smoother->filter(robotDeg, frame.index / o.fps);
       gifuDeg = outputs.otherRobot ? outputs.gifu.anglesDeg(last) : robotDeg;
@@ -224,9 +228,11 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     rec.frame = frame.index;
     rec.timeMs = source.frameCount() >= 0 ? frame.index * 1000.0 / o.fps : msSince(start);
     rec.state = last;
-    rec.keypoints = model.keypoints(last);
+    rec.keypoints = model.keypoints(last, lastSize);
     rec.valid = r.valid;
     rec.extra["quality"] = qualityJson(r.quality);
+    rec.extra["hand"] = {{"scale", model.geometry().scale * lastSize},
+                         {"size_settled", tracker->handSizeSettled()}};
     if (!gifuDeg.empty()) rec.extra["gifu_deg"] = jointsJson(outputs.gifu.jointNames(), gifuDeg);
     if (outputs.otherRobot && !robotDeg.empty()) {
       rec.extra["robot"] = outputs.robot.name();
@@ -243,8 +249,9 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     if (outputs.overlay || outputs.window) {
       cv::Mat l = frame.left.clone(), rr = frame.right.clone();
       if (tracker->tracking() || r.valid) {
-        drawHandOverlay(l, model, last, camera, kLeft);
-        drawHandOverlay(rr, model, last, camera, kRight);
+        const HandModel shown = model.withScale(model.geometry().scale * lastSize);
+        drawHandOverlay(l, shown, last, camera, kLeft);
+        drawHandOverlay(rr, shown, last, camera, kRight);
       }
       const cv::Mat both = sideBySide(l, rr);
       if (outputs.overlay) outputs.overlay->write(both);
@@ -264,6 +271,8 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   }
   if (o.progress) std::fprintf(stderr, "\n");
   if (tracker) times += tracker->timings();  // the filter's stages, timed inside it
+  summary.handScale = model.geometry().scale * (tracker ? tracker->handSize() : 1.0);
+  summary.handSizeSettled = tracker && tracker->handSizeSettled();
   times.frames = summary.frames;
   return summary;
 }

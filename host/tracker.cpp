@@ -28,6 +28,16 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& left, const Vie
   const size_t n = static_cast<size_t>(config_.filter.particles);
   set_.states.assign(n, start);
   set_.weights.assign(n, 1.0 / static_cast<double>(n));
+  set_.sizes.clear();
+  if (config_.size.fit) {
+    // A hand not seen before may be any size within the bounds; one seen before keeps its.
+    set_.sizes.assign(n, size_);
+    if (!sizeSettled_) {
+      std::normal_distribution<double> g(0.0, config_.size.initialSpread);
+      for (size_t i = 1; i < n; ++i)
+        set_.sizes[i] = std::clamp(size_ * (1.0 + g(rng_)), config_.size.lo, config_.size.hi);
+    }
+  }
   explore_.assign(n, Explore::kAll);
   const int iters = std::max(1, config_.init.iterations);
   // Anneal the spread from sigmaScale and the likelihood from lambdaScale down to 1 over the
@@ -60,6 +70,7 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
       for (int f = 0; f < kNumFingers; ++f) set_.states[i][flexIndex(f)] = atShare(lim, flexIndex(f), q);
     }
   }
+  diffuseSizes(sigmaScale);
 
   std::vector<const ViewCues*> views = {&left, &right};
   if (config_.filter.interleaveViews) views = {iteration_ % 2 == 0 ? &left : &right};
@@ -69,7 +80,7 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   if (views.size() == 2 && secondViewShare < 1.0) {
     rateCascade(left, right, secondViewShare);
   } else {
-    backend_.rate(set_.states, views, ratings_);
+    backend_.rate(set_.states, views, ratings_, set_.sizes);
   }
   timings_.rateMs += clock.lap();
   ++timings_.iterations;
@@ -81,6 +92,7 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
                                 : static_cast<float>(std::exp(-lambda * (1.0 - ratings_[i].mix)));
   normaliseWeights(pi_, set_.weights);
   const HandState mean = weightedMean(set_);
+  if (!set_.sizes.empty() && !sizeSettled_) size_ = weightedMeanSize(set_);
 
   // The quality is that of the best particle rated in every view: it is what says whether
   // the estimate explains the images.
@@ -114,7 +126,7 @@ void Tracker::rateCascade(const ViewCues& left, const ViewCues& right, double sh
   const size_t n = set_.size();
   pairs_.resize(n);
   for (size_t i = 0; i < n; ++i) pairs_[i] = static_cast<uint32_t>(2 * i) + first;
-  backend_.ratePairs(set_.states, both, pairs_, ratings_);
+  backend_.ratePairs(set_.states, both, pairs_, ratings_, set_.sizes);
   // Each particle's rating by its first view alone: its cues stay those of the particles
   // not rated again.
   const std::vector<const ViewCues*> one = {both[first]};
@@ -141,7 +153,7 @@ void Tracker::rateCascade(const ViewCues& left, const ViewCues& right, double sh
   std::sort(order.begin(), order.end());
   pairs_.resize(k);
   for (size_t j = 0; j < k; ++j) pairs_[j] = 2 * order[j] + second;
-  backend_.ratePairs(set_.states, both, pairs_, secondRatings_);
+  backend_.ratePairs(set_.states, both, pairs_, secondRatings_, set_.sizes);
   std::vector<float> shift(k);
   for (size_t j = 0; j < k; ++j) {
     ParticleRating& r = ratings_[order[j]];
@@ -161,6 +173,29 @@ void Tracker::rateCascade(const ViewCues& left, const ViewCues& right, double sh
     r.mix = std::clamp(firstMix_[i] + median, 0.f, 1.f);
     r.pi = static_cast<float>(std::exp(-double(config_.rating.lambda) * (1.0 - r.mix)));
   }
+}
+
+void Tracker::diffuseSizes(double sigmaScale) {
+  if (set_.sizes.empty() || sizeSettled_) return;
+  std::normal_distribution<double> g(0.0, config_.size.sigma * sigmaScale);
+  for (size_t i = 0; i < set_.size(); ++i) {
+    if (explore_[i] == Explore::kFingers) continue;  // set 2 holds the mean size
+    set_.sizes[i] = std::clamp(set_.sizes[i] * (1.0 + g(rng_)), config_.size.lo, config_.size.hi);
+  }
+}
+
+void Tracker::settleSize(bool valid) {
+  if (!config_.size.fit || sizeSettled_ || config_.size.settleFrames <= 0 || !valid) return;
+  // The mean over the second half of the valid frames: the first ones still move the size.
+  ++settleCount_;
+  if (2 * settleCount_ > config_.size.settleFrames) {
+    settleSum_ += size_;
+    ++settleSummed_;
+  }
+  if (settleCount_ < config_.size.settleFrames) return;
+  size_ = settleSum_ / std::max(1, settleSummed_);
+  sizeSettled_ = true;
+  set_.sizes.assign(set_.size(), size_);
 }
 
 void Tracker::predict() {
@@ -226,6 +261,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
                   r.quality.bestMix, config_.init.lossQuality);
     r.reason = text;
   }
+  settleSize(r.valid);
   if (lowQualityRun_ >= config_.init.lossFrames) {
     // Lost: say so for this frame, and search afresh from the next.
     tracking_ = false;

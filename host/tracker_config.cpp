@@ -117,6 +117,13 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   };
   s["cues.morphology_radius"] = [&](auto& n, auto& k) { q.morphologyRadius = p.integer(n, k, 0); };
   s["cues.edge_mask_dilation"] = [&](auto& n, auto& k) { q.edgeMaskDilation = p.integer(n, k, 0); };
+  SizeParams& z = c.size;
+  s["size.fit"] = [&](auto& n, auto& k) { z.fit = p.integer(n, k, 0) != 0; };
+  s["size.sigma"] = [&](auto& n, auto& k) { z.sigma = p.fraction(n, k); };
+  s["size.initial_spread"] = [&](auto& n, auto& k) { z.initialSpread = p.fraction(n, k); };
+  s["size.lo"] = [&](auto& n, auto& k) { z.lo = p.positive(n, k); };
+  s["size.hi"] = [&](auto& n, auto& k) { z.hi = p.positive(n, k); };
+  s["size.settle_frames"] = [&](auto& n, auto& k) { z.settleFrames = p.integer(n, k, 0); };
   OutputParams& out = c.output;
   s["output.smoothing"] = [&](auto& n, auto& k) { out.smoothing = p.integer(n, k, 0) != 0; };
   s["output.min_cutoff_hz"] = [&](auto& n, auto& k) { out.minCutoffHz = p.positive(n, k); };
@@ -131,7 +138,7 @@ TrackerConfig parseConfig(const std::string& yaml, const std::string& source, Tr
   const auto table = setters(base, p);
   for (const cv::FileNode section : fs.root()) {
     const std::string name = section.name();
-    if (!section.isMap()) throwFileError(source, name, "unknown section (expected filter, init, rating, cues or output)");
+    if (!section.isMap()) throwFileError(source, name, "unknown section (expected filter, init, rating, cues, size or output)");
     for (const cv::FileNode value : section) {
       const std::string key = name + "." + value.name();
       const auto it = table.find(key);
@@ -144,6 +151,8 @@ TrackerConfig parseConfig(const std::string& yaml, const std::string& source, Tr
   if (sk.valLo > sk.valHi) throwFileError(source, "cues.val_lo", "above val_hi");
   if (base.filter.fingerJumpFraction + base.filter.handJumpFraction > 1.0)
     throwFileError(source, "filter.finger_jump_fraction + hand_jump_fraction", "together above 1");
+  if (!(base.size.lo <= 1.0 && 1.0 <= base.size.hi))
+    throwFileError(source, "size.lo, size.hi", "must hold 1 between them (lo <= 1 <= hi)");
   const RatingParams& r = base.rating;
   if (!(r.weightEdge + r.weightArea + r.weightCollision > 0))
     throwFileError(source, "rating.weight_*", "the weights must not all be zero");

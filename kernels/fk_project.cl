@@ -8,6 +8,7 @@
 #define NUM_SEGMENTS 19
 #define SEG_FLOATS 16   // ax ay ra bx by rb ex ey len sinA cosA degenerate za zb mra mrb
 #define MIN_DEPTH 1.0
+#define PARTICLE_DOUBLES 15  // the 14 DOF of the state, then the hand's size factor
 
 // Hand geometry (see host/opencl_backend.cpp, packGeometry):
 //  [0] scale, [1] mirror (-1 left hand, +1 right)
@@ -50,11 +51,12 @@ static void toCamera(const double R[9], const double t[3], double k, const doubl
   for (int i = 0; i < 3; ++i) out[i] = R[3 * i] * v0 + R[3 * i + 1] * v1 + R[3 * i + 2] * v2 + t[i];
 }
 
+// s: a particle, PARTICLE_DOUBLES doubles (the state, then its size factor).
 static void handSegments(__global const double* s, __constant double* g, Seg segs[NUM_SEGMENTS]) {
   double R[9];
   rotationMatrix(s[3], s[4], s[5], g[1], R);
   const double t[3] = {s[0], s[1], s[2]};
-  const double k = g[0];
+  const double k = g[0] * s[14];
   for (int f = 0; f < 4; ++f) {
     __constant double* p = g + G_PALM + 8 * f;
     double base[3] = {p[0], p[1], p[2]}, mcp[3] = {p[3], p[4], p[5]};
@@ -178,7 +180,7 @@ static void makeOutline(float ax, float ay, float ra, float bx, float by, float 
   o[12] = za; o[13] = zb; o[14] = mra; o[15] = mrb;
 }
 
-// particles: N x 14 doubles; views: V x 16 doubles; out: (N x V) x 19 x SEG_FLOATS floats,
+// particles: N x PARTICLE_DOUBLES doubles; views: V x 16 doubles; out: (N x V) x 19 x SEG_FLOATS floats,
 // with degenerate = -1 marking a segment not in front of the camera; collision: N floats.
 // One work-item per particle: its kinematics serve every view.
 __kernel void fk_project(__global const double* particles, __constant double* geometry,
@@ -188,7 +190,7 @@ __kernel void fk_project(__global const double* particles, __constant double* ge
   const int n = get_global_id(0);
   if (n >= numParticles) return;
   Seg segs[NUM_SEGMENTS];
-  handSegments(particles + 14 * n, geometry, segs);
+  handSegments(particles + PARTICLE_DOUBLES * n, geometry, segs);
   collision[n] = collisionCue(segs, collisionTol, collisionScale);
   for (int v = 0; v < numViews; ++v) {
     __constant double* w = views + 16 * v;

@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # The test suite under AddressSanitizer and UBSan (build-sanitize, scripts/sanitize-build.sh):
-# every test but the eight longest there (SLOW below: a 300-frame render, a 300-posture
-# rating sweep, the signal test and five tracking runs, 2-6 minutes each under the
+# every test but the nine longest there (SLOW below: a 300-frame render, a 300-posture
+# rating sweep, the signal test and six tracking runs, 2-6 minutes each under the
 # sanitizers); the host code they run is run by the shorter tracking and CLI tests too.
 #   scripts/run-sanitized-tests.sh [ctest options]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/sanitize-build.sh handtrack handtrack_tests
-SLOW='^(Synthetic\.TransitionsSequenceOnDisk|Tracking\.(ShortTransitionsSequenceStaysAccurate|LosesAndFindsTheHandAgain|PredictionFollowsSteadyMotion|FactoredResamplingAndInterleavedViewsTrack|HandJumpsCatchASuddenFist)|Rating\.SweepTruthRarelyTiesWithAPerturbation|TrackCommand\.SigintAndSigtermStopAtAFrameKeepingEveryOutput)$'
+SLOW='^(Synthetic\.TransitionsSequenceOnDisk|Tracking\.(ShortTransitionsSequenceStaysAccurate|LosesAndFindsTheHandAgain|PredictionFollowsSteadyMotion|FactoredResamplingAndInterleavedViewsTrack|HandJumpsCatchASuddenFist|FitsTheSizeOfASmallerAndALargerHand)|Rating\.SweepTruthRarelyTiesWithAPerturbation|TrackCommand\.SigintAndSigtermStopAtAFrameKeepingEveryOutput)$'
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 ctest --test-dir build-sanitize --output-on-failure -j 2 -E "$SLOW" "$@"

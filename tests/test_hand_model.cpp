@@ -132,6 +132,48 @@ TEST(HandModel, ScaleMultipliesEverySize) {
   EXPECT_THROW(m.withScale(-1.0), Error);
 }
 
+// The size factor of the tracker's fit is the scale, applied about the wrist.
+TEST(HandModel, SizeFactorIsTheScaleAboutTheWrist) {
+  const HandModel m = HandModel::defaultModel();
+  HandState s = m.openHand({10, -20, 480});
+  s[kRx] = 0.3;
+  s[flexIndex(1)] = 0.6;
+  const Keypoints a = m.keypoints(s, 0.9), b = m.withScale(0.9).keypoints(s);
+  for (int i = 0; i < kNumKeypoints; ++i) EXPECT_EQ(a[i], b[i]) << "keypoint " << i;
+  EXPECT_EQ(a[0], m.keypoints(s)[0]);  // the wrist stays where it is
+  const Segments sa = m.segments(s, 1.2), sb = m.withScale(1.2).segments(s);
+  for (size_t i = 0; i < sa.size(); ++i) {
+    EXPECT_EQ(sa[i].a, sb[i].a);
+    EXPECT_EQ(sa[i].rb, sb[i].rb);
+  }
+}
+
+// --save-hand writes toYaml: read back, it is the same hand, its fitted size marked.
+TEST(HandModel, YamlTextReadsBackToTheSameHand) {
+  HandGeometry g = HandModel::defaultModel().withScale(0.873).withSide(HandSide::kLeft).geometry();
+  g.sizeFitted = true;
+  g.fingers[2].lengths[1] = 26.25;
+  const HandModel m(g);
+  const HandModel back = HandModel::fromYaml(m.toYaml(), "<test>");
+  EXPECT_TRUE(back.geometry().sizeFitted);
+  EXPECT_EQ(back.side(), HandSide::kLeft);
+  EXPECT_EQ(back.geometry().scale, 0.873);
+  HandState s = m.openHand({0, 0, 500});
+  s[flexIndex(2)] = 0.9;
+  s[abdIndex(3)] = -0.1;
+  const Segments a = m.segments(s), b = back.segments(s);
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].a, b[i].a) << "segment " << i;
+    EXPECT_EQ(a[i].b, b[i].b) << "segment " << i;
+    EXPECT_EQ(a[i].ra, b[i].ra) << "segment " << i;
+  }
+  for (int k = 0; k < kStateDim; ++k) {
+    EXPECT_EQ(m.limits().lo[k], back.limits().lo[k]);
+    EXPECT_EQ(m.limits().hi[k], back.limits().hi[k]);
+  }
+  EXPECT_FALSE(HandModel::defaultModel().geometry().sizeFitted);
+}
+
 TEST(HandModel, GlobalRotationIsRigid) {
   const HandModel m = HandModel::defaultModel();
   HandState s = m.openHand({0, 0, 500});

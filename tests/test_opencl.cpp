@@ -42,10 +42,10 @@ std::vector<std::pair<std::string, std::unique_ptr<RatingBackend>>> fastBackends
 }
 
 void expectSameRatings(const Workload& w, const HandModel& model, const std::vector<HandState>& ps,
-                       int minCoveredViews = -1) {
+                       int minCoveredViews = -1, const std::vector<double>& sizes = {}) {
   ReferenceBackend ref(model, w.config.rating);
   std::vector<ParticleRating> a;
-  ref.rate(ps, w.views(), a);
+  ref.rate(ps, w.views(), a, sizes);
   int covered = 0;
   for (const ParticleRating& r : a)
     for (const CueSums& v : r.views) covered += v.areaPixels > 0 ? 1 : 0;
@@ -53,7 +53,7 @@ void expectSameRatings(const Workload& w, const HandModel& model, const std::vec
   EXPECT_GE(covered, minCoveredViews >= 0 ? minCoveredViews : static_cast<int>(a.size()));
   for (auto& [name, backend] : fastBackends(model, w.config.rating)) {
     std::vector<ParticleRating> b;
-    backend->rate(ps, w.views(), b);
+    backend->rate(ps, w.views(), b, sizes);
     ASSERT_EQ(a.size(), b.size()) << name;
     int wrong = 0;
     for (size_t n = 0; n < a.size(); ++n) {
@@ -96,6 +96,36 @@ TEST(OpenCl, SameSumsAsReferenceForRandomBatches) {
   spec.spread = 3.0;  // wide: many particles cross the image border or each other
   const Workload w = makeWorkload(spec);
   expectSameRatings(w, w.model, w.particles);
+}
+
+// The fitted hand size (a factor per particle, about the wrist): every backend rates the
+// reference's sums, and a particle of size s is the model scaled by s.
+TEST(OpenCl, SameSumsForPerParticleHandSizes) {
+  WorkloadSpec spec;
+  spec.particles = 300;
+  spec.spread = 2.0;
+  spec.seed = 31;
+  const Workload w = makeWorkload(spec);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.75, 1.3);
+  std::vector<double> sizes(w.particles.size());
+  for (double& s : sizes) s = u(rng);
+  expectSameRatings(w, w.model, w.particles, -1, sizes);
+
+  ReferenceBackend ref(w.model, w.config.rating);
+  std::vector<ParticleRating> sized, scaled, plain;
+  ref.rate(w.particles, w.views(), sized, sizes);
+  ref.rate(w.particles, w.views(), plain);
+  int differ = 0;
+  for (size_t n = 0; n < w.particles.size(); n += 37) {
+    ReferenceBackend one(w.model.withScale(w.model.geometry().scale * sizes[n]), w.config.rating);
+    one.rate({w.particles[n]}, w.views(), scaled);
+    for (size_t v = 0; v < 2; ++v) EXPECT_EQ(sized[n].views[v], scaled[0].views[v]) << "particle " << n;
+    differ += sized[n].views[0] == plain[n].views[0] ? 0 : 1;
+  }
+  EXPECT_GE(differ, 5);  // the sizes changed what was drawn
+  std::vector<ParticleRating> out;
+  EXPECT_THROW(ref.rate(w.particles, w.views(), out, std::vector<double>(3, 1.0)), Error);
 }
 
 TEST(OpenCl, SameSumsOnRowLattices) {
@@ -217,7 +247,9 @@ TEST(OpenCl, RatesListedPairsAsAWholeBatchDoes) {
     explicit RateOnly(ReferenceBackend& r) : r_(r) {}
     std::string name() const override { return "rate() only"; }
     void rate(const std::vector<HandState>& p, const std::vector<const ViewCues*>& v,
-              std::vector<ParticleRating>& out) override { r_.rate(p, v, out); }
+              std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override {
+      r_.rate(p, v, out, sizes);
+    }
    private:
     ReferenceBackend& r_;
   };

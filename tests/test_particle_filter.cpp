@@ -553,6 +553,38 @@ TEST(Resampler, PartitionedSplitsIntoPoseAndFingerSets) {
   EXPECT_GT(distinctFingers, 200);
 }
 
+// Size factors go with the global pose: set 1 draws them with it, set 2 holds their mean.
+TEST(Resampler, SizesGoWithThePose) {
+  const size_t n = 400;
+  ParticleSet rated = ratedSet(n, 17);
+  for (size_t i = 0; i < n; ++i) rated.sizes.push_back(0.8 + 0.001 * static_cast<double>(i));
+  const HandState mean = handtrack::weightedMean(rated);
+  const double meanSize = handtrack::weightedMeanSize(rated);
+  std::map<Pose, double> sizeOfPose;
+  for (size_t i = 0; i < n; ++i) sizeOfPose[poseOf(rated.states[i])] = rated.sizes[i];
+  std::mt19937_64 rng(3);
+  const handtrack::PartitionedResampler partitioned(handtrack::ResamplingMode::kPartitioned, 0.5);
+  const handtrack::ResampledSet out = partitioned.resample(rated, mean, rng);
+  ASSERT_EQ(out.set.sizes.size(), n);
+  for (size_t i = 0; i < n; ++i) {
+    if (i < n / 2) {
+      const auto it = sizeOfPose.find(poseOf(out.set.states[i]));
+      ASSERT_NE(it, sizeOfPose.end());
+      EXPECT_EQ(out.set.sizes[i], it->second) << i;
+    } else {
+      EXPECT_EQ(out.set.sizes[i], meanSize) << i;
+    }
+  }
+  const handtrack::PartitionedResampler factored(handtrack::ResamplingMode::kFactored, 0.5);
+  const handtrack::ResampledSet whole = factored.resample(rated, mean, rng);
+  ASSERT_EQ(whole.set.sizes.size(), n);
+  for (size_t i = 0; i < n; ++i) EXPECT_EQ(whole.set.sizes[i], sizeOfPose[poseOf(whole.set.states[i])]);
+  // A set without sizes stays without.
+  rated.sizes.clear();
+  EXPECT_TRUE(partitioned.resample(rated, mean, rng).set.sizes.empty());
+  EXPECT_EQ(handtrack::weightedMeanSize(rated), 1.0);
+}
+
 TEST(Resampler, PartitionedHonoursThePoseFraction) {
   const size_t n = 1000;
   const ParticleSet rated = ratedSet(n, 32);
@@ -675,6 +707,12 @@ void addOutputKeys(std::map<std::string, std::function<double(const C&)>>& keys)
     keys["output.min_cutoff_hz"] = [](const C& c) { return double(c.output.minCutoffHz); };
     keys["output.beta"] = [](const C& c) { return double(c.output.beta); };
     keys["output.d_cutoff_hz"] = [](const C& c) { return double(c.output.dCutoffHz); };
+    keys["size.fit"] = [](const C& c) { return c.size.fit ? 1.0 : 0.0; };
+    keys["size.sigma"] = [](const C& c) { return c.size.sigma; };
+    keys["size.initial_spread"] = [](const C& c) { return c.size.initialSpread; };
+    keys["size.lo"] = [](const C& c) { return c.size.lo; };
+    keys["size.hi"] = [](const C& c) { return c.size.hi; };
+    keys["size.settle_frames"] = [](const C& c) { return double(c.size.settleFrames); };
   }
 }
 
@@ -784,12 +822,14 @@ TEST(TrackerConfig, EveryKeyOfTheFileReachesItsField) {
       double changed = 0;
       if (value.isInt()) {
         const int v = static_cast<int>(value);
-        const int w = v > 1 ? v - 1 : v + 1;  // row_step 2 -> 1: 3 is not a valid step
+        // row_step 2 -> 1: 3 is not a valid step; size.fit is a switch (1 -> 0).
+        const int w = key == "size.fit" ? 1 - v : v > 1 ? v - 1 : v + 1;
         text << w;
         changed = w;
       } else {
         const double v = static_cast<double>(value);
-        changed = v > 0 ? 0.5 * v : 0.5;
+        // size.hi must stay at or above 1 (and size.lo): it is doubled instead.
+        changed = key == "size.hi" ? 2.0 * v : v > 0 ? 0.5 * v : 0.5;
         text.precision(17);
         text << std::showpoint << changed;
       }

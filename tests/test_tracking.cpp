@@ -89,8 +89,10 @@ std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& conf
     FrameRecord e;
     e.frame = static_cast<int>(i);
     e.state = r.estimate;
-    e.keypoints = model.keypoints(r.estimate);
+    e.keypoints = model.keypoints(r.estimate, tracker.handSize());
     e.valid = r.valid;
+    e.extra["size"] = tracker.handSize();
+    e.extra["size_settled"] = tracker.handSizeSettled();
     out.push_back(e);
   }
   return out;
@@ -156,6 +158,39 @@ TEST(Tracking, ShortTransitionsSequenceStaysAccurate) {
   EXPECT_LT(r.wristMm.mean, 6.0);
   EXPECT_LT(r.holdMcpMseMean, 0.02);
   EXPECT_LT(r.table.averageFrames, 4.65);  // the paper's Table I average
+}
+
+// A hand 15 % smaller and one 15 % larger than the model, the model not told: with the fit
+// (size.fit, frozen after 30 valid frames here) the tracker finds the size and tracks the
+// hand about as well as one of the model's size; without it the error is several times
+// larger. Measured at the time of writing (the first 40 frames of `transitions`: the open
+// hand held, then closing): fitted 0.832 and 1.128, keypoints over frames 20-39 4.4 and
+// 5.2 mm with the fit, 34.8 and 22.8 mm without.
+TEST(Tracking, FitsTheSizeOfASmallerAndALargerHand) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  RenderOptions ro;
+  ro.seed = 1;
+  for (const double truth : {0.85, 1.15}) {
+    const Clip clip = renderClip(model.withScale(truth), motion, 0, 40, ro);
+    TrackerConfig c = defaultTrackerConfig();
+    c.size.fit = true;
+    c.size.settleFrames = 30;
+    const auto fitted = track(model, c, clip);
+    c.size.fit = false;
+    const auto fixed = track(model, c, clip);
+    const std::vector<FrameRecord> truthTail(clip.truth.begin() + 20, clip.truth.end());
+    const double withFit = evaluate(truthTail, {fitted.begin() + 20, fitted.end()}, EvalOptions{}).keypoints.all.mean;
+    const double without = evaluate(truthTail, {fixed.begin() + 20, fixed.end()}, EvalOptions{}).keypoints.all.mean;
+    const double size = fitted.back().extra["size"].get<double>();
+    std::printf("hand %.2f of the model: fitted %.3f (settled %d); keypoints %.2f mm with the fit, %.2f without\n",
+                truth, size, fitted.back().extra["size_settled"].get<bool>() ? 1 : 0, withFit, without);
+    EXPECT_TRUE(fitted.back().extra["size_settled"].get<bool>());
+    EXPECT_NEAR(size, truth, 0.03 * truth);
+    EXPECT_LT(withFit, 8.0);
+    EXPECT_LT(withFit, 0.5 * without);
+    EXPECT_EQ(fixed.back().extra["size"].get<double>(), 1.0);
+  }
 }
 
 // The real frame of tests/data/stb_b1counting_frame0 (a left hand before a skin-coloured
@@ -318,14 +353,15 @@ class RecordingBackend : public RatingBackend {
   explicit RecordingBackend(const HandModel& model, const RatingParams& p) : inner_(model, p) {}
   std::string name() const override { return "recording"; }
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-            std::vector<ParticleRating>& out) override {
+            std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override {
     batches.push_back(particles);
-    inner_.rate(particles, views, out);
+    inner_.rate(particles, views, out, sizes);
   }
   void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) override {
+                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
+                 const std::vector<double>& sizes = {}) override {
     batches.push_back(particles);
-    inner_.ratePairs(particles, views, pairs, out);
+    inner_.ratePairs(particles, views, pairs, out, sizes);
   }
   std::vector<std::vector<HandState>> batches;
 
@@ -339,12 +375,13 @@ class PairRecorder : public RatingBackend {
   PairRecorder(const HandModel& model, const RatingParams& p) : inner_(model, p) {}
   std::string name() const override { return "pair recorder"; }
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-            std::vector<ParticleRating>& out) override {
-    inner_.rate(particles, views, out);
+            std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override {
+    inner_.rate(particles, views, out, sizes);
   }
   void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) override {
-    inner_.ratePairs(particles, views, pairs, out);
+                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
+                 const std::vector<double>& sizes = {}) override {
+    inner_.ratePairs(particles, views, pairs, out, sizes);
     calls.push_back({pairs, out});
   }
   std::vector<std::pair<std::vector<uint32_t>, std::vector<ParticleRating>>> calls;
@@ -683,6 +720,41 @@ TEST_F(TrackCommand, UnwritableOutputsAreRefusedBeforeTheFirstFrame) {
     EXPECT_EQ(err.find("frames/s"), std::string::npos) << "it tracked: " << err;
     EXPECT_EQ(parsedLines(out()).first, 0);
   }
+}
+
+// Every line says the hand's scale; --save-hand fits the hand and writes it, and --hand then
+// uses it as it is (no fit); --hand-scale fixes the size too.
+TEST_F(TrackCommand, SavesTheFittedHandForTheNextRun) {
+  const fs::path cfg = dir_ / "settle.yml";
+  std::ofstream(cfg) << "%YAML:1.0\n---\nfilter:\n  particles: 60\ninit:\n  iterations: 2\nsize:\n  settle_frames: 4\n";
+  config_ = cfg;
+  const fs::path saved = dir_ / "my_hand.yml";
+  std::string err;
+  ASSERT_EQ(track("", err), 0) << err;  // no fit unless asked for
+  for (const FrameRecord& r : readJsonLines(out().string())) {
+    EXPECT_EQ(r.extra["hand"]["scale"].get<double>(), 1.0);
+    EXPECT_FALSE(r.extra["hand"]["size_settled"].get<bool>());
+  }
+  ASSERT_EQ(track("--save-hand " + saved.string(), err), 0) << err;
+  EXPECT_NE(err.find(saved.string()), std::string::npos) << err;
+  auto est = readJsonLines(out().string());
+  ASSERT_EQ(est.size(), 10u);
+  ASSERT_TRUE(est.back().extra.contains("hand"));
+  const double fitted = est.back().extra["hand"]["scale"].get<double>();
+  EXPECT_TRUE(est.back().extra["hand"]["size_settled"].get<bool>());
+  const HandModel hand = HandModel::load(saved.string());
+  EXPECT_TRUE(hand.geometry().sizeFitted);
+  EXPECT_DOUBLE_EQ(hand.geometry().scale, fitted);
+
+  ASSERT_EQ(track("--hand " + saved.string(), err), 0) << err;
+  est = readJsonLines(out().string());
+  for (const FrameRecord& r : est) EXPECT_DOUBLE_EQ(r.extra["hand"]["scale"].get<double>(), fitted);
+  ASSERT_EQ(track("--fit-hand --hand-scale 0.9", err), 0) << err;
+  est = readJsonLines(out().string());
+  for (const FrameRecord& r : est) EXPECT_DOUBLE_EQ(r.extra["hand"]["scale"].get<double>(), 0.9);
+  // A file that cannot be written is refused before tracking.
+  EXPECT_NE(track("--save-hand " + (dir_ / "no" / "such" / "dir.yml").string(), err), 0);
+  EXPECT_NE(err.find("--save-hand"), std::string::npos) << err;
 }
 
 TEST_F(TrackCommand, NoOpenClPlatformIsSaidPlainly) {

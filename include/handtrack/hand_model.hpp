@@ -56,6 +56,9 @@ struct HandGeometry {
   ThumbGeometry thumb;
   HandSide side = HandSide::kRight;
   double scale = 1.0;                       // applied to every length, radius and point
+  // The scale was fitted to the user's hand by `track --save-hand`: tracking with this model
+  // keeps it instead of fitting again (YAML key size_fitted).
+  bool sizeFitted = false;
   Eigen::Vector3d translationLo{-400, -400, 150}, translationHi{400, 400, 1500};
   double rotationLimit = 3.14159;           // per rotation-vector component, rad
 };
@@ -67,6 +70,8 @@ class HandModel {
   // Parses YAML text; `source` names it in error messages. Throws handtrack::Error.
   static HandModel fromYaml(const std::string& text, const std::string& source);
   static HandModel load(const std::string& path);
+  // The model as YAML text that fromYaml reads back to the same geometry.
+  std::string toYaml() const;
   explicit HandModel(const HandGeometry& g);  // validates
 
   HandModel withSide(HandSide side) const;
@@ -77,8 +82,10 @@ class HandModel {
   const JointLimits& limits() const { return limits_; }
 
   // Forward kinematics: the state's segments and keypoints in the camera frame (mm).
-  Segments segments(const HandState& s) const;
-  Keypoints keypoints(const HandState& s) const;
+  // `size` multiplies the geometry's scale, about the wrist: the fitted size of the user's
+  // hand (the tracker's per-particle size factor).
+  Segments segments(const HandState& s, double size = 1.0) const;
+  Keypoints keypoints(const HandState& s, double size = 1.0) const;
 
   // The relaxed open hand, palm toward the camera, wrist at `wrist`.
   HandState openHand(const Eigen::Vector3d& wrist) const;

@@ -58,9 +58,10 @@ class OpenClBackend final : public RatingBackend {
   ~OpenClBackend() override;
   std::string name() const override;
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-            std::vector<ParticleRating>& out) override;
+            std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override;
   void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) override;
+                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
+                 const std::vector<double>& sizes = {}) override;
 
   // The cue sums of the last rate() call, (particle, view) major (tests); pairs a
   // ratePairs() call did not list hold whatever the device left there.

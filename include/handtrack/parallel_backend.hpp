@@ -15,14 +15,16 @@ class ParallelCpuBackend final : public RatingBackend {
   ParallelCpuBackend(HandModel model, RatingParams params, int threads = 0);
   std::string name() const override;
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-            std::vector<ParticleRating>& out) override;
+            std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override;
   void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) override;
+                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
+                 const std::vector<double>& sizes = {}) override;
 
  private:
   // Sums and collision of each particle in the views its mask lists.
   void rateListed(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-                  const std::vector<uint32_t>& listed, std::vector<ParticleRating>& out);
+                  const std::vector<uint32_t>& listed, std::vector<ParticleRating>& out,
+                  const std::vector<double>& sizes);
 
   HandModel model_;
   RatingParams params_;

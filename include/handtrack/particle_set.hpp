@@ -11,6 +11,9 @@ namespace handtrack {
 struct ParticleSet {
   std::vector<HandState> states;
   std::vector<double> weights;  // normalised to sum 1
+  // Each particle's hand size factor (HandModel::segments), fitted with the global pose;
+  // empty: all 1 (the model's size).
+  std::vector<double> sizes;
 
   size_t size() const { return states.size(); }
 };
@@ -30,6 +33,9 @@ void normaliseWeights(const std::vector<float>& pi, std::vector<double>& weights
 // Eq. 6, with the orientation averaged as a rotation (sign-aligned quaternion mean) instead
 // of averaging rotation vectors, which is wrong near +-pi.
 HandState weightedMean(const ParticleSet& set);
+
+// The weighted mean of the size factors (1 when the set carries none).
+double weightedMeanSize(const ParticleSet& set);
 
 // Effective sample size 1 / sum w^2: N for uniform weights, 1 when one particle has all.
 double effectiveSampleSize(const std::vector<double>& weights);

@@ -21,7 +21,8 @@ class PartitionedResampler {
   PartitionedResampler(ResamplingMode mode, double poseFraction)
       : mode_(mode), poseFraction_(poseFraction) {}
 
-  // `mean` is the estimate of this iteration (eq. 6).
+  // `mean` is the estimate of this iteration (eq. 6). Size factors, where the set has them,
+  // go with the global pose: set 1 draws them with it, set 2 takes their weighted mean.
   ResampledSet resample(const ParticleSet& rated, const HandState& mean, std::mt19937_64& rng) const;
 
   ResamplingMode mode() const { return mode_; }

@@ -68,10 +68,11 @@ class RatingBackend {
   virtual ~RatingBackend() = default;
   virtual std::string name() const = 0;
   // Rates every particle in every given view (one view when the views are interleaved).
-  // `out` is resized to particles.size().
+  // `out` is resized to particles.size(). `sizes`: each particle's hand size factor
+  // (HandModel::segments), the tracker's fit of the user's hand; empty: all 1.
   virtual void rate(const std::vector<HandState>& particles,
                     const std::vector<const ViewCues*>& views,
-                    std::vector<ParticleRating>& out) = 0;
+                    std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) = 0;
   // Rates only the listed (particle, view) pairs, pair p being particle p / views.size() in
   // view p % views.size(): out[i].views[v] holds the sums of pair (i, v) where listed and
   // zero elsewhere, out[i].collision the collision cue of every particle with a listed pair;
@@ -80,8 +81,13 @@ class RatingBackend {
   // rate(); backends that keep every view's images loaded between calls override it.
   virtual void ratePairs(const std::vector<HandState>& particles,
                          const std::vector<const ViewCues*>& views, const std::vector<uint32_t>& pairs,
-                         std::vector<ParticleRating>& out);
+                         std::vector<ParticleRating>& out, const std::vector<double>& sizes = {});
 };
+
+// Particle n's size factor: sizes[n], or 1 when sizes is empty. Throws unless sizes is empty
+// or holds one per particle.
+double sizeOf(const std::vector<double>& sizes, size_t n);
+void checkSizes(const std::vector<double>& sizes, size_t particles);
 
 // Which views of each particle `pairs` lists (RatingBackend::ratePairs), as bit masks.
 std::vector<uint32_t> listedViews(size_t particles, size_t views, const std::vector<uint32_t>& pairs);
@@ -93,13 +99,15 @@ class ReferenceBackend final : public RatingBackend {
   ReferenceBackend(HandModel model, RatingParams params);
   std::string name() const override { return "cpu-reference"; }
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-            std::vector<ParticleRating>& out) override;
+            std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override;
   void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out) override;
+                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
+                 const std::vector<double>& sizes = {}) override;
 
   // Rates particles [begin, end) into out[begin, end); out must already be sized.
   void rateRange(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-                 size_t begin, size_t end, std::vector<ParticleRating>& out);
+                 size_t begin, size_t end, std::vector<ParticleRating>& out,
+                 const std::vector<double>& sizes = {});
 
   // The sums of one particle in one view, with its z-buffer (tests, overlays).
   CueSums rateView(const Segments& segs, const ViewCues& v, ZBuffer& zbuf) const;

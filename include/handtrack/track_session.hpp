@@ -51,6 +51,8 @@ struct TrackSummary {
   double firstValidMs = -1;       // first frame read to the first valid estimate written
   double firstValidSinceStartMs = -1;  // TrackOptions::programStart to the same
   int stoppedBy = 0;              // the stop request's answer, if one ended the run early
+  double handScale = 1.0;         // the hand model's scale times the fitted size, at the end
+  bool handSizeSettled = false;   // the fit had settled (was frozen) by the end
   double fps() const { return seconds > 0 ? frames / seconds : 0; }
   double latencyPercentile(double p) const;
 };

@@ -42,6 +42,10 @@ class Tracker {
   bool tracking() const { return tracking_; }
   // The last frame's estimate (meaningful while tracking()).
   const HandState& estimate() const { return lastEstimate_; }
+  // The fitted size of the user's hand, as a factor of the model's (1 when not fitted), and
+  // whether it has settled (is frozen). Keypoints are model.keypoints(estimate(), handSize()).
+  double handSize() const { return size_; }
+  bool handSizeSettled() const { return sizeSettled_; }
   // Time spent in detection, diffusion, rating, estimation and resampling so far.
   const StageTimings& timings() const { return timings_; }
 
@@ -56,6 +60,11 @@ class Tracker {
   void rateCascade(const ViewCues& left, const ViewCues& right, double share);
   // Moves the velocity share of the particles by the last frame's motion.
   void predict();
+  // Size factors: diffused with the global pose (the spread scaled by sigmaScale) until
+  // they settle; then every particle has the settled size.
+  void diffuseSizes(double sigmaScale);
+  // After a frame: counts a valid one towards settling the size, freezes it when due.
+  void settleSize(bool valid);
 
   HandModel model_;
   TrackerConfig config_;
@@ -77,6 +86,11 @@ class Tracker {
   HandState previousEstimate_ = HandState::Zero();  // the frame before's, for the motion
   bool hasMotion_ = false;  // both estimates are of this tracking run
   bool tracking_ = false;
+  double size_ = 1.0;
+  bool sizeSettled_ = false;
+  int settleCount_ = 0;
+  double settleSum_ = 0.0;
+  int settleSummed_ = 0;
   int lowQualityRun_ = 0;
   int iteration_ = 0;
   StageTimings timings_;

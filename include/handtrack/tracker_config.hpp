@@ -44,6 +44,20 @@ struct InitParams {
   int lossFrames = 5;               // ... for this many frames in a row: the hand is lost
 };
 
+// The user's hand size, fitted while tracking (`track --fit-hand`): every particle carries a
+// size factor (the hand model scaled about the wrist), diffused with the global pose and
+// resampled with it; once the hand has been seen well for a while the size is frozen, so
+// that a fist (whose finger lengths are hidden) cannot shrink it. Off by default: on hands
+// of the model's size it costs accuracy (perf/RESULTS.md); a user fits once, with the hand
+// open, and keeps the result (--save-hand, then --hand).
+struct SizeParams {
+  bool fit = false;           // false: the model's size (the paper's fixed hand)
+  double sigma = 0.02;        // relative diffusion per iteration while tracking
+  double initialSpread = 0.08;  // relative spread of the sizes when a hand is first found
+  double lo = 0.75, hi = 1.35;  // bounds of the factor
+  int settleFrames = 60;      // valid frames after which the size is frozen (0: never)
+};
+
 // What reaches a robot: optional One Euro smoothing of its joint angles.
 struct OutputParams {
   bool smoothing = false;
@@ -56,6 +70,7 @@ struct TrackerConfig {
   RatingParams rating;
   CueParams cues;
   OutputParams output;
+  SizeParams size;
 };
 
 // The embedded defaults.
