@@ -72,6 +72,7 @@ add_library(handtrack_core STATIC
   host/tracker.cpp
   host/stereo_source.cpp
   host/parallel_backend.cpp
+  host/warm_start_backend.cpp
   host/pixel_budget.cpp
   host/stage_timings.cpp
   host/stop_signal.cpp

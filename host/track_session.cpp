@@ -18,6 +18,7 @@
 #include "handtrack/pixel_budget.hpp"
 #include "handtrack/sequence_io.hpp"
 #include "handtrack/tracker.hpp"
+#include "handtrack/warm_start_backend.hpp"
 
 namespace handtrack {
 namespace {
@@ -123,12 +124,13 @@ std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandMo
   if (name == "reference") return std::make_unique<ReferenceBackend>(model, params);
   if (name == "opencl") return std::make_unique<OpenClBackend>(model, params, opencl);
   if (name == "auto") {
-    try {
-      return std::make_unique<OpenClBackend>(model, params, opencl);
-    } catch (const Error& e) {
-      std::fprintf(stderr, "handtrack: --backend auto: OpenCL not usable (%s); rating on the CPU instead\n", e.what());
-      return std::make_unique<ParallelCpuBackend>(model, params);
-    }
+    // The device is set up while the C++ rows rate the first frames (the same sums).
+    return std::make_unique<WarmStartBackend>(
+        model, params, [model, params, opencl] { return std::make_unique<OpenClBackend>(model, params, opencl); },
+        [](const std::string& why) {
+          std::fprintf(stderr, "handtrack: --backend auto: OpenCL not usable (%s); rating on the CPU instead\n",
+                       why.c_str());
+        });
   }
   throw Error("--backend: unknown backend '" + name + "' (known: cpu, reference, opencl, auto)");
 }
@@ -140,11 +142,16 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   OpenClOptions opencl = o.opencl;
   const int maxStep = maxBudgetStep(config.cues.budget, config.cues.processing, camera.imageSize());
   if (opencl.maxImageWidth == 0) opencl.maxImageWidth = sizeAtStep(config.cues.processing, maxStep).width;
-  std::unique_ptr<RatingBackend> backend = makeBackend(o.backend, model, config.rating, opencl);
+  // A named backend is made here, so that one that cannot be used stops the run before its
+  // first frame. `auto` is made at the first frame: its device then starts on a thread of
+  // its own while the C++ rows rate (WarmStartBackend); started sooner, the device's loading
+  // of LLVM holds the dynamic loader's lock while the first frame is decoded and its cue
+  // images made (each library call's first binding waits for it).
+  std::unique_ptr<RatingBackend> backend;
+  if (o.backend != "auto") backend = makeBackend(o.backend, model, config.rating, opencl);
   Outputs outputs = makeOutputs(o, config, camera.imageSize());
   JsonLinesWriter out(o.outPath);
   TrackSummary summary;
-  summary.backendName = backend->name();
   std::unique_ptr<Tracker> tracker;
   std::unique_ptr<CueExtractor> cues[2];
   ViewCues views[2];
@@ -189,17 +196,16 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     }
     badRun = 0;
     checkFrame(frame, camera);
-    if (!tracker) {
+    if (!cues[0]) {
       // The skin colour model may be learnt from the first frame.
       if (!o.skinSample.empty()) config.cues.skin = learnSkinThresholds(frame.left, parseRect(o.skinSample));
       for (int v = 0; v < 2; ++v) cues[v] = std::make_unique<CueExtractor>(camera, v, config.cues);
-      tracker = std::make_unique<Tracker>(model, config, *backend);
     }
     clock.lap();
     // The pixel budget: a hand being tracked sets the size from its last box; a hand being
     // searched for is seen at the search scale.
     const PixelBudget& budget = config.cues.budget;
-    budgetStepNow = tracker->tracking()
+    budgetStepNow = tracker && tracker->tracking()
         ? budgetStep(budget,
                      handBoxPixels(camera, model.keypoints(tracker->estimate(), tracker->handSize()),
                                    config.cues.processing),
@@ -210,6 +216,10 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     cues[1]->extract(frame.right, views[1], processing);
     times.processingPixels += static_cast<double>(processing.area());
     times.cuesMs += clock.lap();
+    if (!tracker) {
+      if (!backend) backend = makeBackend(o.backend, model, config.rating, opencl);
+      tracker = std::make_unique<Tracker>(model, config, *backend);
+    }
     const TrackResult r = tracker->track(views[0], views[1]);
     clock.lap();
     // Robot commands come from valid estimates only; while the hand is lost the last valid
@@ -271,6 +281,9 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   }
   if (o.progress) std::fprintf(stderr, "\n");
   if (tracker) times += tracker->timings();  // the filter's stages, timed inside it
+  // A warm start says at the end which device rated (or why none could).
+  if (auto* warm = dynamic_cast<WarmStartBackend*>(backend.get())) warm->waitForDevice();
+  summary.backendName = backend ? backend->name() : "none (no frame was read)";
   summary.handScale = model.geometry().scale * (tracker ? tracker->handSize() : 1.0);
   summary.handSizeSettled = tracker && tracker->handSizeSettled();
   times.frames = summary.frames;

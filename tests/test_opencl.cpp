@@ -9,11 +9,13 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <thread>
 
 #include "handtrack/opencl_backend.hpp"
 #include "handtrack/parallel_backend.hpp"
 #include "handtrack/particle_set.hpp"
 #include "handtrack/tracker.hpp"
+#include "handtrack/warm_start_backend.hpp"
 #include "handtrack/workload.hpp"
 
 using namespace handtrack;
@@ -126,6 +128,54 @@ TEST(OpenCl, SameSumsForPerParticleHandSizes) {
   EXPECT_GE(differ, 5);  // the sizes changed what was drawn
   std::vector<ParticleRating> out;
   EXPECT_THROW(ref.rate(w.particles, w.views(), out, std::vector<double>(3, 1.0)), Error);
+}
+
+// The warm start rates on the C++ rows until the device is ready, then on the device, with
+// the same sums throughout; a device that cannot be made is said once and the C++ rows go on.
+TEST(OpenCl, WarmStartRatesAsTheDeviceDoesBeforeAndAfterItIsReady) {
+  WorkloadSpec spec;
+  spec.particles = 120;
+  spec.spread = 2.0;
+  const Workload w = makeWorkload(spec);
+  ReferenceBackend ref(w.model, w.config.rating);
+  std::vector<ParticleRating> expected, got;
+  ref.rate(w.particles, w.views(), expected);
+  auto same = [&](const std::vector<ParticleRating>& r, const std::string& when) {
+    ASSERT_EQ(r.size(), expected.size()) << when;
+    for (size_t n = 0; n < r.size(); ++n)
+      for (size_t v = 0; v < 2; ++v) ASSERT_EQ(r[n].views[v], expected[n].views[v]) << when << ", particle " << n;
+  };
+  std::promise<void> release;
+  std::shared_future<void> released = release.get_future().share();
+  const HandModel model = w.model;
+  const RatingParams params = w.config.rating;
+  std::vector<std::string> failures;
+  WarmStartBackend warm(model, params, [=] {
+    released.wait();  // the device is "starting" until the test lets it be ready
+    return std::unique_ptr<RatingBackend>(std::make_unique<OpenClBackend>(model, params, testOptions()));
+  }, [&](const std::string& why) { failures.push_back(why); });
+  warm.rate(w.particles, w.views(), got);
+  same(got, "before the device was ready");
+  EXPECT_FALSE(warm.onDevice());
+  EXPECT_EQ(warm.callsBeforeDevice(), 1);
+  release.set_value();
+  warm.waitForDevice();
+  ASSERT_TRUE(warm.onDevice());
+  warm.rate(w.particles, w.views(), got);
+  same(got, "on the device");
+  EXPECT_NE(warm.name().find("opencl"), std::string::npos) << warm.name();
+  EXPECT_NE(warm.name().find("first 1 rating calls"), std::string::npos) << warm.name();
+  EXPECT_TRUE(failures.empty());
+
+  WarmStartBackend broken(model, params, []() -> std::unique_ptr<RatingBackend> {
+    throw Error("OpenCL device 'test' failed to build the kernels");
+  }, [&](const std::string& why) { failures.push_back(why); });
+  broken.waitForDevice();
+  broken.rate(w.particles, w.views(), got);
+  same(got, "after the device failed");
+  EXPECT_FALSE(broken.onDevice());
+  ASSERT_EQ(failures.size(), 1u);
+  EXPECT_NE(failures[0].find("failed to build"), std::string::npos);
 }
 
 TEST(OpenCl, SameSumsOnRowLattices) {

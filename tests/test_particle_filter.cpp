@@ -555,7 +555,7 @@ TEST(Resampler, PartitionedSplitsIntoPoseAndFingerSets) {
 
 // Size factors go with the global pose: set 1 draws them with it, set 2 holds their mean.
 TEST(Resampler, SizesGoWithThePose) {
-  const size_t n = 400;
+  const size_t n = 1000;  // ratedSet's heavy particle is number 700
   ParticleSet rated = ratedSet(n, 17);
   for (size_t i = 0; i < n; ++i) rated.sizes.push_back(0.8 + 0.001 * static_cast<double>(i));
   const HandState mean = handtrack::weightedMean(rated);
