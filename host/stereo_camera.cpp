@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "handtrack/errors.hpp"
+#include "handtrack/text_files.hpp"
 
 namespace handtrack {
 namespace {
@@ -66,6 +67,7 @@ void openForRead(cv::FileStorage& fs, const std::string& path) {
   if (!std::ifstream(path).good()) throwFileError(path, "", "cannot be opened for reading");
   // OpenCV asserts on an empty file; say so plainly instead.
   if (fsys::file_size(path, ec) == 0 && !ec) throwFileError(path, "", "file is empty");
+  checkYamlText(readTextFile(path, "calibration file"), path);
   try {
     fs.open(path, cv::FileStorage::READ);
   } catch (const cv::Exception& e) {

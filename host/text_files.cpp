@@ -16,13 +16,9 @@ std::string readTextFile(const std::string& path, const std::string& what) {
   return ss.str();
 }
 
-namespace {
-
-// OpenCV 4.6's YAML parser loops without end on a document marker after the document has
-// begun (found by fuzzing: fuzz/regressions/*/timeout-*), so such a marker is refused before
-// OpenCV sees the text. The project's files are one document each: '---' may come only
-// before the first key, after blank lines, comments and the %YAML line.
-void refuseSecondDocument(const std::string& text, const std::string& source) {
+void checkYamlText(const std::string& text, const std::string& source) {
+  // '---' may come only before the first key, after blank lines, comments and the %YAML
+  // line (fuzz/regressions/*/timeout-*); a key is never empty (fuzz/regressions/calibration).
   bool begun = false;
   int line = 1;
   for (size_t at = 0; at < text.size(); ++line) {
@@ -31,9 +27,11 @@ void refuseSecondDocument(const std::string& text, const std::string& source) {
     const bool blank = first == std::string::npos || first >= end;
     if (text.compare(at, 3, "---") == 0) {
       if (begun)
-        throwFileError(source, "", "line " + std::to_string(line) +
-                                       ": a second YAML document ('---'); one document per file");
+        throwFileError(source, "", "not valid YAML: line " + std::to_string(line) +
+                                       ": a second document ('---'); one document per file");
       begun = true;
+    } else if (!blank && text[first] == ':') {
+      throwFileError(source, "", "not valid YAML: line " + std::to_string(line) + ": a value without a key (':')");
     } else if (!blank && text[first] != '#' && text[first] != '%') {
       begun = true;
     }
@@ -41,11 +39,9 @@ void refuseSecondDocument(const std::string& text, const std::string& source) {
   }
 }
 
-}  // namespace
-
 cv::FileStorage openYamlText(const std::string& text, const std::string& source,
                              const std::string& what) {
-  refuseSecondDocument(text, source);
+  checkYamlText(text, source);
   cv::FileStorage fs;
   try {
     fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);

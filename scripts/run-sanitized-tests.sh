@@ -8,5 +8,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/sanitize-build.sh handtrack handtrack_tests
 SLOW='^(Synthetic\.TransitionsSequenceOnDisk|Tracking\.(ShortTransitionsSequenceStaysAccurate|LosesAndFindsTheHandAgain|PredictionFollowsSteadyMotion|FactoredResamplingAndInterleavedViewsTrack|HandJumpsCatchASuddenFist|FitsTheSizeOfASmallerAndALargerHand)|Rating\.SweepTruthRarelyTiesWithAPerturbation|TrackCommand\.SigintAndSigtermStopAtAFrameKeepingEveryOutput)$'
-export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+# use_sigaltstack=0: LLVM (inside PoCL) gives the thread that sets up the OpenCL device a
+# signal stack of its own, and ASan's clean-up at that thread's end then fails to unmap it
+# ("unable to unmap"; the warm start of --backend auto sets the device up on such a thread).
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:use_sigaltstack=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 ctest --test-dir build-sanitize --output-on-failure -j 2 -E "$SLOW" "$@"

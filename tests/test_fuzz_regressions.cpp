@@ -38,7 +38,7 @@ int replay(const std::string& kind) {
 }
 
 TEST(FuzzRegressions, EveryInputThatOnceCrashedEndsInOurError) {
-  EXPECT_GE(replay("regressions"), 6);  // the findings of the first fuzzing runs
+  EXPECT_GE(replay("regressions"), 10);  // the findings of the fuzzing runs so far
 }
 
 TEST(FuzzRegressions, EverySeedKeepsTheContract) {
