@@ -187,13 +187,11 @@ void Tracker::diffuseSizes(double sigmaScale) {
 void Tracker::settleSize(bool valid) {
   if (!config_.size.fit || sizeSettled_ || config_.size.settleFrames <= 0 || !valid) return;
   // The mean over the second half of the valid frames: the first ones still move the size.
+  const int frames = config_.size.settleFrames;
   ++settleCount_;
-  if (2 * settleCount_ > config_.size.settleFrames) {
-    settleSum_ += size_;
-    ++settleSummed_;
-  }
-  if (settleCount_ < config_.size.settleFrames) return;
-  size_ = settleSum_ / std::max(1, settleSummed_);
+  if (2 * settleCount_ > frames) settleSum_ += size_;
+  if (settleCount_ < frames) return;
+  size_ = settleSum_ / (frames - frames / 2);  // the counts c with 2 c > frames
   sizeSettled_ = true;
   set_.sizes.assign(set_.size(), size_);
 }

@@ -39,6 +39,12 @@ RatingBackend& WarmStartBackend::current(bool wait) {
 
 void WarmStartBackend::waitForDevice() { current(true); }
 
+RatingBackend& WarmStartBackend::forRating() {
+  RatingBackend& b = current(false);
+  if (&b == &cpu_) ++cpuCalls_;
+  return b;
+}
+
 std::string WarmStartBackend::name() const {
   if (!device_) return cpu_.name();
   return device_->name() + (cpuCalls_ > 0 ? " (its first " + std::to_string(cpuCalls_) +
@@ -49,18 +55,14 @@ std::string WarmStartBackend::name() const {
 void WarmStartBackend::rate(const std::vector<HandState>& particles,
                             const std::vector<const ViewCues*>& views,
                             std::vector<ParticleRating>& out, const std::vector<double>& sizes) {
-  RatingBackend& b = current(false);
-  if (&b == &cpu_) ++cpuCalls_;
-  b.rate(particles, views, out, sizes);
+  forRating().rate(particles, views, out, sizes);
 }
 
 void WarmStartBackend::ratePairs(const std::vector<HandState>& particles,
                                  const std::vector<const ViewCues*>& views,
                                  const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
                                  const std::vector<double>& sizes) {
-  RatingBackend& b = current(false);
-  if (&b == &cpu_) ++cpuCalls_;
-  b.ratePairs(particles, views, pairs, out, sizes);
+  forRating().ratePairs(particles, views, pairs, out, sizes);
 }
 
 }  // namespace handtrack

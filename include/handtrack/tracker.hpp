@@ -90,7 +90,6 @@ class Tracker {
   bool sizeSettled_ = false;
   int settleCount_ = 0;
   double settleSum_ = 0.0;
-  int settleSummed_ = 0;
   int lowQualityRun_ = 0;
   int iteration_ = 0;
   StageTimings timings_;

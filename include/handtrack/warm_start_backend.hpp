@@ -40,6 +40,8 @@ class WarmStartBackend final : public RatingBackend {
   // The backend for the next call: the device if it is ready (taking it when it just became
   // so), else the C++ rows.
   RatingBackend& current(bool wait);
+  // current(false) for one rating call, counting the calls the C++ rows take.
+  RatingBackend& forRating();
 
   ParallelCpuBackend cpu_;
   std::future<std::unique_ptr<RatingBackend>> pending_;
