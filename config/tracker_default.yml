@@ -43,6 +43,9 @@ init:
   lambda_scale: 0.25
   palm_centre_depth_mm: 10.
   loss_quality: 0.25
+  # A best particle whose edge cue is below min_edge explains no image edge: the model was
+  # fitted to a smooth skin blob (a face: about 0.03), not a hand (0.10 and more measured).
+  min_edge: 0.06
   loss_frames: 5
 rating:
   lambda: 150.

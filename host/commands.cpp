@@ -52,9 +52,18 @@ void addSynthCommand(CLI::App& app) {
   cmd->add_option("--background", *background, "plain | clutter")->capture_default_str();
   cmd->add_option("--noise", o->render.noiseSigma, "Gaussian sensor noise sigma, grey levels")->capture_default_str();
   cmd->add_flag("--depth", o->writeDepth, "also write depth/{left,right}/NNNNNN.png (uint16 mm)");
+  auto absent = std::make_shared<std::string>();
+  cmd->add_option("--absent", *absent,
+                  "frames A-B (inclusive) without the hand, as if it left the view; their "
+                  "truth lines say valid: false");
+  auto distractor = std::make_shared<bool>(false);
+  cmd->add_flag("--distractor", *distractor,
+                "a face-sized skin-coloured ellipsoid stays in view behind the hand");
   addHandOptions(cmd, *hand);
-  cmd->callback([o, hand, background] {
+  cmd->callback([o, hand, background, absent, distractor] {
     o->render.background = parseBackground(*background);
+    if (!absent->empty()) parseAbsentRange(*absent, *o);
+    if (*distractor) o->render.distractor = Distractor{};
     const HandModel model = loadHand(*hand);
     const int n = writeSyntheticSequence(*o, model, defaultSyntheticCamera());
     std::cerr << "handtrack synth: wrote " << n << " stereo frames to " << o->outDir << "\n";

@@ -121,9 +121,11 @@ FrameError frameError(const FramePair& p) {
   f.frame = p.truth->frame;
   f.phase = p.truth->phase;
   f.present = p.estimate != nullptr;
-  f.evaluated = f.present && p.estimate->valid;
+  f.handInView = p.truth->valid;
+  f.saidValid = f.present && p.estimate->valid;
+  f.evaluated = f.saidValid && f.handInView;
   f.writtenKeypointMeanMm = kNaN;
-  if (f.present) {
+  if (f.present && f.handInView) {
     double sum = 0;
     for (double v : keypointErrors(p.estimate->keypoints, p.truth->keypoints)) sum += v;
     f.writtenKeypointMeanMm = sum / kNumKeypoints;
@@ -150,9 +152,31 @@ FrameError frameError(const FramePair& p) {
 
 // ---- statistics ----
 
+// Frames from each return of the hand (an in-view frame after absent ones) to the first
+// valid estimate under `rightMm`.
+std::vector<int> refindFrames(const std::vector<FrameError>& frames, double rightMm) {
+  std::vector<int> out;
+  for (size_t i = 1; i < frames.size(); ++i) {
+    if (frames[i - 1].handInView || !frames[i].handInView) continue;
+    int found = -1;
+    for (size_t j = i; j < frames.size() && frames[j].handInView; ++j)
+      if (frames[j].evaluated && frames[j].keypointMeanMm < rightMm) {
+        found = static_cast<int>(j - i);
+        break;
+      }
+    out.push_back(found);
+  }
+  return out;
+}
+
 ValidityStats validityStats(const std::vector<FrameError>& frames) {
   ValidityStats v;
+  v.refindFrames = refindFrames(frames, v.rightMm);
   for (const FrameError& f : frames) {
+    if (f.present && !f.handInView) {
+      ++v.absent;
+      v.absentValid += f.saidValid ? 1 : 0;
+    }
     if (!f.present || std::isnan(f.writtenKeypointMeanMm)) continue;
     ++v.frames;
     v.valid += f.evaluated ? 1 : 0;
@@ -219,7 +243,7 @@ KeypointErrors keypointStats(const std::vector<FramePair>& pairs,
   std::vector<double> all, fingers, tips;
   std::array<std::vector<double>, 5> perFinger;
   for (const FramePair& p : pairs) {
-    if (p.estimate == nullptr || !p.estimate->valid) continue;
+    if (p.estimate == nullptr || !p.estimate->valid || !p.truth->valid) continue;
     const auto e = keypointErrors(p.estimate->keypoints, p.truth->keypoints);
     for (int k = 0; k < kNumKeypoints; ++k) {
       all.push_back(e[idx(k)]);
@@ -242,7 +266,7 @@ void stateStats(const std::vector<FramePair>& pairs, EvalReport& r) {
   std::array<double, kStateDim> sumSq{};
   int n = 0;
   for (const FramePair& p : pairs) {
-    if (p.estimate == nullptr || !p.estimate->valid) continue;
+    if (p.estimate == nullptr || !p.estimate->valid || !p.truth->valid) continue;
     if (!p.estimate->hasState || !p.truth->hasState) continue;
     const HandState d = p.estimate->state - p.truth->state;
     for (int i = 0; i < kStateDim; ++i) sumSq[idx(i)] += d[i] * d[i];
@@ -466,6 +490,8 @@ nlohmann::json frameJson(const FrameError& f) {
   return {{"frame", f.frame},
           {"phase", f.phase},
           {"present", f.present},
+          {"hand_in_view", f.handInView},
+          {"said_valid", f.saidValid},
           {"evaluated", f.evaluated},
           {"mcp_mse_rad2", f.mcpMseRad2},
           {"wrist_mm", f.wristMm},
@@ -669,8 +695,8 @@ EvalReport evaluate(const std::vector<FrameRecord>& truth,
   for (const FramePair& p : pairs) {
     r.frames.push_back(frameError(p));
     if (!r.frames.back().present) ++r.missingFrames;
-    else if (!r.frames.back().evaluated) ++r.invalidFrames;
-    else ++r.evaluatedFrames;
+    else if (!r.frames.back().saidValid) ++r.invalidFrames;
+    else if (r.frames.back().evaluated) ++r.evaluatedFrames;
   }
   stateStats(pairs, r);
   frameStats(r);
@@ -738,6 +764,13 @@ std::string formatReport(const EvalReport& r) {
                 num(v.frames ? 100.0 * v.wrongValid / v.frames : 0.0, 1).c_str(), v.frames,
                 num(v.rightMm, 0).c_str(), v.right, v.rightInvalid,
                 num(v.right ? 100.0 * v.rightInvalid / v.right : 0.0, 1).c_str());
+  if (v.absent > 0) {
+    out += format("  hand out of view: %d frames, %d of them valid\n", v.absent, v.absentValid);
+    std::string found;
+    for (int n : v.refindFrames) found += (found.empty() ? "" : ", ") + (n < 0 ? std::string("never") : std::to_string(n));
+    out += "  frames to find it again after each return (under " + num(v.rightMm, 0) + " mm): " +
+           (found.empty() ? std::string("(it did not return)") : found) + "\n";
+  }
   if (!r.convergence.empty()) {
     out += '\n';
     out += convergenceText(r);
@@ -770,7 +803,9 @@ nlohmann::json reportToJson(const EvalReport& r) {
        {{"wrong_mm", r.validity.wrongMm}, {"right_mm", r.validity.rightMm},
         {"wrong", r.validity.wrong}, {"wrong_valid", r.validity.wrongValid},
         {"right", r.validity.right}, {"right_invalid", r.validity.rightInvalid},
-        {"valid", r.validity.valid}, {"frames", r.validity.frames}}},
+        {"valid", r.validity.valid}, {"frames", r.validity.frames},
+        {"absent", r.validity.absent}, {"absent_valid", r.validity.absentValid},
+        {"refind_frames", r.validity.refindFrames}}},
       {"state", state},
       {"orientation_rad", orientation},
       {"wrist_mm", statsJson(r.wristMm)},

@@ -105,6 +105,8 @@ std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& ri
       if (!X) continue;
       const Eigen::Vector3d inRight = right.view.R * *X + right.view.t;
       if (X->z() < p.minDepthMm || X->z() > p.maxDepthMm || inRight.z() < p.minDepthMm) continue;
+      const auto near = [&](const Eigen::Vector3d& e) { return (e - *X).norm() < p.excludedRadiusMm; };
+      if (std::any_of(p.excluded.begin(), p.excluded.end(), near)) continue;
       const double err = std::max((projectTo(left.view, *X) - Eigen::Vector2d(l.x, l.y)).norm(),
                                   (projectTo(right.view, *X) - Eigen::Vector2d(r.x, r.y)).norm());
       // The distance-transform peak can wander within the palm, differently in each view:

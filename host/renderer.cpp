@@ -113,6 +113,20 @@ double sceneDistance(const std::vector<ViewSegment>& segs, const Eigen::Vector3d
   return d;
 }
 
+// Skin of albedo `skin` (BGR, 0..1) with surface normal `n`, seen along the unit ray `dir`
+// (both in the camera's frame): light from the camera side, above and to the left, some
+// ambient for the shadowed side, a weak highlight.
+cv::Vec3b shadedSkin(const cv::Vec3f& skin, const Eigen::Vector3d& n, const Eigen::Vector3d& dir) {
+  static const Eigen::Vector3d toLight = Eigen::Vector3d(-0.4, -0.6, -0.7).normalized();
+  const double diffuse = std::max(0.0, n.dot(toLight));
+  const Eigen::Vector3d halfway = (toLight - dir).normalized();
+  const double specular = 0.10 * std::pow(std::max(0.0, n.dot(halfway)), 24.0);
+  const double shade = 0.30 + 0.70 * diffuse;
+  cv::Vec3b c;
+  for (int ch = 0; ch < 3; ++ch) c[ch] = cv::saturate_cast<uchar>(255.0 * (skin[ch] * shade + specular));
+  return c;
+}
+
 }  // namespace
 
 Background parseBackground(const std::string& name) {
@@ -135,6 +149,33 @@ Renderer::Renderer(const StereoCamera& camera, const RenderOptions& options)
 }
 
 RenderedView Renderer::render(const Segments& segs, int view, int frame) const {
+  return renderScene(&segs, view, frame);
+}
+
+RenderedView Renderer::renderWithoutHand(int view, int frame) const {
+  return renderScene(nullptr, view, frame);
+}
+
+RenderedView Renderer::renderScene(const Segments* segs, int view, int frame) const {
+  const cv::Size size = camera_.imageSize();
+  RenderedView out{background_[view].clone(),
+                   cv::Mat1f(size, std::numeric_limits<float>::infinity())};
+  if (segs != nullptr) drawHand(*segs, view, out);
+  if (options_.distractor) drawDistractor(view, out);
+  if (options_.noiseSigma > 0) {
+    // Noise depends on (seed, view, frame) only, so a frame renders the same in any order.
+    cv::Mat noise(size, CV_32FC3);
+    cv::RNG rng(options_.seed * 1000003ULL + static_cast<uint64_t>(frame) * 2 + static_cast<uint64_t>(view));
+    rng.fill(noise, cv::RNG::NORMAL, 0.0, options_.noiseSigma);
+    cv::Mat noisy;
+    out.colour.convertTo(noisy, CV_32FC3);
+    noisy += noise;
+    noisy.convertTo(out.colour, CV_8UC3);
+  }
+  return out;
+}
+
+void Renderer::drawHand(const Segments& segs, int view, RenderedView& out) const {
   const cv::Size size = camera_.imageSize();
   // This camera's extrinsics (identity for the left one), as the pinhole view carries them.
   const PinholeView pv = camera_.pinholeView(view, size);
@@ -165,10 +206,6 @@ RenderedView Renderer::render(const Segments& segs, int view, int frame) const {
   }
   cv::Rect all;
   for (const cv::Rect& b : boxes) all |= b;
-  RenderedView out{background_[view].clone(),
-                   cv::Mat1f(size, std::numeric_limits<float>::infinity())};
-  // Light from the camera side, above and to the left; some ambient for the shadowed side.
-  const Eigen::Vector3d toLight = Eigen::Vector3d(-0.4, -0.6, -0.7).normalized();
   const double farZ = 3000.0;
   // Rows are independent, so they are traced in parallel; the result does not depend on
   // how rows are split.
@@ -197,28 +234,38 @@ RenderedView Renderer::render(const Segments& segs, int view, int frame) const {
         };
         const Eigen::Vector3d n = Eigen::Vector3d(grad(Eigen::Vector3d::UnitX()), grad(Eigen::Vector3d::UnitY()),
                                                   grad(Eigen::Vector3d::UnitZ())).normalized();
-        const double diffuse = std::max(0.0, n.dot(toLight));
-        const Eigen::Vector3d halfway = (toLight - dir).normalized();
-        const double specular = 0.10 * std::pow(std::max(0.0, n.dot(halfway)), 24.0);
-        const double shade = 0.30 + 0.70 * diffuse;
-        cv::Vec3b& c = out.colour(y, x);
-        for (int ch = 0; ch < 3; ++ch)
-          c[ch] = cv::saturate_cast<uchar>(255.0 * (skin_[ch] * shade + specular));
+        out.colour(y, x) = shadedSkin(skin_, n, dir);
         out.depth(y, x) = static_cast<float>(p.z());
       }
     }
   });
-  if (options_.noiseSigma > 0) {
-    // Noise depends on (seed, view, frame) only, so a frame renders the same in any order.
-    cv::Mat noise(size, CV_32FC3);
-    cv::RNG rng(options_.seed * 1000003ULL + static_cast<uint64_t>(frame) * 2 + static_cast<uint64_t>(view));
-    rng.fill(noise, cv::RNG::NORMAL, 0.0, options_.noiseSigma);
-    cv::Mat noisy;
-    out.colour.convertTo(noisy, CV_32FC3);
-    noisy += noise;
-    noisy.convertTo(out.colour, CV_8UC3);
-  }
-  return out;
+}
+
+void Renderer::drawDistractor(int view, RenderedView& out) const {
+  const Distractor& d = *options_.distractor;
+  const PinholeView pv = camera_.pinholeView(view, camera_.imageSize());
+  // The ray s * dir of this camera, in the left camera's frame: o + s * R^T dir, scaled by
+  // the semi-axes so that the ellipsoid becomes the unit sphere.
+  const Eigen::Matrix3d Rt = pv.R.transpose();
+  const Eigen::Vector3d o = -(Rt * pv.t);
+  const Eigen::Vector3d u0 = (o - d.centre).cwiseQuotient(d.semiAxes);
+  cv::parallel_for_(cv::Range(0, out.colour.rows), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y)
+      for (int x = 0; x < out.colour.cols; ++x) {
+        const cv::Vec3f r = rays_[view](y, x);
+        const Eigen::Vector3d dir(r[0], r[1], r[2]);
+        const Eigen::Vector3d u1 = (Rt * dir).cwiseQuotient(d.semiAxes);
+        const double a = u1.squaredNorm(), b = 2 * u0.dot(u1), c = u0.squaredNorm() - 1;
+        const double disc = b * b - 4 * a * c;
+        if (disc < 0) continue;
+        const double s = (-b - std::sqrt(disc)) / (2 * a);  // the nearer intersection
+        const double z = s * dir.z();
+        if (!(s > 0) || !(z < out.depth(y, x))) continue;  // behind the camera or the hand
+        const Eigen::Vector3d onSphere = u0 + s * u1;
+        const Eigen::Vector3d n = (pv.R * onSphere.cwiseQuotient(d.semiAxes)).normalized();
+        out.colour(y, x) = shadedSkin(skin_, n, dir);
+      }
+  });
 }
 
 }  // namespace handtrack

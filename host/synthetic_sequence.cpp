@@ -36,7 +36,28 @@ cv::Mat depthToMm16(const cv::Mat1f& depth) {
   return out;
 }
 
+bool handAbsent(const SynthOptions& o, int frame) {
+  return o.absentFirst >= 0 && frame >= o.absentFirst && frame <= o.absentLast;
+}
+
 }  // namespace
+
+void parseAbsentRange(const std::string& text, SynthOptions& o) {
+  const auto bad = [&] {
+    return Error("--absent: expected FIRST-LAST frame numbers with 0 <= FIRST <= LAST, got '" +
+                 text + "'");
+  };
+  const size_t dash = text.find('-');
+  if (dash == std::string::npos || dash == 0 || dash + 1 == text.size()) throw bad();
+  const std::string a = text.substr(0, dash), b = text.substr(dash + 1);
+  const auto digits = [](const std::string& t) {
+    return t.size() <= 9 && t.find_first_not_of("0123456789") == std::string::npos;
+  };
+  if (!digits(a) || !digits(b)) throw bad();
+  o.absentFirst = std::stoi(a);
+  o.absentLast = std::stoi(b);
+  if (o.absentFirst > o.absentLast) throw bad();
+}
 
 int writeSyntheticSequence(const SynthOptions& o, const HandModel& model,
                            const StereoCamera& camera) {
@@ -58,9 +79,10 @@ int writeSyntheticSequence(const SynthOptions& o, const HandModel& model,
   JsonLinesWriter truth((fs::path(o.outDir) / "truth.jsonl").string());
   for (int i = 0; i < static_cast<int>(motion.size()); ++i) {
     const MotionFrame& m = motion[static_cast<size_t>(i)];
+    const bool absent = handAbsent(o, i);
     const Segments segs = model.segments(m.state);
     for (int v = 0; v < 2; ++v) {
-      const RenderedView r = renderer.render(segs, v, i);
+      const RenderedView r = absent ? renderer.renderWithoutHand(v, i) : renderer.render(segs, v, i);
       writeImage(framePath(o.outDir, v, i), r.colour);
       if (o.writeDepth) {
         const fs::path p = fs::path(o.outDir) / "depth" / fs::path(framePath("", v, i));
@@ -75,6 +97,7 @@ int writeSyntheticSequence(const SynthOptions& o, const HandModel& model,
     rec.phase = m.phase;
     rec.fromPosture = m.fromPosture;
     rec.toPosture = m.toPosture;
+    rec.valid = !absent;  // the hand is out of view: no pose to report
     rec.extra["hand_side"] = model.side() == HandSide::kLeft ? "left" : "right";
     truth.write(toJson(rec));
   }

@@ -8,6 +8,11 @@
 namespace handtrack {
 namespace {
 
+// A blob refused for lack of edges is passed over for 5 s at 30 frames/s (then tried again:
+// what sat there may have become a hand), and at most this many places are remembered.
+constexpr int64_t kRefusedFrames = 150;
+constexpr size_t kMaxRefused = 8;
+
 // DOF k at share q in [0, 1] of its range.
 double atShare(const JointLimits& lim, int k, double q) { return lim.lo[k] + q * (lim.hi[k] - lim.lo[k]); }
 
@@ -211,6 +216,7 @@ void Tracker::predict() {
 }
 
 TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
+  ++frame_;
   TrackResult r;
   if (!tracking_) {
     LapClock clock;
@@ -222,6 +228,9 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     dp.palmRadiusMm = palmRadiusMm(model_);
     dp.minDepthMm = model_.limits().lo[kTz];
     dp.maxDepthMm = model_.limits().hi[kTz];
+    std::erase_if(refused_, [&](const Refused& x) { return x.untilFrame <= frame_; });
+    for (const Refused& x : refused_) dp.excluded.push_back(x.at);
+    dp.excludedRadiusMm = 1.5 * dp.palmRadiusMm;
     const auto d = detectHand(left, right, dp);
     const double detectMs = clock.lap();
     timings_.detectMs += detectMs;
@@ -230,6 +239,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
       return r;
     }
     initialise(*d, left, right);
+    lastFound_ = d->palmCentre;
     timings_.initialiseMs += detectMs + clock.lap();
     ++timings_.initialisations;
     tracking_ = true;
@@ -248,21 +258,34 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
   }
   r.estimate = lastEstimate_;
   r.quality = lastQuality_;
-  const bool poor = r.quality.bestMix < config_.init.lossQuality;
+  const bool poorMix = r.quality.bestMix < config_.init.lossQuality;
+  const bool noEdges = r.quality.bestEdge < config_.init.minEdge;
+  const bool poor = poorMix || noEdges;
   lowQualityRun_ = poor ? lowQualityRun_ + 1 : 0;
   // A pose that does not explain the images is not given to a robot, even while the
   // tracker still holds on to it for the frames until it calls the hand lost.
   r.valid = !poor;
   if (poor) {
-    char text[128];
-    std::snprintf(text, sizeof text, "poor fit: best cue mix %.3f below init.loss_quality %.3f",
-                  r.quality.bestMix, config_.init.lossQuality);
+    char text[160];
+    if (poorMix)
+      std::snprintf(text, sizeof text, "poor fit: best cue mix %.3f below init.loss_quality %.3f",
+                    r.quality.bestMix, config_.init.lossQuality);
+    else
+      std::snprintf(text, sizeof text,
+                    "poor fit: edge cue %.3f below init.min_edge %.3f (the outline meets no "
+                    "image edges: a smooth skin blob, not a hand)",
+                    r.quality.bestEdge, config_.init.minEdge);
     r.reason = text;
   }
   settleSize(r.valid);
   if (lowQualityRun_ >= config_.init.lossFrames) {
-    // Lost: say so for this frame, and search afresh from the next.
+    // Lost: say so for this frame, and search afresh from the next, passing over the blob
+    // just refused if its fit met no edges (a face does not become a hand by waiting).
     tracking_ = false;
+    if (noEdges && !poorMix) {
+      refused_.push_back({lastFound_, frame_ + kRefusedFrames});
+      if (refused_.size() > kMaxRefused) refused_.erase(refused_.begin());
+    }
     r.reason = "hand lost: " + std::to_string(lowQualityRun_) + " poor fits in a row";
   }
   return r;

@@ -249,6 +249,43 @@ TEST(EvaluationValidity, CountsWrongPosesCalledValidAndGoodOnesWithheld) {
   EXPECT_EQ(reportToJson(evaluate(truth, estimate))["validity"]["wrong_valid"], 3);
 }
 
+// Truth frames saying valid: false have no hand in view: they are left out of the errors,
+// the estimate frames called valid there are counted, and so is how long the tracker took to
+// find the hand again after it came back.
+TEST(EvaluationValidity, FramesWithoutTheHandAndItsReturn) {
+  auto truth = makeSequence(12);
+  for (int f = 3; f <= 6; ++f) truth[static_cast<size_t>(f)].valid = false;
+  auto estimate = truth;
+  for (int f = 3; f <= 6; ++f) {
+    auto& e = estimate[static_cast<size_t>(f)];
+    e.valid = f == 5;  // one absent frame called valid, with a wild pose
+    for (auto& p : e.keypoints) p.x() += 500;
+  }
+  estimate[7].valid = false;  // back in view: not yet found
+  for (auto& p : estimate[8].keypoints) p.x() += 40;  // found, but 40 mm off
+  const EvalReport r = evaluate(truth, estimate);
+  EXPECT_EQ(r.validity.absent, 4);
+  EXPECT_EQ(r.validity.absentValid, 1);
+  ASSERT_EQ(r.validity.refindFrames.size(), 1u);
+  EXPECT_EQ(r.validity.refindFrames[0], 2);  // frame 9, two after the return at 7
+  EXPECT_EQ(r.validity.frames, 8);
+  EXPECT_EQ(r.validity.wrong, 1);  // frame 8; the absent frames are not judged by error
+  EXPECT_EQ(r.keypoints.all.count, 7 * kNumKeypoints);  // valid and in view: 0-2, 8-11
+  EXPECT_FALSE(r.frames[5].evaluated);
+  EXPECT_TRUE(r.frames[5].saidValid);
+  EXPECT_FALSE(r.frames[5].handInView);
+  EXPECT_EQ(r.evaluatedFrames, 7);
+  const std::string text = formatReport(r);
+  EXPECT_NE(text.find("hand out of view: 4 frames, 1 of them valid"), std::string::npos) << text;
+  EXPECT_NE(text.find("after each return (under 15 mm): 2"), std::string::npos) << text;
+  const auto j = reportToJson(r)["validity"];
+  EXPECT_EQ(j["absent_valid"], 1);
+  EXPECT_EQ(j["refind_frames"][0], 2);
+  // A hand that never comes back into a valid estimate: -1.
+  for (size_t f = 7; f < estimate.size(); ++f) estimate[f].valid = false;
+  EXPECT_EQ(evaluate(truth, estimate).validity.refindFrames[0], -1);
+}
+
 // ---- frames to converge ----
 
 double postureFlexion(int p) { return 0.3 * p; }  // postures differ by >= 0.09 rad^2 MSE

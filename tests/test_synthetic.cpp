@@ -312,6 +312,10 @@ TEST(Synthetic, BadOptionsFailNamingTheOption) {
       {"--background x", "--background"},
       {"--noise -1", "--noise"},
       {"--hand /nonexistent.yml", "/nonexistent.yml"},
+      {"--absent 5", "--absent"},
+      {"--absent 9-3", "--absent"},
+      {"--absent a-b", "--absent"},
+      {"--absent -4", "--absent"},
   };
   for (const Case& c : cases) {
     const std::string out = tmp.path("bad");
@@ -335,4 +339,45 @@ TEST(Synthetic, BadOptionsFailNamingTheOption) {
   const RunResult r = runHandtrack("synth --frames 2", tmp);
   EXPECT_NE(r.exitCode, 0);
   EXPECT_NE(r.err.find("--out"), std::string::npos) << r.err;
+}
+
+// `--absent A-B`: those frames show the scene without the hand (no skin where the hand was,
+// the background unchanged) and their truth says valid: false; `--distractor` adds a
+// face-sized skin-coloured ellipsoid, seen in both views at its depth's disparity, that
+// stays in view with or without the hand.
+TEST(Synthetic, AbsentFramesAndTheDistractor) {
+  TempDir tmp;
+  const std::string dir = tmp.path("seq");
+  const RunResult r = runHandtrack("synth --out '" + dir + "' --frames 6 --absent 2-3 --distractor", tmp);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto truth = readJsonLines(dir + "/truth.jsonl");
+  ASSERT_EQ(truth.size(), 6u);
+  for (int i = 0; i < 6; ++i)
+    EXPECT_EQ(truth[static_cast<size_t>(i)].valid, i < 2 || i > 3) << "frame " << i;
+  const StereoCamera cam = StereoCamera::load(dir + "/calib.yml");
+  const Distractor face;
+  for (int v = 0; v < 2; ++v) {
+    const cv::Mat3b with = cv::imread(framePng(dir, v, 1)), without = cv::imread(framePng(dir, v, 2));
+    // The palm's place differs between a frame with the hand and one without ...
+    const cv::Point2d palm = cam.project(v, {0.5 * (truth[1].keypoints[0] + truth[1].keypoints[9])})[0];
+    EXPECT_GT(cv::norm(with(cv::Point(palm)), without(cv::Point(palm))), 30.0) << "view " << v;
+    // ... and without the hand that place shows what frame 3 (also absent) shows there.
+    const cv::Mat3b alsoWithout = cv::imread(framePng(dir, v, 3));
+    EXPECT_EQ(without(cv::Point(palm)), alsoWithout(cv::Point(palm))) << "view " << v;
+    // The distractor's centre is skin-coloured (red over blue) in every frame, and the place
+    // where it is in the other view is not.
+    const cv::Point2d c = cam.project(v, {face.centre})[0];
+    const cv::Point2d o = cam.project(1 - v, {face.centre})[0];
+    for (const cv::Mat3b* img : {&with, &without}) {
+      const cv::Vec3b px = (*img)(cv::Point(c));
+      EXPECT_GT(px[2], px[0] + 20) << "view " << v << ": distractor not skin-coloured at " << c;
+    }
+    EXPECT_GT(std::abs(c.x - o.x), 40.0) << "no disparity between the views";
+  }
+  // Without --distractor the same place shows the background.
+  const std::string plain = tmp.path("plain");
+  ASSERT_EQ(runHandtrack("synth --out '" + plain + "' --frames 1", tmp).exitCode, 0);
+  const cv::Point2d c = cam.project(kLeft, {face.centre})[0];
+  EXPECT_NE(cv::imread(framePng(plain, kLeft, 0)).at<cv::Vec3b>(cv::Point(c)),
+            cv::imread(framePng(dir, kLeft, 0)).at<cv::Vec3b>(cv::Point(c)));
 }

@@ -46,8 +46,10 @@ struct Clip {
   std::vector<std::array<ViewCues, 2>> searchCues;
 };
 
+// Frames whose index lies in [absentFirst, absentLast) are rendered without the hand, their
+// truth valid: false.
 Clip renderClip(const HandModel& model, const std::vector<MotionFrame>& motion, size_t first,
-                size_t count, const RenderOptions& ro) {
+                size_t count, const RenderOptions& ro, size_t absentFirst = 0, size_t absentLast = 0) {
   const StereoCamera cam = defaultSyntheticCamera();
   const Renderer renderer(cam, ro);
   const TrackerConfig config = defaultTrackerConfig();
@@ -57,8 +59,10 @@ Clip renderClip(const HandModel& model, const std::vector<MotionFrame>& motion, 
     const Segments segs = model.segments(motion[i].state);
     const cv::Size search = sizeAtStep(config.cues.processing, searchStep(config.cues.budget));
     std::array<ViewCues, 2> v, w;
+    const bool absent = i >= absentFirst && i < absentLast;
     for (int k = 0; k < 2; ++k) {
-      const cv::Mat frame = renderer.render(segs, k, static_cast<int>(i)).colour;
+      const int n = static_cast<int>(i);
+      const cv::Mat frame = (absent ? renderer.renderWithoutHand(k, n) : renderer.render(segs, k, n)).colour;
       ex[k].extract(frame, w[static_cast<size_t>(k)], search);
       ex[k].extract(frame, v[static_cast<size_t>(k)]);
     }
@@ -71,6 +75,7 @@ Clip renderClip(const HandModel& model, const std::vector<MotionFrame>& motion, 
     t.phase = motion[i].phase;
     t.fromPosture = motion[i].fromPosture;
     t.toPosture = motion[i].toPosture;
+    t.valid = !absent;
     c.truth.push_back(t);
   }
   return c;
@@ -254,6 +259,42 @@ TEST(Tracking, LosesAndFindsTheHandAgain) {
   double sum = 0;
   for (int k = 0; k < kNumKeypoints; ++k) sum += (est.back().keypoints[static_cast<size_t>(k)] - t[static_cast<size_t>(k)]).norm();
   EXPECT_LT(sum / kNumKeypoints, 10.0);
+}
+
+// The hand leaves the view for 30 frames while a face-sized skin-coloured blob stays in it
+// (synth --distractor), then comes back. The tracker may fit the face once it has lost the
+// hand, but the fit's outline meets no image edges (edge cue about 0.03; 0.10 and more on
+// hands), so it is called invalid at once and the face is passed over afterwards. At the
+// time of writing: 1 of the 30 frames valid (the frame the face was fitted on), the hand
+// found again on its first frame back, 6.5 mm mean keypoint error; before the edge check 25
+// of the 30 were valid (the face fitted again every five frames).
+TEST(Tracking, HandAwayWithAFaceInViewIsNotCalledValid) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 4);
+  RenderOptions ro;
+  ro.seed = 4;
+  ro.background = Background::kClutter;
+  ro.noiseSigma = 3;
+  ro.distractor = Distractor{};
+  const Clip clip = renderClip(model, motion, 0, 64, ro, 20, 50);
+  std::vector<std::string> reasons;
+  const auto est = track(model, defaultTrackerConfig(), clip, &reasons);
+  const EvalReport r = evaluate(clip.truth, est, EvalOptions{});
+  std::printf("face in view, hand away 30 frames: %d valid; found again after %d frames; %.2f mm\n",
+              r.validity.absentValid, r.validity.refindFrames.empty() ? -2 : r.validity.refindFrames[0],
+              r.keypoints.all.mean);
+  for (size_t i = 5; i < 20; ++i) EXPECT_TRUE(est[i].valid) << "frame " << i << ": " << reasons[i];
+  EXPECT_EQ(r.validity.absent, 30);
+  EXPECT_LE(r.validity.absentValid, 1);
+  ASSERT_EQ(r.validity.refindFrames.size(), 1u);
+  EXPECT_GE(r.validity.refindFrames[0], 0) << "the hand was not found again";
+  EXPECT_LE(r.validity.refindFrames[0], 5);
+  EXPECT_NE(std::find_if(reasons.begin() + 20, reasons.begin() + 50,
+                         [](const std::string& s) { return s.find("init.min_edge") != std::string::npos; }),
+            reasons.begin() + 50)
+      << "the face was never fitted: the test no longer tests the edge check";
+  EXPECT_EQ(r.validity.wrongValid, 0);
+  EXPECT_LT(r.keypoints.all.mean, 10.0);
 }
 
 TEST(Tracking, SameSeedSameEstimatesOtherSeedOther) {

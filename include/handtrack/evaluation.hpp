@@ -39,7 +39,9 @@ struct FrameError {
   int frame = 0;
   std::string phase;  // the truth's phase ("hold", "change" or "")
   bool present = false;
-  bool evaluated = false;
+  bool handInView = true;  // false: the truth says "valid": false (the hand had left the view)
+  bool saidValid = false;  // the estimate has this frame and says valid
+  bool evaluated = false;  // saidValid and the hand in view: its errors are counted
   double mcpMseRad2 = 0;      // mean over the four fingers of the squared flexion error
   double wristMm = 0;         // |t_est - t_true|
   double orientationRad = 0;  // angle of R_est^T R_true
@@ -56,7 +58,12 @@ struct ValidityStats {
   double wrongMm = 25, rightMm = 15;
   int wrong = 0, wrongValid = 0;
   int right = 0, rightInvalid = 0;
-  int valid = 0, frames = 0;
+  int valid = 0, frames = 0;  // frames with the hand in view
+  // Frames where the truth has no hand (it left the view), and how many of them say valid.
+  int absent = 0, absentValid = 0;
+  // For each return of the hand after an absence: frames from its first frame back in view
+  // to the first valid estimate under rightMm (that frame counted from 0); -1 if never.
+  std::vector<int> refindFrames;
 };
 
 // Fraction of keypoints with error <= threshold, and the normalised trapezoidal area under

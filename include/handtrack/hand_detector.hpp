@@ -30,6 +30,11 @@ struct DetectorParams {
   double minDepthMm = 150, maxDepthMm = 1500;
   double maxReprojectionPx = 6;  // a left and a right blob must be the same 3D thing ...
   double palmWanderShare = 0.6;  // ... to this share of the palm radius in pixels, if larger
+  // Places (world, mm) where a hand was found and then refused because its outline met no
+  // image edges (a face, say): a candidate within excludedRadiusMm of one is passed over,
+  // so that the tracker does not fit the same skin blob again and again.
+  std::vector<Eigen::Vector3d> excluded;
+  double excludedRadiusMm = 60;
 };
 
 // The `count` largest skin blobs of at least minPixels, largest first.

@@ -17,7 +17,14 @@ struct SynthOptions {
   std::string motion = "transitions";
   RenderOptions render;  // its seed is set from `seed`
   bool writeDepth = false;  // also DIR/depth/{left,right}/NNNNNN.png, uint16 mm (0 = none)
+  // Frames absentFirst..absentLast (inclusive) are rendered without the hand, as if it had
+  // left the view; their truth lines say "valid": false. None when absentFirst < 0.
+  int absentFirst = -1, absentLast = -1;
 };
+
+// Parses `synth --absent A-B` (frame numbers, 0 <= A <= B) into o.absentFirst/absentLast;
+// throws handtrack::Error naming the option otherwise.
+void parseAbsentRange(const std::string& text, SynthOptions& o);
 
 // The default stereo camera: 640x480, f = 525 px, principal point at the centre,
 // baseline 90 mm along x, no lens distortion.

@@ -91,6 +91,15 @@ class Tracker {
   int settleCount_ = 0;
   double settleSum_ = 0.0;
   int lowQualityRun_ = 0;
+  // Where the detector last found the hand, and the places refused since for lack of edges
+  // (each with the frame it expires at): the detector passes over them.
+  Eigen::Vector3d lastFound_ = Eigen::Vector3d::Zero();
+  struct Refused {
+    Eigen::Vector3d at;
+    int64_t untilFrame;
+  };
+  std::vector<Refused> refused_;
+  int64_t frame_ = 0;
   int iteration_ = 0;
   StageTimings timings_;
 };

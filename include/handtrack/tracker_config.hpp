@@ -41,6 +41,10 @@ struct InitParams {
   double lambdaScale = 0.25;        // initial lambda, as a share of rating.lambda, annealed to 1
   double palmCentreDepthMm = 10.0;  // palm axis behind the skin seen at the palm centre
   double lossQuality = 0.25;        // best particle's cue mix below this ...
+  // ... or its edge cue (eq. 4) below this: the model's outline meets no image edges, as on
+  // a face or another smooth skin-coloured blob the model was fitted to (0.03 there; 0.10 and
+  // more on every hand measured, the real STB frame 0.13) ...
+  double minEdge = 0.06;
   int lossFrames = 5;               // ... for this many frames in a row: the hand is lost
 };
 
