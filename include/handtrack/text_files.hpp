@@ -9,11 +9,12 @@ namespace handtrack {
 // The whole file; throws handtrack::Error "PATH: cannot open WHAT" when it cannot be read.
 std::string readTextFile(const std::string& path, const std::string& what);
 
-// Refuses (handtrack::Error naming `source` and the line) the YAML text OpenCV 4.6's parser
-// loops on without end, found by fuzzing: a second document marker ('---' after the
-// document began) and an empty key (a line whose first character is ':'). Neither has a
-// place in the project's files. openYamlText calls it; loaders that give OpenCV a path
-// call it on the file's text first.
+// Refuses (handtrack::Error naming `source` and the line) the text OpenCV 4.6's YAML parser
+// was found by fuzzing to loop on without end, by allowing only the block YAML the project's
+// files are written in: one document ('---' alone on its line, once), the %YAML line before
+// it, and then lines that are "key: value" (key not empty), "- item", comments, or the
+// continuation of a '[...]' / '{...}' list opened on an earlier line; no control characters.
+// openYamlText calls it; loaders that give OpenCV a path call it on the file's text first.
 void checkYamlText(const std::string& text, const std::string& source);
 
 // YAML text opened for reading; `source` names it and `what` says what it should be
