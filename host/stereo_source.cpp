@@ -1,11 +1,15 @@
 #include "handtrack/stereo_source.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <future>
+#include <iterator>
 #include <thread>
 #include <utility>
+#include <vector>
 #include <opencv2/imgcodecs.hpp>
 
 #include "handtrack/errors.hpp"
@@ -14,9 +18,16 @@
 namespace handtrack {
 namespace {
 
+// A sequence folder's frame: PNG only. The signature is checked before decoding because
+// cv::imread picks its decoder by the bytes, not the name, and some of OpenCV's decoders
+// abort the process on bad input (GDCM's DICOM reader asserts: found by fuzzing).
 cv::Mat readImage(const std::string& path) {
+  static const char kPng[] = "\x89PNG\r\n\x1a\n";
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (bytes.size() < 8 || !std::equal(kPng, kPng + 8, bytes.begin())) return {};
   try {
-    return cv::imread(path, cv::IMREAD_COLOR);
+    return cv::imdecode(bytes, cv::IMREAD_COLOR);
   } catch (const cv::Exception&) {
     return {};
   }
