@@ -54,6 +54,7 @@ add_library(handtrack_core STATIC
   host/hand_state.cpp
   host/hand_model.cpp
   host/stereo_camera.cpp
+  host/stereo_depth_check.cpp
   host/round_cone.cpp
   host/z_buffer.cpp
   host/row_masks.cpp

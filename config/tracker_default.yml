@@ -47,6 +47,10 @@ init:
   # fitted to a smooth skin blob (a face: about 0.03), not a hand (0.10 and more measured).
   min_edge: 0.06
   loss_frames: 5
+  # A frame whose skin stands more than this farther or nearer than the estimate (by the
+  # two views' disparities) is invalid but the hand not lost: a model larger or smaller than
+  # the user's hand fits each view at the wrong depth (track --fit-hand fits the size).
+  max_depth_gap_mm: 20.
 rating:
   lambda: 150.
   weight_edge: 0.35

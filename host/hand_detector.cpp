@@ -13,16 +13,6 @@ namespace {
 // Share of the distance-transform peak above which a pixel counts as palm core.
 constexpr double kPalmPlateau = 0.8;
 
-cv::Matx34d projection(const PinholeView& v) {
-  const cv::Matx33d K(v.fx, 0, v.cx, 0, v.fy, v.cy, 0, 0, 1);
-  cv::Matx34d Rt;
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) Rt(i, j) = v.R(i, j);
-    Rt(i, 3) = v.t[i];
-  }
-  return K * Rt;
-}
-
 BlobObservation observeBlob(const cv::Mat1b& blob, int pixels) {
   // The palm is the widest part of a hand: where the blob's distance transform peaks. The
   // peak is flat across a palm, so its arg max jumps with small changes of outline and
@@ -83,12 +73,7 @@ Eigen::Vector2d projectTo(const PinholeView& v, const Eigen::Vector3d& X) {
 
 std::optional<Eigen::Vector3d> triangulate(const PinholeView& lv, const BlobObservation& l,
                                            const PinholeView& rv, const BlobObservation& r) {
-  cv::Mat pts4;
-  const cv::Mat pl = (cv::Mat_<double>(2, 1) << l.x, l.y), pr = (cv::Mat_<double>(2, 1) << r.x, r.y);
-  cv::triangulatePoints(cv::Mat(projection(lv)), cv::Mat(projection(rv)), pl, pr, pts4);
-  const double w = pts4.at<double>(3);
-  if (std::fabs(w) < 1e-12) return std::nullopt;
-  return Eigen::Vector3d(pts4.at<double>(0), pts4.at<double>(1), pts4.at<double>(2)) / w;
+  return handtrack::triangulate(lv, {l.x, l.y}, rv, {r.x, r.y});
 }
 
 }  // namespace

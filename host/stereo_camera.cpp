@@ -14,6 +14,25 @@
 #include "handtrack/text_files.hpp"
 
 namespace handtrack {
+
+std::optional<Eigen::Vector3d> triangulate(const PinholeView& a, const Eigen::Vector2d& pa,
+                                           const PinholeView& b, const Eigen::Vector2d& pb) {
+  const auto projection = [](const PinholeView& v) {
+    const cv::Matx33d K(v.fx, 0, v.cx, 0, v.fy, v.cy, 0, 0, 1);
+    cv::Matx34d Rt;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) Rt(i, j) = v.R(i, j);
+      Rt(i, 3) = v.t[i];
+    }
+    return cv::Mat(K * Rt);
+  };
+  cv::Mat pts4;
+  const cv::Mat ma = (cv::Mat_<double>(2, 1) << pa.x(), pa.y()), mb = (cv::Mat_<double>(2, 1) << pb.x(), pb.y());
+  cv::triangulatePoints(projection(a), projection(b), ma, mb, pts4);
+  const double w = pts4.at<double>(3);
+  if (std::fabs(w) < 1e-12) return std::nullopt;
+  return Eigen::Vector3d(pts4.at<double>(0), pts4.at<double>(1), pts4.at<double>(2)) / w;
+}
 namespace {
 
 // Where each group of values came from, so that messages name the right file: load() uses one

@@ -55,6 +55,7 @@ void checkFrame(const StereoFrame& f, const StereoCamera& camera) {
 nlohmann::json qualityJson(const FrameQuality& q) {
   return {{"ess", q.ess},           {"best_pi", q.bestPi},     {"mean_pi", q.meanPi},
           {"best_mix", q.bestMix},  {"area", q.bestArea},      {"edge", q.bestEdge},
+          {"depth_gap_mm", std::isnan(q.depthGapMm) ? nlohmann::json(nullptr) : nlohmann::json(q.depthGapMm)},
           {"collision", q.bestCollision}};
 }
 

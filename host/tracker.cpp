@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <numeric>
 
+#include "handtrack/stereo_depth_check.hpp"
+
 namespace handtrack {
 namespace {
 
@@ -258,6 +260,8 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
   }
   r.estimate = lastEstimate_;
   r.quality = lastQuality_;
+  if (const auto gap = stereoDepthGap(model_.segments(lastEstimate_, size_), left, right))
+    r.quality.depthGapMm = gap->gapMm();
   const bool poorMix = r.quality.bestMix < config_.init.lossQuality;
   const bool noEdges = r.quality.bestEdge < config_.init.minEdge;
   const bool poor = poorMix || noEdges;
@@ -278,6 +282,17 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     r.reason = text;
   }
   settleSize(r.valid);
+  const double gap = r.quality.depthGapMm;
+  if (r.valid && config_.init.maxDepthGapMm > 0 && std::fabs(gap) > config_.init.maxDepthGapMm) {
+    // Not a loss: the hand is there, the model is not its size (or not at its depth).
+    r.valid = false;
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "stereo depth: the skin under the estimate is %.0f mm %s than the model, over "
+                  "init.max_depth_gap_mm %.0f (a hand of another size? track --fit-hand)",
+                  std::fabs(gap), gap > 0 ? "farther" : "nearer", config_.init.maxDepthGapMm);
+    r.reason = text;
+  }
   if (lowQualityRun_ >= config_.init.lossFrames) {
     // Lost: say so for this frame, and search afresh from the next, passing over the blob
     // just refused if its fit met no edges (a face does not become a hand by waiting).

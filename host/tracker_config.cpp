@@ -74,6 +74,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["init.palm_centre_depth_mm"] = [&](auto& n, auto& k) { i.palmCentreDepthMm = p.number(n, k); };
   s["init.loss_quality"] = [&](auto& n, auto& k) { i.lossQuality = p.fraction(n, k); };
   s["init.min_edge"] = [&](auto& n, auto& k) { i.minEdge = p.fraction(n, k); };
+  s["init.max_depth_gap_mm"] = [&](auto& n, auto& k) { i.maxDepthGapMm = p.number(n, k); };
   s["init.loss_frames"] = [&](auto& n, auto& k) { i.lossFrames = p.integer(n, k, 1); };
   RatingParams& r = c.rating;
   s["rating.lambda"] = [&](auto& n, auto& k) { r.lambda = static_cast<float>(p.positive(n, k)); };

@@ -14,6 +14,7 @@
 #include "handtrack/pixel_budget.hpp"
 #include "handtrack/track_session.hpp"
 #include "handtrack/tracker.hpp"
+#include "handtrack/stereo_depth_check.hpp"
 #include "handtrack/workload.hpp"
 
 namespace {
@@ -214,6 +215,15 @@ void BM_CueImages(benchmark::State& state) {
   state.counters["views/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_CueImages)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The stereo depth check the tracker runs on each frame's estimate (both views).
+void BM_StereoDepthGap(benchmark::State& state) {
+  const Workload& w = workload();
+  const Segments segs = w.model.segments(w.truth);
+  for (auto _ : state) benchmark::DoNotOptimize(stereoDepthGap(segs, w.cues[0], w.cues[1]));
+  state.counters["frames/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_StereoDepthGap)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

@@ -668,6 +668,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"init.palm_centre_depth_mm", [](const TrackerConfig& c) { return c.init.palmCentreDepthMm; }},
       {"init.loss_quality", [](const TrackerConfig& c) { return c.init.lossQuality; }},
       {"init.min_edge", [](const TrackerConfig& c) { return c.init.minEdge; }},
+      {"init.max_depth_gap_mm", [](const TrackerConfig& c) { return c.init.maxDepthGapMm; }},
       {"init.loss_frames", [](const TrackerConfig& c) { return double(c.init.lossFrames); }},
       {"rating.lambda", [](const TrackerConfig& c) { return double(c.rating.lambda); }},
       {"rating.weight_edge", [](const TrackerConfig& c) { return double(c.rating.weightEdge); }},

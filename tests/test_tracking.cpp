@@ -30,6 +30,7 @@
 #include "handtrack/parallel_backend.hpp"
 #include "handtrack/pixel_budget.hpp"
 #include "handtrack/sequence_io.hpp"
+#include "handtrack/stereo_depth_check.hpp"
 #include "handtrack/synthetic_sequence.hpp"
 #include "handtrack/tracker.hpp"
 
@@ -295,6 +296,36 @@ TEST(Tracking, HandAwayWithAFaceInViewIsNotCalledValid) {
       << "the face was never fitted: the test no longer tests the edge check";
   EXPECT_EQ(r.validity.wrongValid, 0);
   EXPECT_LT(r.keypoints.all.mean, 10.0);
+}
+
+// The stereo depth check on a rendered frame: the true pose stands where its skin is; the
+// same pose 40 mm farther (or nearer) matches each view nearly as well in outline but not
+// in disparity, and the gap says by how much.
+TEST(StereoDepthCheck, TheTruePoseHasNoGapAShiftedOneItsShift) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  RenderOptions ro;  // plain: skin-coloured clutter next to the hand shifts the skin's
+  ro.noiseSigma = 3;  // centroid (up to 12 mm of gap at the true pose on the clutter frames)
+  const Clip clip = renderClip(model, motion, 0, 1, ro);
+  const auto& cues = clip.cues[0];
+  const HandState truth = clip.truth[0].state;
+  const auto at = stereoDepthGap(model.segments(truth), cues[0], cues[1]);
+  ASSERT_TRUE(at.has_value());
+  std::printf("gap at the truth %.1f mm\n", at->gapMm());
+  EXPECT_LT(std::fabs(at->gapMm()), 6.0);
+  for (const double dz : {40.0, -40.0}) {
+    HandState s = truth;
+    s[kTz] += dz;
+    const auto g = stereoDepthGap(model.segments(s), cues[0], cues[1]);
+    ASSERT_TRUE(g.has_value());
+    std::printf("model moved %+.0f mm: gap %.1f mm\n", dz, g->gapMm());
+    EXPECT_LT(g->gapMm() * dz, 0.0) << "the skin is on the other side";
+    EXPECT_GT(std::fabs(g->gapMm()), 25.0);
+  }
+  // No skin at all: nothing measured.
+  std::array<ViewCues, 2> blank = cues;
+  for (ViewCues& v : blank) v.skin = cv::Mat1b(v.skin.size(), uchar(0));
+  EXPECT_FALSE(stereoDepthGap(model.segments(truth), blank[0], blank[1]).has_value());
 }
 
 TEST(Tracking, SameSeedSameEstimatesOtherSeedOther) {

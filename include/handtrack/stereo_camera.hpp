@@ -3,6 +3,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,11 @@ struct PinholeView {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
 };
+
+// The world point (mm) seen at pixel pa in view a and pb in view b (linear triangulation,
+// cv::triangulatePoints); nullopt when the rays are parallel.
+std::optional<Eigen::Vector3d> triangulate(const PinholeView& a, const Eigen::Vector2d& pa,
+                                           const PinholeView& b, const Eigen::Vector2d& pb);
 
 class StereoCamera {
  public:

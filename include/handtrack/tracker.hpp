@@ -2,6 +2,7 @@
 // both views, estimate by the weighted mean (eq. 6), and resample (IV.E). It finds the hand
 // by itself, notices when it has lost it, and finds it again.
 #pragma once
+#include <limits>
 #include <string>
 #include <random>
 
@@ -20,6 +21,9 @@ struct FrameQuality {
   float meanPi = 0;
   float bestMix = 0;     // best particle's weighted cue mix, in [0, 1]: the tracking quality
   float bestArea = 0, bestEdge = 0, bestCollision = 0;
+  // Depth of the skin under the estimate minus the estimate's own, from the two views'
+  // disparities (stereo_depth_check.hpp); NaN where not measured.
+  double depthGapMm = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct TrackResult {

@@ -46,6 +46,11 @@ struct InitParams {
   // more on every hand measured, the real STB frame 0.13) ...
   double minEdge = 0.06;
   int lossFrames = 5;               // ... for this many frames in a row: the hand is lost
+  // A frame whose skin lies farther or nearer than the estimate by more than this, by the two
+  // views' disparities (stereo_depth_check.hpp), is invalid though the hand is not lost: a
+  // model larger or smaller than the hand matches each view by standing at the wrong depth.
+  // 0 turns the check off.
+  double maxDepthGapMm = 20.0;               // ... for this many frames in a row: the hand is lost
 };
 
 // The user's hand size, fitted while tracking (`track --fit-hand`): every particle carries a
