@@ -328,6 +328,40 @@ TEST(StereoDepthCheck, TheTruePoseHasNoGapAShiftedOneItsShift) {
   EXPECT_FALSE(stereoDepthGap(model.segments(truth), blank[0], blank[1]).has_value());
 }
 
+// A hand 15 % smaller than the model, the size not fitted: the model stands too far away to
+// match each view, the two views' disparity says so, and those frames are invalid with the
+// depth gap as the reason, without the hand being called lost. With the check off (0) every
+// frame says valid, as before it. At the time of writing: all 20 of frames 5-24 withheld,
+// and all 20 over 25 mm without the check.
+TEST(Tracking, AHandOfAnotherSizeIsWithheldByTheStereoDepthCheck) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  RenderOptions ro;
+  ro.seed = 1;
+  const Clip clip = renderClip(model.withScale(0.85), motion, 0, 25, ro);
+  std::vector<std::string> reasons;
+  TrackerConfig c = defaultTrackerConfig();
+  const auto checked = track(model, c, clip, &reasons);
+  int withheld = 0;
+  for (size_t i = 5; i < reasons.size(); ++i) withheld += reasons[i].rfind("stereo depth:", 0) == 0;
+  for (const std::string& r : reasons) EXPECT_EQ(r.rfind("hand lost", 0), std::string::npos) << r;
+  c.init.maxDepthGapMm = 0;
+  const auto unchecked = track(model, c, clip);
+  int wrongValid = 0;
+  for (size_t i = 5; i < unchecked.size(); ++i) {
+    EXPECT_TRUE(unchecked[i].valid) << i;
+    double sum = 0;
+    for (int k = 0; k < kNumKeypoints; ++k)
+      sum += (unchecked[i].keypoints[static_cast<size_t>(k)] - clip.truth[i].keypoints[static_cast<size_t>(k)]).norm();
+    wrongValid += sum / kNumKeypoints > 25.0;
+  }
+  std::printf("hand 0.85 of the model: %d of frames 5-24 withheld by the depth check; %d over 25 mm without it\n",
+              withheld, wrongValid);
+  EXPECT_GE(withheld, 8);
+  // The filter is not changed by the check: the same estimates either way.
+  for (size_t i = 0; i < checked.size(); ++i) EXPECT_EQ(checked[i].state, unchecked[i].state) << i;
+}
+
 TEST(Tracking, SameSeedSameEstimatesOtherSeedOther) {
   const HandModel model = HandModel::defaultModel();
   const auto motion = makeMotion("sweep", model, 300, 1);
