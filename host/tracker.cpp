@@ -217,49 +217,10 @@ void Tracker::predict() {
   }
 }
 
-TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
-  ++frame_;
-  TrackResult r;
-  if (!tracking_) {
-    LapClock clock;
-    DetectorParams dp;
-    // min_blob_pixels is counted at the configured processing size; the pixel budget may
-    // have chosen a coarser one for this frame.
-    const double share = static_cast<double>(left.view.width) / config_.cues.processing.width;
-    dp.minPixels = std::max(1, static_cast<int>(std::lround(config_.init.minBlobPixels * share * share)));
-    dp.palmRadiusMm = palmRadiusMm(model_);
-    dp.minDepthMm = model_.limits().lo[kTz];
-    dp.maxDepthMm = model_.limits().hi[kTz];
-    std::erase_if(refused_, [&](const Refused& x) { return x.untilFrame <= frame_; });
-    for (const Refused& x : refused_) dp.excluded.push_back(x.at);
-    dp.excludedRadiusMm = 1.5 * dp.palmRadiusMm;
-    const auto d = detectHand(left, right, dp);
-    const double detectMs = clock.lap();
-    timings_.detectMs += detectMs;
-    if (!d) {  // no hand yet: not valid, nothing estimated
-      r.reason = "no hand found in both views";
-      return r;
-    }
-    initialise(*d, left, right);
-    lastFound_ = d->palmCentre;
-    timings_.initialiseMs += detectMs + clock.lap();
-    ++timings_.initialisations;
-    tracking_ = true;
-    lowQualityRun_ = 0;
-    r.initialised = true;
-    hasMotion_ = false;
-  } else {
-    const HandState before = lastEstimate_;
-    LapClock clock;
-    predict();
-    timings_.diffuseMs += clock.lap();
-    for (int k = 0; k < config_.filter.iterationsPerFrame; ++k)
-      lastEstimate_ = iterate(left, right, 1.0, 1.0, config_.filter.secondViewShare, resampler_);
-    previousEstimate_ = before;
-    hasMotion_ = true;
-  }
-  r.estimate = lastEstimate_;
-  r.quality = lastQuality_;
+// Whether this frame's estimate explains the images (r.valid, r.reason), and whether the
+// hand is lost: a poor cue mix or an outline on no edges counts towards the loss; a depth gap
+// between the estimate and the stereo skin withholds the frame only.
+void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r) {
   if (const auto gap = stereoDepthGap(model_.segments(lastEstimate_, size_), left, right))
     r.quality.depthGapMm = gap->gapMm();
   const bool poorMix = r.quality.bestMix < config_.init.lossQuality;
@@ -303,6 +264,52 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     }
     r.reason = "hand lost: " + std::to_string(lowQualityRun_) + " poor fits in a row";
   }
+}
+
+TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
+  ++frame_;
+  TrackResult r;
+  if (!tracking_) {
+    LapClock clock;
+    DetectorParams dp;
+    // min_blob_pixels is counted at the configured processing size; the pixel budget may
+    // have chosen a coarser one for this frame.
+    const double share = static_cast<double>(left.view.width) / config_.cues.processing.width;
+    dp.minPixels = std::max(1, static_cast<int>(std::lround(config_.init.minBlobPixels * share * share)));
+    dp.palmRadiusMm = palmRadiusMm(model_);
+    dp.minDepthMm = model_.limits().lo[kTz];
+    dp.maxDepthMm = model_.limits().hi[kTz];
+    std::erase_if(refused_, [&](const Refused& x) { return x.untilFrame <= frame_; });
+    for (const Refused& x : refused_) dp.excluded.push_back(x.at);
+    dp.excludedRadiusMm = 1.5 * dp.palmRadiusMm;
+    const auto d = detectHand(left, right, dp);
+    const double detectMs = clock.lap();
+    timings_.detectMs += detectMs;
+    if (!d) {  // no hand yet: not valid, nothing estimated
+      r.reason = "no hand found in both views";
+      return r;
+    }
+    initialise(*d, left, right);
+    lastFound_ = d->palmCentre;
+    timings_.initialiseMs += detectMs + clock.lap();
+    ++timings_.initialisations;
+    tracking_ = true;
+    lowQualityRun_ = 0;
+    r.initialised = true;
+    hasMotion_ = false;
+  } else {
+    const HandState before = lastEstimate_;
+    LapClock clock;
+    predict();
+    timings_.diffuseMs += clock.lap();
+    for (int k = 0; k < config_.filter.iterationsPerFrame; ++k)
+      lastEstimate_ = iterate(left, right, 1.0, 1.0, config_.filter.secondViewShare, resampler_);
+    previousEstimate_ = before;
+    hasMotion_ = true;
+  }
+  r.estimate = lastEstimate_;
+  r.quality = lastQuality_;
+  judge(left, right, r);
   return r;
 }
 

@@ -64,6 +64,8 @@ class Tracker {
   void rateCascade(const ViewCues& left, const ViewCues& right, double share);
   // Moves the velocity share of the particles by the last frame's motion.
   void predict();
+  // Sets r.valid and r.reason from this frame's evidence; counts and declares a loss.
+  void judge(const ViewCues& left, const ViewCues& right, TrackResult& r);
   // Size factors: diffused with the global pose (the spread scaled by sigmaScale) until
   // they settle; then every particle has the settled size.
   void diffuseSizes(double sigmaScale);
