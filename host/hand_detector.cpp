@@ -71,11 +71,6 @@ Eigen::Vector2d projectTo(const PinholeView& v, const Eigen::Vector3d& X) {
   return {v.fx * c.x() / c.z() + v.cx, v.fy * c.y() / c.z() + v.cy};
 }
 
-std::optional<Eigen::Vector3d> triangulate(const PinholeView& lv, const BlobObservation& l,
-                                           const PinholeView& rv, const BlobObservation& r) {
-  return handtrack::triangulate(lv, {l.x, l.y}, rv, {r.x, r.y});
-}
-
 }  // namespace
 
 std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& right,
@@ -86,7 +81,7 @@ std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& ri
   double bestScore = 0;
   for (const BlobObservation& l : ls) {
     for (const BlobObservation& r : rs) {
-      const auto X = triangulate(left.view, l, right.view, r);
+      const auto X = triangulate(left.view, {l.x, l.y}, right.view, {r.x, r.y});
       if (!X) continue;
       const Eigen::Vector3d inRight = right.view.R * *X + right.view.t;
       if (X->z() < p.minDepthMm || X->z() > p.maxDepthMm || inRight.z() < p.minDepthMm) continue;

@@ -242,6 +242,8 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
                     r.quality.bestEdge, config_.init.minEdge);
     r.reason = text;
   }
+  // The size fit counts the frame before the depth check: an unfitted size is what opens
+  // a depth gap, and the fit is what closes it.
   settleSize(r.valid);
   const double gap = r.quality.depthGapMm;
   if (r.valid && config_.init.maxDepthGapMm > 0 && std::fabs(gap) > config_.init.maxDepthGapMm) {
