@@ -16,10 +16,12 @@
 # Every Allegro joint has its own motor, so the DIP is commanded: coupled to the PIP with
 # ratio 2/3, it reproduces our model's DIP = 2/3 PIP (paper IV.B) exactly.
 #
-# Thumb (joint_12-15) held fixed like our model's thumb. The held angles are assumed
-# (the axes of the Allegro thumb do not match ours one to one): a moderate opposition,
-# chosen inside the URDF limits near the model's fixed thumb (36 deg spread, 18 deg palmar
-# tilt, MCP 10 deg, IP 7 deg).
+# Thumb (joint_12-15) driven by the model's thumb DOF. The axes of the Allegro thumb do not
+# match ours one to one, so the mapping is assumed: joint_12 the spread (36 deg at the model's
+# zero thumb angles, less as thumb_cmc_flex swings it across the palm: gain -1), joint_13 the
+# palmar tilt (thumb_cmc_abd, 18 deg at zero), joint_14 the MCP (thumb_mcp_flex, 10 deg) and
+# joint_15 the IP (ip_ratio 1.1 times the MCP, 7 deg), clamped to the URDF limits. A fixed
+# thumb holds those offsets.
 name: allegro_hand_right
 joints:
   # --- index
@@ -106,28 +108,32 @@ joints:
     coupling_ratio: 0.6666667
     min_deg: -13.01
     max_deg: 92.70
-  # --- thumb, held (angles assumed, see top)
+  # --- thumb (mapping assumed, see top)
   # URDF joint_12.0: lower 0.263 upper 1.396 rad
   - name: joint_12.0
-    source: thumb_fixed
+    source: thumb_cmc_flex
+    gain: -1.
     offset_deg: 36.
     min_deg: 15.07
     max_deg: 79.98
   # URDF joint_13.0: lower -0.105 upper 1.163 rad
   - name: joint_13.0
-    source: thumb_fixed
+    source: thumb_cmc_abd
+    gain: 1.
     offset_deg: 18.
     min_deg: -6.02
     max_deg: 66.63
   # URDF joint_14.0: lower -0.189 upper 1.644 rad
   - name: joint_14.0
-    source: thumb_fixed
+    source: thumb_mcp_flex
+    gain: 1.
     offset_deg: 10.
     min_deg: -10.83
     max_deg: 94.19
   # URDF joint_15.0: lower -0.162 upper 1.719 rad
   - name: joint_15.0
-    source: thumb_fixed
+    source: thumb_mcp_flex
+    gain: 1.1
     offset_deg: 7.
     min_deg: -9.28
     max_deg: 98.49

@@ -19,34 +19,41 @@
 # follow). A four-bar linkage of this kind is taken to be close to 1:1 (assumed, not
 # confirmed); put the measured ratio here once it is known.
 #
-# Thumb: our model keeps the thumb fixed, so the four thumb joints hold constant offsets
-# matching the model's fixed thumb (config/hand_default.yml, thumb.points). Assumed axis
-# meaning: J1 turns the thumb toward the palm (the metacarpal leaves the palm plane by 18
-# deg), J2 spreads it from the fingers (36 deg in the palm plane), J3 bends the MCP (10
-# deg), J4 the IP joint (7 deg); values rounded from those points.
+# Thumb: driven by the model's three thumb DOF (config/hand_default.yml), the offsets putting
+# the model's zero-angle thumb (thumb.points) where the fixed thumb was held before. Assumed
+# axis meaning: J1 turns the thumb toward the palm (thumb_cmc_abd; the metacarpal leaves the
+# palm plane by 18 deg at zero), J2 spreads it from the fingers (36 deg at zero; the model's
+# thumb_cmc_flex swings it across the palm, so gain -1), J3 bends the MCP (thumb_mcp_flex,
+# 10 deg at zero), J4 the IP joint, which our model bends ip_ratio (1.1) times the MCP (7 deg
+# at zero). With the thumb fixed (`--thumb fixed`) the state holds the rest angles (0), so the
+# four joints hold those offsets, as before.
 name: gifu_hand3
 joints:
   # range assumed: thumb rotation toward the palm, 0 (in the palm plane) to 90 (fully opposed)
   - name: thumb_J1
-    source: thumb_fixed
+    source: thumb_cmc_abd
+    gain: 1.
     offset_deg: 18.
     min_deg: 0.
     max_deg: 90.
   # range assumed: thumb spread from the index, a human CMC's 0 to 90
   - name: thumb_J2
-    source: thumb_fixed
+    source: thumb_cmc_flex
+    gain: -1.
     offset_deg: 36.
     min_deg: 0.
     max_deg: 90.
   # range assumed: a human thumb MCP bends about 0 to 60, a servo joint taken to reach 90
   - name: thumb_J3
-    source: thumb_fixed
+    source: thumb_mcp_flex
+    gain: 1.
     offset_deg: 10.
     min_deg: 0.
     max_deg: 90.
   # range assumed: a human thumb IP bends about 0 to 80, taken as 0 to 90
   - name: thumb_J4
-    source: thumb_fixed
+    source: thumb_mcp_flex
+    gain: 1.1
     offset_deg: 7.
     min_deg: 0.
     max_deg: 90.

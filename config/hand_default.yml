@@ -54,7 +54,19 @@ fingers:
     rest_flex: 0.08
     flex_limits: [-0.25, 1.45]
     abd_limits: [-0.35, 0.35]
-# The thumb is fixed (paper IV.B) in a relaxed, slightly opposed posture: CMC, MCP, IP, tip.
+# The thumb: CMC, MCP, IP, tip at zero thumb angles, a relaxed, slightly opposed posture (the
+# paper's fixed thumb, IV.B). Its three DOF turn it from there (state order of DESIGN.md):
+# cmc_abd lifts the chain off the palm (toward -z, about the palm-plane axis across the
+# metacarpal), cmc_flex swings it across the palm toward the little finger (about the palm's
+# normal), mcp_flex bends both phalanges toward flex_toward, the IP joint ip_ratio times as
+# far. mode: fixed holds it at `rest` (the paper's 14-DOF model).
 thumb:
   points: [[22., -18., -6.], [47., -52., -20.], [60., -79., -30.], [68., -102., -37.]]
   radii: [11., 9.6, 8.6, 7.6]
+  mode: tracked
+  rest: [0., 0., 0.]
+  cmc_abd_limits: [-0.35, 0.7]
+  cmc_flex_limits: [-0.5, 0.8]
+  mcp_flex_limits: [-0.2, 1.1]
+  ip_ratio: 1.1
+  flex_toward: [-1., 0., 0.3]

@@ -1,14 +1,26 @@
 %YAML:1.0
 ---
 # handtrack tracker defaults. A --config file may set any subset of these keys.
+# A `hand:` section with `thumb: fixed` holds the thumb at rest (the paper's 14-DOF model) or
+# `thumb: tracked` tracks it, whatever the hand file's thumb.mode says (track --thumb too).
 filter:
   particles: 3000
   seed: 1
-  # Diffusion per iteration, state order of DESIGN.md (mm for t, rad for the rest).
-  sigma: [6., 6., 8., 0.06, 0.06, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06]
+  # Diffusion per iteration, state order of DESIGN.md (mm for t, rad for the rest): the
+  # paper's 14, then thumb CMC abduction, CMC flexion and MCP flexion.
+  sigma: [6., 6., 8., 0.06, 0.06, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06,
+          0.06, 0.06, 0.15]
   # partitioned (paper IV.E) or factored (plain resampling, for comparison)
   resampling: partitioned
   pose_fraction: 0.5
+  # The tracked thumb is searched with the fingers (set 2); thumb_share > 0 gives it a set of
+  # its own (that share of set 2, the fingers and thumb each drawn by weight with the rest at
+  # the mean): measured worse on the sweep (perf/RESULTS.md).
+  thumb_share: 0.
+  # Share of its way back to rest the tracked thumb's particles go each iteration before
+  # diffusion: in front of the palm the thumb barely changes the silhouette, and a free random
+  # walk there drifts until it explains the fingers' pixels (perf/RESULTS.md).
+  thumb_return: 0.1
   # One iteration a frame is the real-time trade on two cores (perf/RESULTS.md); two
   # (config/tracker_accurate.yml, which also rates every row) follow a fast closing or
   # opening of the hand a frame or two sooner, at about a third of the frame rate.
@@ -37,6 +49,9 @@ init:
   # quarter found the hand about 100 ms sooner but left the fingers off for many frames after
   # (perf/RESULTS.md).
   second_view_share: 0.5
+  # The tracked thumb is held at rest for this share of those iterations: searched from the
+  # first, its three DOF trade against the hand's orientation (perf/RESULTS.md).
+  thumb_from: 0.5
   sigma_scale: 3.0
   # Annealing (as in Deutscher's annealed particle filter): the first iterations on a new
   # hand use a softer likelihood, so particles do not collapse onto a wrong pose.

@@ -74,8 +74,38 @@ double fingerPenetrationMm(const Segments& segs, const CollisionParams& p) {
   return total;
 }
 
-double collisionCue(const Segments& segs, const CollisionParams& p) {
-  return std::max(0.0, 1.0 - fingerPenetrationMm(segs, p) / p.scaleMm);
+namespace {
+
+// Adds the thumb's terms to `total` in fk_project.cl's order: its proximal and distal
+// phalanx, each against the palm cones and the finger segments in segment order.
+void addThumbPenetration(const Segments& segs, const CollisionParams& p, double& total) {
+  for (int i = 5; i < 7; ++i) {
+    const Segment& u = segs[static_cast<size_t>(i)];
+    for (int j = 0; j < kNumSegments; ++j) {
+      if (segs[static_cast<size_t>(j)].part == kPartThumb) continue;
+      const Segment& v = segs[static_cast<size_t>(j)];
+      if (!mayPenetrate(reachOf(u), reachOf(v), p.toleranceMm)) continue;
+      double s = 0, t = 0;
+      closestSegmentParams(u.a, u.b, v.a, v.b, s, t);
+      const double d = ((u.a + s * (u.b - u.a)) - (v.a + t * (v.b - v.a))).norm();
+      const double reach = u.ra + s * (u.rb - u.ra) + v.ra + t * (v.rb - v.ra);
+      total += std::max(0.0, reach - d - p.toleranceMm);
+    }
+  }
+}
+
+}  // namespace
+
+double thumbPenetrationMm(const Segments& segs, const CollisionParams& p) {
+  double total = 0.0;
+  addThumbPenetration(segs, p, total);
+  return total;
+}
+
+double collisionCue(const Segments& segs, const CollisionParams& p, bool withThumb) {
+  double total = fingerPenetrationMm(segs, p);
+  if (withThumb) addThumbPenetration(segs, p, total);
+  return std::max(0.0, 1.0 - total / p.scaleMm);
 }
 
 }  // namespace handtrack

@@ -22,6 +22,7 @@ struct HandOptions {
   std::string file;
   std::string side;
   double scale = 0;  // 0: as in the file
+  std::string thumb;  // tracked | fixed; empty: as in the file
 };
 
 void addHandOptions(CLI::App* cmd, HandOptions& h) {
@@ -29,12 +30,17 @@ void addHandOptions(CLI::App* cmd, HandOptions& h) {
   cmd->add_option("--hand-side", h.side, "right or left (a left hand mirrors the model)")
       ->check(CLI::IsMember({"right", "left"}));
   cmd->add_option("--hand-scale", h.scale, "multiply every size of the hand model");
+  cmd->add_option("--thumb", h.thumb,
+                  "tracked (17 DOF) or fixed at rest, the paper's 14-DOF model (default: the hand "
+                  "file's thumb.mode, tracked in the embedded hand)")
+      ->check(CLI::IsMember({"tracked", "fixed"}));
 }
 
 HandModel loadHand(const HandOptions& h) {
   HandModel m = h.file.empty() ? HandModel::defaultModel() : HandModel::load(h.file);
   if (!h.side.empty()) m = m.withSide(h.side == "left" ? HandSide::kLeft : HandSide::kRight);
   if (h.scale != 0) m = m.withScale(h.scale);
+  if (!h.thumb.empty()) m = m.withThumbTracked(h.thumb == "tracked");
   return m;
 }
 
@@ -207,8 +213,11 @@ void addTrackCommand(CLI::App& app) {
   auto o = std::make_shared<TrackCliOptions>();
   addTrackOptions(cmd, *o);
   cmd->callback([o] {
-    const HandModel model = loadHand(o->hand);
     TrackerConfig config = loadConfig(*o);
+    // --thumb wins over the config's hand.thumb, which wins over the hand file.
+    if (!o->hand.thumb.empty())
+      config.hand.thumb = o->hand.thumb == "tracked" ? HandParams::Thumb::kTracked : HandParams::Thumb::kFixed;
+    const HandModel model = withHandParams(loadHand(o->hand), config.hand);
     // A hand whose size was fitted before keeps it unless a fit is asked for again;
     // --hand-scale always fixes the size.
     if (model.geometry().sizeFitted) config.size.fit = false;

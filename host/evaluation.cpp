@@ -264,16 +264,19 @@ KeypointErrors keypointStats(const std::vector<FramePair>& pairs,
 
 void stateStats(const std::vector<FramePair>& pairs, EvalReport& r) {
   std::array<double, kStateDim> sumSq{};
-  int n = 0;
+  int n = 0, nThumb = 0;  // the thumb's DOF count where both files hold them
   for (const FramePair& p : pairs) {
     if (p.estimate == nullptr || !p.estimate->valid || !p.truth->valid) continue;
     if (!p.estimate->hasState || !p.truth->hasState) continue;
     const HandState d = p.estimate->state - p.truth->state;
-    for (int i = 0; i < kStateDim; ++i) sumSq[idx(i)] += d[i] * d[i];
+    const bool thumb = p.estimate->stateDim == kStateDim && p.truth->stateDim == kStateDim;
+    for (int i = 0; i < (thumb ? kStateDim : kPaperStateDim); ++i) sumSq[idx(i)] += d[i] * d[i];
     ++n;
+    nThumb += thumb;
   }
   for (size_t i = 0; i < sumSq.size(); ++i) {
-    r.dofMse[i] = n > 0 ? sumSq[i] / n : kNaN;
+    const int count = static_cast<int>(i) < kPaperStateDim ? n : nThumb;
+    r.dofMse[i] = count > 0 ? sumSq[i] / count : kNaN;
     r.dofRmse[i] = std::sqrt(r.dofMse[i]);
   }
 }
@@ -424,6 +427,10 @@ std::string cellText(const ConvergenceCell& c) {
 std::string stateText(const EvalReport& r) {
   std::string out = "state error per DOF             MSE         RMSE\n";
   for (int i = 0; i < kStateDim; ++i) {
+    if (i >= kPaperStateDim && std::isnan(r.dofMse[idx(i)])) {
+      out += "  (thumb DOF: not in both files, the thumb fixed in one of them)\n";
+      break;
+    }
     const char* unit = i < kRx ? "mm" : "rad";
     out += format("  %-12s %-4s %12s %12s\n", std::string(stateName(i)).c_str(), unit,
                   num(r.dofMse[idx(i)], 6).c_str(), num(r.dofRmse[idx(i)], 6).c_str());
@@ -850,6 +857,7 @@ void writePlots(const std::vector<FrameRecord>& truth, const std::vector<FrameRe
   const auto pairs = pairFrames(truth, estimate);
   const auto shade = changeIntervals(report);
   for (int i = 0; i < kStateDim; ++i) {
+    if (i >= kPaperStateDim && std::isnan(report.dofMse[idx(i)])) break;  // no thumb DOF in one
     const std::string name(stateName(i));
     cv::Mat img(360, 1000, CV_8UC3, kWhite);
     drawSeries(img, {0, 0, img.cols, img.rows}, dofSeries(pairs, i),

@@ -13,6 +13,8 @@ namespace {
 
 constexpr std::array<const char*, kNumFingers> kFingerNames = {"index", "middle", "ring",
                                                                 "little"};
+constexpr std::array<const char*, kNumThumbDof> kThumbLimitKeys = {
+    "cmc_abd_limits", "cmc_flex_limits", "mcp_flex_limits"};
 
 // Reading helpers: each names the source and the full key path on failure.
 struct Reader {
@@ -88,6 +90,21 @@ void validate(const HandGeometry& g, const std::string& source) {
   for (size_t i = 0; i < 3; ++i)
     requireCone(source, "thumb.points", (g.thumb.points[i + 1] - g.thumb.points[i]).norm(),
                 g.thumb.radii[i], g.thumb.radii[i + 1]);
+  const ThumbGeometry& th = g.thumb;
+  for (size_t i = 0; i < kNumThumbDof; ++i) {
+    const std::string k = std::string("thumb.") + kThumbLimitKeys[i];
+    requireOrdered(source, k, th.lo[i], th.hi[i]);
+    if (th.rest[i] < th.lo[i] || th.rest[i] > th.hi[i])
+      throwFileError(source, "thumb.rest", "outside " + k);
+  }
+  if (!(th.ipRatio >= 0 && th.ipRatio <= 3))
+    throwFileError(source, "thumb.ip_ratio", "must lie in [0, 3]");
+  const Eigen::Vector3d q = (th.points[2] - th.points[1]).normalized();
+  const Eigen::Vector3d m = (th.points[1] - th.points[0]).normalized();
+  if (!(q.cross(th.flexToward).norm() > 0.1 * th.flexToward.norm()))
+    throwFileError(source, "thumb.flex_toward", "zero or along the thumb's proximal phalanx");
+  if (!(std::hypot(m.x(), m.y()) > 0.1))
+    throwFileError(source, "thumb.points", "the metacarpal (CMC to MCP) stands off the palm plane");
 }
 
 HandGeometry parse(const std::string& text, const std::string& source) {
@@ -139,6 +156,24 @@ HandGeometry parse(const std::string& text, const std::string& source) {
     g.thumb.points[static_cast<size_t>(i)] =
         r.vec3(points[i], "thumb.points[" + std::to_string(i) + "]");
   g.thumb.radii = r.numbers<4>(r.need(thumb, "radii", "thumb.radii"), "thumb.radii");
+  // The thumb's joints: optional, so hand files written before the thumb moved still load
+  // (with the embedded defaults' joints, tracked).
+  auto has = [&](const char* key) { return !thumb[key].empty() && !thumb[key].isNone(); };
+  if (has("mode")) {
+    const std::string mode = static_cast<std::string>(thumb["mode"]);
+    if (mode == "tracked") g.thumb.tracked = true;
+    else if (mode == "fixed") g.thumb.tracked = false;
+    else throwFileError(source, "thumb.mode", "must be 'tracked' or 'fixed' (got '" + mode + "')");
+  }
+  if (has("rest")) g.thumb.rest = r.numbers<kNumThumbDof>(thumb["rest"], "thumb.rest");
+  for (size_t i = 0; i < kNumThumbDof; ++i) {
+    if (!has(kThumbLimitKeys[i])) continue;
+    const auto lim = r.numbers<2>(thumb[kThumbLimitKeys[i]], std::string("thumb.") + kThumbLimitKeys[i]);
+    g.thumb.lo[i] = lim[0];
+    g.thumb.hi[i] = lim[1];
+  }
+  if (has("ip_ratio")) g.thumb.ipRatio = r.number(thumb["ip_ratio"], "thumb.ip_ratio");
+  if (has("flex_toward")) g.thumb.flexToward = r.vec3(thumb["flex_toward"], "thumb.flex_toward");
   validate(g, source);
   return g;
 }
@@ -158,12 +193,45 @@ JointLimits makeLimits(const HandGeometry& g) {
     l.lo[abdIndex(f)] = fg.abdLo;
     l.hi[abdIndex(f)] = fg.abdHi;
   }
+  // A fixed thumb is held at rest by limits that meet there: every clamp puts it back.
+  for (size_t i = 0; i < kNumThumbDof; ++i) {
+    const int d = kThumbCmcAbd + static_cast<int>(i);
+    l.lo[d] = g.thumb.tracked ? g.thumb.lo[i] : g.thumb.rest[i];
+    l.hi[d] = g.thumb.tracked ? g.thumb.hi[i] : g.thumb.rest[i];
+  }
   return l;
+}
+
+ThumbAxes makeThumbAxes(const ThumbGeometry& th) {
+  ThumbAxes a;
+  const Eigen::Vector3d m = th.points[1] - th.points[0];
+  const Eigen::Vector3d palmward(0.0, 0.0, -1.0);
+  // Turning about m x palmward moves m toward the palm's front; about -z, toward -x.
+  a.cmcAbd = m.cross(palmward).normalized();
+  a.cmcFlex = Eigen::Vector3d(0.0, 0.0, -1.0);
+  a.mcpFlex = (th.points[2] - th.points[1]).cross(th.flexToward).normalized();
+  return a;
+}
+
+// v turned about the unit axis a by the angle of sine sn and cosine c (Rodrigues), in the
+// operations and order of fk_project.cl's rotateAbout.
+void rotateAbout(const double a[3], double sn, double c, double v[3]) {
+  const double d = a[0] * v[0] + a[1] * v[1] + a[2] * v[2];
+  const double x[3] = {a[1] * v[2] - a[2] * v[1], a[2] * v[0] - a[0] * v[2],
+                       a[0] * v[1] - a[1] * v[0]};
+  for (int i = 0; i < 3; ++i) v[i] = v[i] * c + x[i] * sn + a[i] * (d * (1.0 - c));
+}
+
+void rotateAll(const Eigen::Vector3d& axis, double angle, double v[3][3]) {
+  const double a[3] = {axis.x(), axis.y(), axis.z()};
+  const double sn = std::sin(angle), c = std::cos(angle);
+  for (int j = 0; j < 3; ++j) rotateAbout(a, sn, c, v[j]);
 }
 
 }  // namespace
 
-HandModel::HandModel(const HandGeometry& g) : g_(g), limits_(makeLimits(g)) {
+HandModel::HandModel(const HandGeometry& g)
+    : g_(g), limits_(makeLimits(g)), thumbAxes_(makeThumbAxes(g.thumb)) {
   validate(g_, "<hand geometry>");
 }
 
@@ -215,6 +283,12 @@ std::string HandModel::toYaml() const {
   for (const Eigen::Vector3d& p : g_.thumb.points) fs << "[:" << p.x() << p.y() << p.z() << "]";
   fs << "]";
   numbers("radii", g_.thumb.radii);
+  fs << "mode" << (g_.thumb.tracked ? "tracked" : "fixed");
+  numbers("rest", g_.thumb.rest);
+  for (size_t i = 0; i < kNumThumbDof; ++i)
+    numbers(kThumbLimitKeys[i], std::array<double, 2>{g_.thumb.lo[i], g_.thumb.hi[i]});
+  fs << "ip_ratio" << g_.thumb.ipRatio;
+  vec3("flex_toward", g_.thumb.flexToward);
   fs << "}";
   return fs.releaseAndGetString();
 }
@@ -229,6 +303,12 @@ HandModel HandModel::withScale(double scale) const {
   HandGeometry g = g_;
   g.scale = scale;
   if (!(scale > 0)) throw Error("hand scale must be positive (got " + std::to_string(scale) + ")");
+  return HandModel(g);
+}
+
+HandModel HandModel::withThumbTracked(bool tracked) const {
+  HandGeometry g = g_;
+  g.thumb.tracked = tracked;
   return HandModel(g);
 }
 
@@ -256,6 +336,28 @@ void HandModel::fingerPoints(const HandState& s, int f, std::array<Eigen::Vector
     p[k + 1] = p[k] + fg.lengths[k] * (std::cos(bend[k]) * d + std::sin(bend[k]) * palmward);
 }
 
+// Hand-frame thumb points CMC, MCP, IP, tip (unscaled), in the operations and order of
+// fk_project.cl's thumbPoints. At the zero angles they are `points` exactly.
+void HandModel::thumbPoints(const HandState& s, std::array<Eigen::Vector3d, 4>& p) const {
+  const ThumbGeometry& th = g_.thumb;
+  const double abd = s[kThumbCmcAbd], flex = s[kThumbCmcFlex], mcp = s[kThumbMcpFlex];
+  p = th.points;
+  if (abd == 0.0 && flex == 0.0 && mcp == 0.0) return;
+  double v[3][3];
+  for (size_t j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) v[j][i] = th.points[j + 1][i] - th.points[j][i];
+  if (mcp != 0.0) {
+    const double a[3] = {thumbAxes_.mcpFlex.x(), thumbAxes_.mcpFlex.y(), thumbAxes_.mcpFlex.z()};
+    rotateAbout(a, std::sin(mcp), std::cos(mcp), v[1]);
+    const double ip = (1.0 + th.ipRatio) * mcp;  // the distal phalanx: MCP and IP bends
+    rotateAbout(a, std::sin(ip), std::cos(ip), v[2]);
+  }
+  if (abd != 0.0) rotateAll(thumbAxes_.cmcAbd, abd, v);
+  if (flex != 0.0) rotateAll(thumbAxes_.cmcFlex, flex, v);
+  for (size_t j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) p[j + 1][i] = p[j][i] + v[j][i];
+}
+
 Segments HandModel::segments(const HandState& s, double size) const {
   const Eigen::Matrix3d R = orientation(s);
   const Eigen::Vector3d t(s[kTx], s[kTy], s[kTz]);
@@ -267,9 +369,11 @@ Segments HandModel::segments(const HandState& s, double size) const {
     segs[static_cast<size_t>(f)] = {cam(fg.palmBase), cam(fg.mcp), k * fg.palmRadii[0],
                                     k * fg.palmRadii[1], kPartPalm};
   }
+  std::array<Eigen::Vector3d, 4> th;
+  thumbPoints(s, th);
   for (size_t i = 0; i < 3; ++i)
-    segs[4 + i] = {cam(g_.thumb.points[i]), cam(g_.thumb.points[i + 1]), k * g_.thumb.radii[i],
-                   k * g_.thumb.radii[i + 1], kPartThumb};
+    segs[4 + i] = {cam(th[i]), cam(th[i + 1]), k * g_.thumb.radii[i], k * g_.thumb.radii[i + 1],
+                   kPartThumb};
   for (int f = 0; f < kNumFingers; ++f) {
     std::array<Eigen::Vector3d, 4> p;
     fingerPoints(s, f, p);
@@ -287,7 +391,9 @@ Keypoints HandModel::keypoints(const HandState& s, double size) const {
   const double k = g_.scale * size;
   Keypoints kp;
   kp[0] = t;
-  for (size_t i = 0; i < 4; ++i) kp[1 + i] = R * (k * g_.thumb.points[i]) + t;
+  std::array<Eigen::Vector3d, 4> th;
+  thumbPoints(s, th);
+  for (size_t i = 0; i < 4; ++i) kp[1 + i] = R * (k * th[i]) + t;
   for (int f = 0; f < kNumFingers; ++f) {
     std::array<Eigen::Vector3d, 4> p;
     fingerPoints(s, f, p);
@@ -300,6 +406,7 @@ HandState HandModel::openHand(const Eigen::Vector3d& wrist) const {
   HandState s = HandState::Zero();
   s.head<3>() = wrist;
   for (int f = 0; f < kNumFingers; ++f) s[flexIndex(f)] = g_.fingers[static_cast<size_t>(f)].restFlex;
+  for (int i = 0; i < kNumThumbDof; ++i) s[kThumbCmcAbd + i] = g_.thumb.rest[static_cast<size_t>(i)];
   return s;
 }
 

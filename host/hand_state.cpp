@@ -5,7 +5,8 @@ namespace {
 constexpr std::array<std::string_view, kStateDim> kNames = {
     "tx", "ty", "tz", "rx", "ry", "rz",
     "index_flex", "index_abd", "middle_flex", "middle_abd",
-    "ring_flex", "ring_abd", "little_flex", "little_abd"};
+    "ring_flex", "ring_abd", "little_flex", "little_abd",
+    "thumb_cmc_abd", "thumb_cmc_flex", "thumb_mcp_flex"};
 }  // namespace
 
 std::string_view stateName(int i) { return kNames.at(static_cast<size_t>(i)); }

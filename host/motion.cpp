@@ -12,7 +12,59 @@ namespace {
 
 double smoothStep(double x) { return x * x * (3.0 - 2.0 * x); }
 
+constexpr int kClearWindow = 12;  // frames
+
+// The thumb may not pass through the hand: where a motion would push it in, it swings back out
+// of the palm (its flexions eased toward their lower limits) until it is clear.
+HandState clearOfTheThumb(const HandModel& model, HandState s) {
+  const JointLimits& lim = model.limits();
+  const CollisionParams touching{1.0f, 1.f};
+  for (int k = 0; k < 30 && thumbPenetrationMm(model.segments(s), touching) > 0; ++k)
+    for (int d : {kThumbCmcFlex, kThumbMcpFlex}) s[d] = lim.lo[d] + 0.85 * (s[d] - lim.lo[d]);
+  return s;
+}
+
 // Hierholzer's algorithm on the complete directed graph of n postures from node 0.
+// How far each frame's thumb must swing out of the palm, widened to the largest push within
+// +-w frames and averaged over that window: the thumb then leaves before a contact and
+// returns after it, without jumps.
+std::vector<HandState> smoothPushes(const HandModel& model, const std::vector<MotionFrame>& frames,
+                                    int w) {
+  const int n = static_cast<int>(frames.size());
+  std::vector<HandState> push(static_cast<size_t>(n)), widest(static_cast<size_t>(n)),
+      out(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    const HandState& s = frames[static_cast<size_t>(i)].state;
+    push[static_cast<size_t>(i)] = clearOfTheThumb(model, s) - s;  // <= 0 in the flexions
+  }
+  for (int i = 0; i < n; ++i) {
+    widest[static_cast<size_t>(i)] = HandState::Zero();
+    for (int j = std::max(0, i - w); j <= std::min(n - 1, i + w); ++j)
+      widest[static_cast<size_t>(i)] = widest[static_cast<size_t>(i)].cwiseMin(push[static_cast<size_t>(j)]);
+  }
+  for (int i = 0; i < n; ++i) {
+    HandState sum = HandState::Zero();
+    int count = 0;
+    for (int j = std::max(0, i - w); j <= std::min(n - 1, i + w); ++j, ++count)
+      sum += widest[static_cast<size_t>(j)];
+    out[static_cast<size_t>(i)] = sum / count;
+  }
+  return out;
+}
+
+// Clears the thumb of the hand in every frame of a smooth motion without making it jump (a
+// few smoothed passes, then any frame still touching on its own). Frame i depends on frames
+// up to i + 6 w only: the caller makes that many more, so a shorter motion is a prefix of a
+// longer one.
+void smoothThumbClearance(const HandModel& model, std::vector<MotionFrame>& frames, int w) {
+  for (int pass = 0; pass < 3; ++pass) {
+    const std::vector<HandState> push = smoothPushes(model, frames, w);
+    for (size_t i = 0; i < frames.size(); ++i)
+      frames[i].state = model.limits().clamp(frames[i].state + push[i]);
+  }
+  for (MotionFrame& f : frames) f.state = clearOfTheThumb(model, f.state);
+}
+
 std::vector<std::pair<int, int>> eulerianCircuit(int n) {
   std::vector<std::vector<int>> next(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i)
@@ -49,7 +101,8 @@ std::vector<MotionFrame> transitions(const HandModel& model, int frames) {
     for (int k = 0; k < per && static_cast<int>(out.size()) < frames; ++k) {
       const bool changing = k < change;
       const double w = changing ? smoothStep(double(k + 1) / change) : 1.0;
-      out.push_back({a + w * (b - a), changing ? "change" : "hold", from + 1, to + 1});
+      out.push_back({clearOfTheThumb(model, a + w * (b - a)), changing ? "change" : "hold", from + 1,
+                     to + 1});
     }
   }
   while (static_cast<int>(out.size()) < frames) out.push_back(out.back());
@@ -63,10 +116,11 @@ std::vector<MotionFrame> sweep(const HandModel& model, int frames, uint64_t seed
   std::vector<double> ph(kStateDim);
   for (double& p : ph) p = phase(rng);
   std::vector<MotionFrame> out;
-  out.reserve(static_cast<size_t>(frames));
-  for (int i = 0; i < frames; ++i) {
+  const int made = frames + 6 * kClearWindow;  // see smoothThumbClearance
+  out.reserve(static_cast<size_t>(made));
+  for (int i = 0; i < made; ++i) {
     const double t = i;
-    HandState s;
+    HandState s = HandState::Zero();
     auto wave = [&](int dof, double period) { return std::sin(2.0 * std::numbers::pi * t / period + ph[static_cast<size_t>(dof)]); };
     s[kTx] = 10 + 50 * wave(kTx, 310);
     s[kTy] = 60 + 40 * wave(kTy, 270);
@@ -87,6 +141,11 @@ std::vector<MotionFrame> sweep(const HandModel& model, int frames, uint64_t seed
       s[ai] = 0.5 * (lim.lo[ai] + lim.hi[ai]) +
               0.5 * (lim.hi[ai] - lim.lo[ai]) * (0.6 * tilt + 0.4 * spreadDir[f] * spread);
     }
+    // The thumb over most of its range, each DOF at its own pace (fixed: held at rest).
+    for (int d = kThumbCmcAbd; d < kStateDim; ++d) {
+      const double mid = 0.5 * (lim.lo[d] + lim.hi[d]), half = 0.5 * (lim.hi[d] - lim.lo[d]);
+      s[d] = mid + 0.8 * half * wave(d, 90 + 23 * (d - kThumbCmcAbd));
+    }
     s = lim.clamp(s);
     // Fingers must not pass through one another: where the waves would push neighbours
     // together, shrink all abductions toward zero until no two fingers overlap.
@@ -95,6 +154,8 @@ std::vector<MotionFrame> sweep(const HandModel& model, int frames, uint64_t seed
       for (int f = 0; f < kNumFingers; ++f) s[abdIndex(f)] *= 0.8;
     out.push_back({s, "", 0, 0});
   }
+  smoothThumbClearance(model, out, kClearWindow);
+  out.resize(static_cast<size_t>(frames));
   return out;
 }
 
@@ -125,11 +186,20 @@ HandState posture(const HandModel& model, int number, const HandState& globalPos
                                                {0.05, 0.0, 0.0, 0.0},
                                                {0.18, -0.15, 0.0, 0.0},
                                                {0.05, 0.0, -0.05, -0.1}};
+  // The thumb: CMC abduction, CMC flexion, MCP flexion. Open: spread out of the palm; fist
+  // and pointing: in front of the curled index; V sign: over the curled ring finger;
+  // half-closed: half way (each clear of the fingers: collision.hpp's thumbPenetrationMm). (A fixed thumb stays at rest: the limits hold it.)
+  static const double kThumb[kNumPostures][kNumThumbDof] = {{0.1, -0.3, 0.05},
+                                                            {0.4, -0.05, 0.3},
+                                                            {0.4, 0.1, 0.3},
+                                                            {0.3, 0.65, 0.15},
+                                                            {0.2, 0.1, 0.3}};
   HandState s = globalPose;
   for (int f = 0; f < kNumFingers; ++f) {
     s[flexIndex(f)] = kFlex[number - 1][f];
     s[abdIndex(f)] = kAbd[number - 1][f];
   }
+  for (int d = 0; d < kNumThumbDof; ++d) s[kThumbCmcAbd + d] = kThumb[number - 1][d];
   return model.limits().clamp(s);
 }
 

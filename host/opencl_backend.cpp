@@ -45,7 +45,11 @@ std::vector<double> packGeometry(const HandModel& model) {
     p.insert(p.end(), {f.mcp.x(), f.mcp.y(), f.mcp.z(), f.splay, f.lengths[0], f.lengths[1],
                        f.lengths[2], f.radii[0], f.radii[1], f.radii[2], f.radii[3]});
   }
-  return p;  // 94 values, the layout documented in kernels/fk_project.cl
+  const ThumbAxes& a = model.thumbAxes();
+  for (const Eigen::Vector3d& v : {a.cmcAbd, a.cmcFlex, a.mcpFlex}) p.insert(p.end(), {v.x(), v.y(), v.z()});
+  p.push_back(g.thumb.ipRatio);
+  p.push_back(model.tracksThumb() ? 1.0 : 0.0);
+  return p;  // 105 values, the layout documented in kernels/fk_project.cl
 }
 
 void packView(const PinholeView& v, std::vector<double>& out) {

@@ -31,9 +31,9 @@ void addCell(std::string& row, std::string_view v) {
   row += v;
 }
 
-std::string csvHeader(const std::vector<std::string>& jointNames) {
+std::string csvHeader(const std::vector<std::string>& jointNames, int stateDim) {
   std::string h = "frame,time_ms,valid";
-  for (int i = 0; i < kStateDim; ++i) addCell(h, stateName(i));
+  for (int i = 0; i < stateDim; ++i) addCell(h, stateName(i));
   for (int k = 0; k < kNumKeypoints; ++k)
     for (const char* axis : {"_x", "_y", "_z"}) addCell(h, "kp" + std::to_string(k) + axis);
   for (const std::string& n : jointNames) addCell(h, n);
@@ -65,10 +65,10 @@ bool allFinite(const std::vector<double>& v) {
 
 }  // namespace
 
-CsvSink::CsvSink(const std::string& path, std::vector<std::string> robotJointNames)
-    : path_(path), jointNames_(std::move(robotJointNames)), out_(path) {
+CsvSink::CsvSink(const std::string& path, std::vector<std::string> robotJointNames, int stateDim)
+    : path_(path), jointNames_(std::move(robotJointNames)), stateDim_(stateDim), out_(path) {
   if (!out_) throwFileError(path_, "", "cannot create CSV file");
-  out_ << csvHeader(jointNames_) << '\n' << std::flush;
+  out_ << csvHeader(jointNames_, stateDim_) << '\n' << std::flush;
 }
 
 void CsvSink::write(const FrameOutput& f) {
@@ -76,7 +76,7 @@ void CsvSink::write(const FrameOutput& f) {
   std::string row = std::to_string(f.frame);
   addCell(row, cell(f.timeMs));
   addCell(row, f.valid ? "1" : "0");
-  for (int i = 0; i < kStateDim; ++i) addCell(row, cell(f.state[i]));
+  for (int i = 0; i < stateDim_; ++i) addCell(row, cell(f.state[i]));
   for (const Eigen::Vector3d& p : f.keypoints)
     for (int a = 0; a < 3; ++a) addCell(row, cell(p[a]));
   for (size_t j = 0; j < jointNames_.size(); ++j)

@@ -64,7 +64,7 @@ void ParallelCpuBackend::rateListed(const std::vector<HandState>& particles,
         for (size_t v = 0; v < views.size(); ++v)
           if ((listed[n] >> v) & 1u)
             pr.views[v] = rateViewByRows(projectSegments(segs, views[v]->view), rowCues_[v], params_.zbuffer);
-        pr.collision = static_cast<float>(collisionCue(segs, params_.collision));
+        pr.collision = static_cast<float>(collisionCue(segs, params_.collision, model_.tracksThumb()));
       }
     }
   }, chunks);

@@ -19,8 +19,14 @@ void setRotation(HandState& s, const Eigen::Quaterniond& q) {
 }
 
 bool explores(Explore what, int dof) {
-  if (what == Explore::kAll) return true;
-  return (dof < kIndexFlex) == (what == Explore::kPose);
+  switch (what) {
+    case Explore::kAll: return true;
+    case Explore::kPose: return dof < kIndexFlex;
+    case Explore::kFingers: return dof >= kIndexFlex && dof < kThumbCmcAbd;
+    case Explore::kHand: return dof >= kIndexFlex;
+    case Explore::kThumb: return dof >= kThumbCmcAbd;
+  }
+  return false;
 }
 
 }  // namespace
@@ -30,6 +36,9 @@ void diffuse(HandState& s, const HandState& sigma, Explore what, const JointLimi
   std::normal_distribution<double> n(0.0, 1.0);
   for (int i = 0; i < kStateDim; ++i) {
     if (i >= kRx && i <= kRz) continue;
+    // A DOF its limits hold (the fixed thumb) draws nothing: the stream of random numbers,
+    // and so the paper model's output, stays as without it.
+    if (limits.lo[i] == limits.hi[i]) continue;
     if (explores(what, i)) s[i] += sigma[i] * n(rng);
   }
   if (explores(what, kRx)) {

@@ -43,16 +43,30 @@ ResampledSet PartitionedResampler::resample(const ParticleSet& rated, const Hand
     out.set.states.push_back(s);
     if (sized) out.set.sizes.push_back(rated.sizes[i]);
   }
-  // Set 2: fingers drawn by weight, pose (and size) at the mean.
+  // Set 2: fingers drawn by weight, pose (and size) and the tracked thumb at the mean; set 3
+  // (a share of it, when the thumb is tracked): the thumb drawn by weight, the rest at the
+  // mean. Each set's particles then differ only in what they search, so their weights tell
+  // about it alone: a thumb that varies across the finger set adds noise to the fingers'
+  // weights (perf/RESULTS.md).
   const double meanSize = weightedMeanSize(rated);
-  for (size_t i : systematicResample(rated.weights, n - nPose, rng)) {
+  const size_t nThumb = static_cast<size_t>(std::lround(thumbShare_ * static_cast<double>(n - nPose)));
+  const size_t nFingers = n - nPose - nThumb;
+  for (size_t i : systematicResample(rated.weights, nFingers, rng)) {
     HandState s = rated.states[i];
     s.head<kIndexFlex>() = mean.head<kIndexFlex>();
+    if (nThumb > 0) s.tail<kNumThumbDof>() = mean.tail<kNumThumbDof>();
+    out.set.states.push_back(s);
+    if (sized) out.set.sizes.push_back(meanSize);
+  }
+  for (size_t i : systematicResample(rated.weights, nThumb, rng)) {
+    HandState s = mean;
+    s.tail<kNumThumbDof>() = rated.states[i].tail<kNumThumbDof>();
     out.set.states.push_back(s);
     if (sized) out.set.sizes.push_back(meanSize);
   }
   out.explore.assign(nPose, Explore::kPose);
-  out.explore.resize(n, Explore::kFingers);
+  out.explore.resize(nPose + nFingers, nThumb > 0 ? Explore::kFingers : Explore::kHand);
+  out.explore.resize(n, Explore::kThumb);
   return out;
 }
 

@@ -136,7 +136,7 @@ void ReferenceBackend::ratePairs(const std::vector<HandState>& particles,
     const Segments segs = model_.segments(particles[n], sizeOf(sizes, n));
     for (size_t v = 0; v < views.size(); ++v)
       if ((listed[n] >> v) & 1u) r.views[v] = rateView(segs, *views[v], scratch_);
-    r.collision = static_cast<float>(collisionCue(segs, params_.collision));
+    r.collision = static_cast<float>(collisionCue(segs, params_.collision, model_.tracksThumb()));
   }
 }
 
@@ -150,7 +150,7 @@ void ReferenceBackend::rateRange(const std::vector<HandState>& particles,
     ParticleRating& r = out[n];
     r.views.resize(views.size());
     for (size_t v = 0; v < views.size(); ++v) r.views[v] = rateView(segs, *views[v], scratch_);
-    r.collision = static_cast<float>(collisionCue(segs, params_.collision));
+    r.collision = static_cast<float>(collisionCue(segs, params_.collision, model_.tracksThumb()));
     combineRating(views, params_, r);
   }
 }

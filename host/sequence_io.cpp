@@ -11,22 +11,26 @@
 
 namespace handtrack {
 
-nlohmann::json stateToJson(const HandState& s) {
+nlohmann::json stateToJson(const HandState& s, int dims) {
   nlohmann::json j = nlohmann::json::object();
-  for (int i = 0; i < kStateDim; ++i) j[std::string(stateName(i))] = s[i];
+  for (int i = 0; i < dims; ++i) j[std::string(stateName(i))] = s[i];
   return j;
 }
 
-HandState stateFromJson(const nlohmann::json& j, const std::string& where) {
+HandState stateFromJson(const nlohmann::json& j, const std::string& where, int* dims) {
   if (!j.is_object()) throw Error(where + ": key 'state': not an object");
-  HandState s;
-  for (int i = 0; i < kStateDim; ++i) {
+  HandState s = HandState::Zero();
+  // The paper's 14 are always there; the thumb's three come all together or not at all.
+  const bool thumb = j.contains(std::string(stateName(kThumbCmcAbd)));
+  const int n = thumb ? kStateDim : kPaperStateDim;
+  for (int i = 0; i < n; ++i) {
     const std::string name(stateName(i));
     auto it = j.find(name);
     if (it == j.end() || !it->is_number())
       throw Error(where + ": key 'state." + name + "': missing or not a number");
     s[i] = it->get<double>();
   }
+  if (dims) *dims = n;
   return s;
 }
 
@@ -35,7 +39,7 @@ nlohmann::json toJson(const FrameRecord& r) {
   j["frame"] = r.frame;
   j["time_ms"] = r.timeMs;
   j["valid"] = r.valid;
-  if (r.hasState) j["state"] = stateToJson(r.state);
+  if (r.hasState) j["state"] = stateToJson(r.state, r.stateDim);
   nlohmann::json kp = nlohmann::json::array();
   for (const auto& p : r.keypoints) kp.push_back({p.x(), p.y(), p.z()});
   j["keypoints_mm"] = kp;
@@ -60,7 +64,7 @@ FrameRecord frameRecordFromJson(const nlohmann::json& j, const std::string& wher
       if (!value.is_boolean()) throw Error(where + ": key 'valid': not true/false");
       r.valid = value.get<bool>();
     } else if (key == "state") {
-      r.state = stateFromJson(value, where);
+      r.state = stateFromJson(value, where, &r.stateDim);
     } else if (key == "keypoints_mm") {
       if (!value.is_array() || value.size() != kNumKeypoints)
         throw Error(where + ": key 'keypoints_mm': expected 21 points");

@@ -93,6 +93,7 @@ int writeSyntheticSequence(const SynthOptions& o, const HandModel& model,
     rec.frame = i;
     rec.timeMs = i * 1000.0 / 30.0;
     rec.state = m.state;
+    rec.stateDim = model.stateDim();
     rec.keypoints = model.keypoints(m.state);
     rec.phase = m.phase;
     rec.fromPosture = m.fromPosture;

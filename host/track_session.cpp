@@ -90,7 +90,8 @@ struct Outputs {
 
 // viewSize: each camera's image size; the overlay (both views side by side) is opened at
 // twice its width, so an unwritable overlay is refused before the first frame.
-Outputs makeOutputs(const TrackOptions& o, const TrackerConfig& c, cv::Size viewSize) {
+Outputs makeOutputs(const TrackOptions& o, const TrackerConfig& c, cv::Size viewSize,
+                    int stateDim) {
   const RobotHand gifu =
       RobotHand::fromYaml(std::string(embedded::gifu_hand3_yml), "<embedded gifu_hand3.yml>");
   Outputs out{gifu, gifu, false, {}, nullptr, nullptr, nullptr};
@@ -98,7 +99,7 @@ Outputs makeOutputs(const TrackOptions& o, const TrackerConfig& c, cv::Size view
     out.robot = RobotHand::load(o.robotFile);
     out.otherRobot = true;
   }
-  if (!o.csvPath.empty()) out.sinks.push_back(std::make_unique<CsvSink>(o.csvPath, out.robot.jointNames()));
+  if (!o.csvPath.empty()) out.sinks.push_back(std::make_unique<CsvSink>(o.csvPath, out.robot.jointNames(), stateDim));
   if (!o.udpTarget.empty()) out.sinks.push_back(std::make_unique<UdpSink>(parseUdpTarget(o.udpTarget)));
   if (c.output.smoothing)
     out.smoother = std::make_unique<OneEuroVectorFilter>(
@@ -137,7 +138,8 @@ std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandMo
 }
 
 TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
-                         const HandModel& model, TrackerConfig config, const TrackOptions& o) {
+                         const HandModel& handFile, TrackerConfig config, const TrackOptions& o) {
+  const HandModel model = withHandParams(handFile, config.hand);
   const Clock::time_point setupStart = Clock::now();
   const Clock::time_point programStart = o.programStart == Clock::time_point{} ? setupStart : o.programStart;
   OpenClOptions opencl = o.opencl;
@@ -150,7 +152,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   // images made (each library call's first binding waits for it).
   std::unique_ptr<RatingBackend> backend;
   if (o.backend != "auto") backend = makeBackend(o.backend, model, config.rating, opencl);
-  Outputs outputs = makeOutputs(o, config, camera.imageSize());
+  Outputs outputs = makeOutputs(o, config, camera.imageSize(), model.stateDim());
   JsonLinesWriter out(o.outPath);
   TrackSummary summary;
   std::unique_ptr<Tracker> tracker;
@@ -239,10 +241,12 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     rec.frame = frame.index;
     rec.timeMs = source.frameCount() >= 0 ? frame.index * 1000.0 / o.fps : msSince(start);
     rec.state = last;
+    rec.stateDim = model.stateDim();
     rec.keypoints = model.keypoints(last, lastSize);
     rec.valid = r.valid;
     rec.extra["quality"] = qualityJson(r.quality);
-    rec.extra["hand"] = {{"scale", model.geometry().scale * lastSize},
+    // The hand's fitted size as it stands (what --save-hand writes), also on a withheld frame.
+    rec.extra["hand"] = {{"scale", model.geometry().scale * tracker->handSize()},
                          {"size_settled", tracker->handSizeSettled()}};
     if (!gifuDeg.empty()) rec.extra["gifu_deg"] = jointsJson(outputs.gifu.jointNames(), gifuDeg);
     if (outputs.otherRobot && !robotDeg.empty()) {

@@ -21,10 +21,11 @@ double atShare(const JointLimits& lim, int k, double q) { return lim.lo[k] + q *
 }  // namespace
 
 Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBackend& backend)
-    : model_(model),
+    : model_(withHandParams(model, config.hand)),
       config_(config),
       backend_(backend),
-      resampler_(config.filter.resampling, config.filter.poseFraction),
+      resampler_(config.filter.resampling, config.filter.poseFraction,
+                 model_.tracksThumb() ? config.filter.thumbShare : 0.0),
       // While the pose is still uncertain, searching fingers at the mean pose is futile:
       // the first iterations after (re)initialisation resample whole states.
       initResampler_(ResamplingMode::kFactored, 0.5),
@@ -53,28 +54,55 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& left, const Vie
     const double f = iters == 1 ? 1.0 : double(k) / (iters - 1);
     const double sigmaScale = config_.init.sigmaScale * (1.0 - f) + f;
     const double lambdaScale = config_.init.lambdaScale * (1.0 - f) + f;
+    // The thumb is held at rest until the pose has settled: searched from the start, its
+    // three DOF trade against the hand's orientation (perf/RESULTS.md).
+    thumbHeld_ = model_.tracksThumb() && k < config_.init.thumbFrom * iters;
     lastEstimate_ = iterate(left, right, sigmaScale, lambdaScale, config_.init.secondViewShare, initResampler_);
   }
+  thumbHeld_ = false;
 }
 
 HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
                            double lambdaScale, double secondViewShare,
                            const PartitionedResampler& resampler) {
   LapClock clock;
-  const HandState sigma = config_.filter.sigma * sigmaScale;
+  HandState sigma = config_.filter.sigma * sigmaScale;
+  if (thumbHeld_) sigma.tail<kNumThumbDof>().setZero();
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const JointLimits& lim = model_.limits();
+  const int allChains = kNumFingers + (model_.tracksThumb() ? 1 : 0);
+  const double keep = 1.0 - config_.filter.thumbReturn;
   for (size_t i = 0; i < set_.size(); ++i) {
+    if (model_.tracksThumb() && !thumbHeld_ && explore_[i] != Explore::kPose &&
+        explore_[i] != Explore::kFingers) {
+      // The thumb drifts back toward rest unless the images hold it away: in front of the palm
+      // it changes the silhouette little, and a free random walk there ends up explaining the
+      // fingers' pixels.
+      for (int d = kThumbCmcAbd; d < kStateDim; ++d) {
+        const double rest = model_.geometry().thumb.rest[static_cast<size_t>(d - kThumbCmcAbd)];
+        set_.states[i][d] = rest + keep * (set_.states[i][d] - rest);
+      }
+    }
     diffuse(set_.states[i], sigma, explore_[i], lim, rng_);
     if (explore_[i] == Explore::kPose) continue;
     const double jump = u(rng_);
+    if (explore_[i] == Explore::kThumb) {
+      if (jump < config_.filter.fingerJumpFraction) set_.states[i][kThumbMcpFlex] = atShare(lim, kThumbMcpFlex, u(rng_));
+      continue;
+    }
+    // Searching all DOF (after a hand is found), the tracked thumb is a fifth chain.
+    const int chains = explore_[i] == Explore::kAll && !thumbHeld_ ? allChains : kNumFingers;
     if (jump < config_.filter.fingerJumpFraction) {
-      const int f = flexIndex(static_cast<int>(u(rng_) * kNumFingers) % kNumFingers);
+      // One finger's flexion (or the tracked thumb's MCP) anywhere in its range.
+      const int k = static_cast<int>(u(rng_) * chains) % chains;
+      const int f = k < kNumFingers ? flexIndex(k) : kThumbMcpFlex;
       set_.states[i][f] = atShare(lim, f, u(rng_));
     } else if (jump < config_.filter.fingerJumpFraction + config_.filter.handJumpFraction) {
-      // All four fingers to one share of their ranges: a hand closing or opening at once.
+      // All four fingers (and the thumb's MCP) to one share of their ranges: a hand closing
+      // or opening at once.
       const double q = u(rng_);
       for (int f = 0; f < kNumFingers; ++f) set_.states[i][flexIndex(f)] = atShare(lim, flexIndex(f), q);
+      if (explore_[i] == Explore::kAll && !thumbHeld_) set_.states[i][kThumbMcpFlex] = atShare(lim, kThumbMcpFlex, q);
     }
   }
   diffuseSizes(sigmaScale);
@@ -186,7 +214,7 @@ void Tracker::diffuseSizes(double sigmaScale) {
   if (set_.sizes.empty() || sizeSettled_) return;
   std::normal_distribution<double> g(0.0, config_.size.sigma * sigmaScale);
   for (size_t i = 0; i < set_.size(); ++i) {
-    if (explore_[i] == Explore::kFingers) continue;  // set 2 holds the mean size
+    if (explore_[i] != Explore::kAll && explore_[i] != Explore::kPose) continue;  // sets 2, 3 hold the mean size
     set_.sizes[i] = std::clamp(set_.sizes[i] * (1.0 + g(rng_)), config_.size.lo, config_.size.hi);
   }
 }

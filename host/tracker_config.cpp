@@ -45,9 +45,17 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   FilterParams& f = c.filter;
   s["filter.particles"] = [&](auto& n, auto& k) { f.particles = p.integer(n, k, 1); };
   s["filter.seed"] = [&](auto& n, auto& k) { f.seed = static_cast<uint64_t>(p.integer(n, k, 0)); };
+  s["hand.thumb"] = [&](auto& n, auto& k) {
+    const std::string v = n.isString() ? static_cast<std::string>(n) : std::string();
+    if (v == "tracked") c.hand.thumb = HandParams::Thumb::kTracked;
+    else if (v == "fixed") c.hand.thumb = HandParams::Thumb::kFixed;
+    else throwFileError(p.source, k, "must be 'tracked' or 'fixed'");
+  };
+  // 14 values (the paper's DOF; the thumb's keep theirs) or 17.
   s["filter.sigma"] = [&](auto& n, auto& k) {
-    if (!n.isSeq() || n.size() != kStateDim) throwFileError(p.source, k, "expected 14 numbers");
-    for (int i = 0; i < kStateDim; ++i) {
+    if (!n.isSeq() || (n.size() != kStateDim && n.size() != kPaperStateDim))
+      throwFileError(p.source, k, "expected 14 or 17 numbers (the state's DOF in order)");
+    for (int i = 0; i < static_cast<int>(n.size()); ++i) {
       f.sigma[i] = p.number(n[i], k);
       if (f.sigma[i] < 0) throwFileError(p.source, k, "must not be negative");
     }
@@ -59,6 +67,8 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
     else throwFileError(p.source, k, "must be 'partitioned' or 'factored'");
   };
   s["filter.pose_fraction"] = [&](auto& n, auto& k) { f.poseFraction = p.fraction(n, k); };
+  s["filter.thumb_share"] = [&](auto& n, auto& k) { f.thumbShare = p.fraction(n, k); };
+  s["filter.thumb_return"] = [&](auto& n, auto& k) { f.thumbReturn = p.fraction(n, k); };
   s["filter.finger_jump_fraction"] = [&](auto& n, auto& k) { f.fingerJumpFraction = p.fraction(n, k); };
   s["filter.hand_jump_fraction"] = [&](auto& n, auto& k) { f.handJumpFraction = p.fraction(n, k); };
   s["filter.velocity_fraction"] = [&](auto& n, auto& k) { f.velocityFraction = p.fraction(n, k); };
@@ -68,6 +78,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   InitParams& i = c.init;
   s["init.min_blob_pixels"] = [&](auto& n, auto& k) { i.minBlobPixels = p.integer(n, k, 1); };
   s["init.iterations"] = [&](auto& n, auto& k) { i.iterations = p.integer(n, k, 0); };
+  s["init.thumb_from"] = [&](auto& n, auto& k) { i.thumbFrom = p.fraction(n, k); };
   s["init.second_view_share"] = [&](auto& n, auto& k) { i.secondViewShare = p.fraction(n, k); };
   s["init.sigma_scale"] = [&](auto& n, auto& k) { i.sigmaScale = p.positive(n, k); };
   s["init.lambda_scale"] = [&](auto& n, auto& k) { i.lambdaScale = p.positive(n, k); };
@@ -140,7 +151,7 @@ TrackerConfig parseConfig(const std::string& yaml, const std::string& source, Tr
   const auto table = setters(base, p);
   for (const cv::FileNode section : fs.root()) {
     const std::string name = section.name();
-    if (!section.isMap()) throwFileError(source, name, "unknown section (expected filter, init, rating, cues, size or output)");
+    if (!section.isMap()) throwFileError(source, name, "unknown section (expected hand, filter, init, rating, cues, size or output)");
     for (const cv::FileNode value : section) {
       const std::string key = name + "." + value.name();
       const auto it = table.find(key);
@@ -166,6 +177,11 @@ TrackerConfig parseConfig(const std::string& yaml, const std::string& source, Tr
 TrackerConfig parseTrackerConfig(const std::string& yaml, const std::string& source,
                                  TrackerConfig base) {
   return namingSource(source, [&] { return parseConfig(yaml, source, base); });
+}
+
+HandModel withHandParams(const HandModel& model, const HandParams& p) {
+  if (p.thumb == HandParams::Thumb::kAsHandFile) return model;
+  return model.withThumbTracked(p.thumb == HandParams::Thumb::kTracked);
 }
 
 TrackerConfig defaultTrackerConfig() {

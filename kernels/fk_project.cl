@@ -8,14 +8,21 @@
 #define NUM_SEGMENTS 19
 #define SEG_FLOATS 16   // ax ay ra bx by rb ex ey len sinA cosA degenerate za zb mra mrb
 #define MIN_DEPTH 1.0
-#define PARTICLE_DOUBLES 15  // the 14 DOF of the state, then the hand's size factor
+#define PARTICLE_DOUBLES 18  // the 17 DOF of the state, then the hand's size factor
+#define S_THUMB 14           // thumb_cmc_abd, thumb_cmc_flex, thumb_mcp_flex
 
 // Hand geometry (see host/opencl_backend.cpp, packGeometry):
 //  [0] scale, [1] mirror (-1 left hand, +1 right)
 //  [2 + 8f]  palm cone f: base xyz, mcp xyz, r0, r1            (f = 0..3)
 //  [34 + 3i] thumb point i xyz (i = 0..3), [46 + i] thumb radius i
 //  [50 + 11f] finger f: mcp xyz, splay, L0 L1 L2, r0 r1 r2 r3
+//  [94] thumb axes (hand frame, unit): CMC abduction xyz, CMC flexion xyz, MCP flexion xyz;
+//  [103] the IP joint's ratio to the MCP, [104] 1 if the thumb is tracked (its collisions
+//  then count), 0 if fixed
 #define G_PALM 2
+#define G_THUMB_TRACKED 104
+#define G_THUMB_AXES 94
+#define G_THUMB_IP 103
 #define G_THUMB 34
 #define G_THUMB_R 46
 #define G_FINGER 50
@@ -51,12 +58,50 @@ static void toCamera(const double R[9], const double t[3], double k, const doubl
   for (int i = 0; i < 3; ++i) out[i] = R[3 * i] * v0 + R[3 * i + 1] * v1 + R[3 * i + 2] * v2 + t[i];
 }
 
+// v turned about the unit axis a by the angle of sine sn and cosine c (Rodrigues), as
+// rotateAbout in hand_model.cpp.
+static void rotateAbout(__constant double* a, double sn, double c, double v[3]) {
+  const double d = a[0] * v[0] + a[1] * v[1] + a[2] * v[2];
+  const double x[3] = {a[1] * v[2] - a[2] * v[1], a[2] * v[0] - a[0] * v[2],
+                       a[0] * v[1] - a[1] * v[0]};
+  for (int i = 0; i < 3; ++i) v[i] = v[i] * c + x[i] * sn + a[i] * (d * (1.0 - c));
+}
+
+// Hand-frame thumb points (unscaled), as HandModel::thumbPoints.
+static void thumbPoints(__global const double* s, __constant double* g, double p[4][3]) {
+  for (int j = 0; j < 4; ++j)
+    for (int i = 0; i < 3; ++i) p[j][i] = g[G_THUMB + 3 * j + i];
+  const double abd = s[S_THUMB], flex = s[S_THUMB + 1], mcp = s[S_THUMB + 2];
+  if (abd == 0.0 && flex == 0.0 && mcp == 0.0) return;
+  double v[3][3];
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) v[j][i] = p[j + 1][i] - p[j][i];
+  double c, sn;
+  if (mcp != 0.0) {
+    sn = sincos(mcp, &c);
+    rotateAbout(g + G_THUMB_AXES + 6, sn, c, v[1]);
+    const double ip = (1.0 + g[G_THUMB_IP]) * mcp;
+    sn = sincos(ip, &c);
+    rotateAbout(g + G_THUMB_AXES + 6, sn, c, v[2]);
+  }
+  if (abd != 0.0) {
+    sn = sincos(abd, &c);
+    for (int j = 0; j < 3; ++j) rotateAbout(g + G_THUMB_AXES, sn, c, v[j]);
+  }
+  if (flex != 0.0) {
+    sn = sincos(flex, &c);
+    for (int j = 0; j < 3; ++j) rotateAbout(g + G_THUMB_AXES + 3, sn, c, v[j]);
+  }
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) p[j + 1][i] = p[j][i] + v[j][i];
+}
+
 // s: a particle, PARTICLE_DOUBLES doubles (the state, then its size factor).
 static void handSegments(__global const double* s, __constant double* g, Seg segs[NUM_SEGMENTS]) {
   double R[9];
   rotationMatrix(s[3], s[4], s[5], g[1], R);
   const double t[3] = {s[0], s[1], s[2]};
-  const double k = g[0] * s[14];
+  const double k = g[0] * s[PARTICLE_DOUBLES - 1];
   for (int f = 0; f < 4; ++f) {
     __constant double* p = g + G_PALM + 8 * f;
     double base[3] = {p[0], p[1], p[2]}, mcp[3] = {p[3], p[4], p[5]};
@@ -65,11 +110,11 @@ static void handSegments(__global const double* s, __constant double* g, Seg seg
     segs[f].ra = k * p[6];
     segs[f].rb = k * p[7];
   }
+  double th[4][3];
+  thumbPoints(s, g, th);
   for (int i = 0; i < 3; ++i) {
-    double a[3] = {g[G_THUMB + 3 * i], g[G_THUMB + 3 * i + 1], g[G_THUMB + 3 * i + 2]};
-    double b[3] = {g[G_THUMB + 3 * i + 3], g[G_THUMB + 3 * i + 4], g[G_THUMB + 3 * i + 5]};
-    toCamera(R, t, k, a, segs[4 + i].a);
-    toCamera(R, t, k, b, segs[4 + i].b);
+    toCamera(R, t, k, th[i], segs[4 + i].a);
+    toCamera(R, t, k, th[i + 1], segs[4 + i].b);
     segs[4 + i].ra = k * g[G_THUMB_R + i];
     segs[4 + i].rb = k * g[G_THUMB_R + i + 1];
   }
@@ -121,21 +166,54 @@ static void closestParams(const double* p0, const double* p1, const double* q0, 
   }
 }
 
+static double segmentPenetration(const Seg* u, const Seg* v, double tolerance) {
+  double s, t;
+  closestParams(u->a, u->b, v->a, v->b, &s, &t);
+  double d2 = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const double x = (u->a[k] + s * (u->b[k] - u->a[k])) - (v->a[k] + t * (v->b[k] - v->a[k]));
+    d2 += x * x;
+  }
+  const double reach = u->ra + s * (u->rb - u->ra) + v->ra + t * (v->rb - v->ra);
+  return fmax(0.0, reach - sqrt(d2) - tolerance);
+}
+
+static void reachBall(const Seg* u, double mid[3], double* halfLen, double* radius) {
+  double d2 = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    mid[k] = 0.5 * (u->a[k] + u->b[k]);
+    d2 += (u->b[k] - u->a[k]) * (u->b[k] - u->a[k]);
+  }
+  *halfLen = 0.5 * sqrt(d2);
+  *radius = fmax(u->ra, u->rb);
+}
+
+// Adds the tracked thumb's terms to *total: its proximal and distal phalanx against the palm
+// cones and every finger segment, in collision.cpp's order (one sum, term by term, as there),
+// the pairs whose balls stay apart skipped (they add 0).
+static void addThumbPenetration(const Seg segs[NUM_SEGMENTS], double tolerance, double* total) {
+  for (int i = 5; i < 7; ++i) {
+    double mu[3], hu, ru;
+    reachBall(&segs[i], mu, &hu, &ru);
+    for (int j = 0; j < NUM_SEGMENTS; ++j) {
+      if (j >= 4 && j < 7) continue;  // the thumb itself
+      double mv[3], hv, rv;
+      reachBall(&segs[j], mv, &hv, &rv);
+      const double bound = hu + hv + ru + rv - tolerance + 1e-3;
+      const double mx = mu[0] - mv[0], my = mu[1] - mv[1], mz = mu[2] - mv[2];
+      if (!(bound > 0.0 && mx * mx + my * my + mz * mz <= bound * bound)) continue;
+      *total += segmentPenetration(&segs[i], &segs[j], tolerance);
+    }
+  }
+}
+
 // A ball around each finger segment's midpoint holding the segment and its widest radius:
 // pairs whose balls stay apart by more than the tolerance and a margin far above rounding
 // add exactly zero, and are skipped (as collision.cpp does).
-static float collisionCue(const Seg segs[NUM_SEGMENTS], double tolerance, double scale) {
+static float collisionCue(const Seg segs[NUM_SEGMENTS], double tolerance, double scale,
+                          int withThumb) {
   double mid[12][3], halfLen[12], radius[12];
-  for (int i = 0; i < 12; ++i) {
-    const Seg* u = &segs[7 + i];
-    double d2 = 0.0;
-    for (int k = 0; k < 3; ++k) {
-      mid[i][k] = 0.5 * (u->a[k] + u->b[k]);
-      d2 += (u->b[k] - u->a[k]) * (u->b[k] - u->a[k]);
-    }
-    halfLen[i] = 0.5 * sqrt(d2);
-    radius[i] = fmax(u->ra, u->rb);
-  }
+  for (int i = 0; i < 12; ++i) reachBall(&segs[7 + i], mid[i], &halfLen[i], &radius[i]);
   double total = 0.0;
   for (int f = 0; f < 4; ++f)
     for (int g = f + 1; g < 4; ++g)
@@ -145,18 +223,9 @@ static float collisionCue(const Seg segs[NUM_SEGMENTS], double tolerance, double
           const double bound = halfLen[p] + halfLen[q] + radius[p] + radius[q] - tolerance + 1e-3;
           const double mx = mid[p][0] - mid[q][0], my = mid[p][1] - mid[q][1], mz = mid[p][2] - mid[q][2];
           if (!(bound > 0.0 && mx * mx + my * my + mz * mz <= bound * bound)) continue;
-          const Seg* u = &segs[7 + p];
-          const Seg* v = &segs[7 + q];
-          double s, t;
-          closestParams(u->a, u->b, v->a, v->b, &s, &t);
-          double d2 = 0.0;
-          for (int k = 0; k < 3; ++k) {
-            const double x = (u->a[k] + s * (u->b[k] - u->a[k])) - (v->a[k] + t * (v->b[k] - v->a[k]));
-            d2 += x * x;
-          }
-          const double reach = u->ra + s * (u->rb - u->ra) + v->ra + t * (v->rb - v->ra);
-          total += fmax(0.0, reach - sqrt(d2) - tolerance);
+          total += segmentPenetration(&segs[7 + p], &segs[7 + q], tolerance);
         }
+  if (withThumb) addThumbPenetration(segs, tolerance, &total);
   return (float)fmax(0.0, 1.0 - total / scale);
 }
 
@@ -191,7 +260,7 @@ __kernel void fk_project(__global const double* particles, __constant double* ge
   if (n >= numParticles) return;
   Seg segs[NUM_SEGMENTS];
   handSegments(particles + PARTICLE_DOUBLES * n, geometry, segs);
-  collision[n] = collisionCue(segs, collisionTol, collisionScale);
+  collision[n] = collisionCue(segs, collisionTol, collisionScale, geometry[G_THUMB_TRACKED] != 0.0);
   for (int v = 0; v < numViews; ++v) {
     __constant double* w = views + 16 * v;
     const double fx = w[0], fy = w[1], cx = w[2], cy = w[3];

@@ -24,7 +24,7 @@ namespace {
 FrameRecord makeRecord(int frame) {
   FrameRecord r;
   r.frame = frame;
-  r.state << 10 + frame, -20, 400, 0.1, -0.2, 0.3, 0.5, 0.05, 0.6, 0.0, 0.7, -0.05, 0.8, -0.1;
+  r.state << 10 + frame, -20, 400, 0.1, -0.2, 0.3, 0.5, 0.05, 0.6, 0.0, 0.7, -0.05, 0.8, -0.1, 0.1, 0.2, 0.3;
   for (int k = 0; k < kNumKeypoints; ++k)
     r.keypoints[static_cast<size_t>(k)] = Eigen::Vector3d(10 * k + frame, -5 * k, 400 + k);
   return r;
@@ -481,6 +481,25 @@ TEST(EvaluationPlots, DrawSeriesDrawsCurvesInTheirColour) {
 }
 
 }  // namespace
+// The thumb's DOF are scored where both files hold them; an estimate of the paper's 14 DOF
+// (the thumb fixed) against a 17-DOF truth leaves them undefined and says so.
+TEST(EvaluationMetrics, ThumbDofScoredWhereBothFilesHoldThem) {
+  const auto truth = makeSequence(6);
+  auto est = truth;
+  for (FrameRecord& r : est) r.state[kThumbMcpFlex] += 0.2;
+  const EvalReport r = evaluate(truth, est);
+  EXPECT_NEAR(r.dofMse[kThumbMcpFlex], 0.04, 1e-12);
+  EXPECT_EQ(r.dofMse[kThumbCmcAbd], 0.0);
+  EXPECT_NE(formatReport(r).find("thumb_mcp_flex"), std::string::npos);
+  for (FrameRecord& r14 : est) r14.stateDim = kPaperStateDim;
+  const EvalReport q = evaluate(truth, est);
+  EXPECT_EQ(q.dofMse[kIndexFlex], 0.0);
+  for (int d = kThumbCmcAbd; d < kStateDim; ++d) EXPECT_TRUE(std::isnan(q.dofMse[d])) << stateName(d);
+  const std::string text = formatReport(q);
+  EXPECT_EQ(text.find("thumb_mcp_flex"), std::string::npos);
+  EXPECT_NE(text.find("thumb DOF: not in both files"), std::string::npos) << text;
+}
+
 }  // namespace handtrack
 
 TEST(EvaluationMetrics, KeypointOnlyTruthScoresKeypointsAlone) {

@@ -263,3 +263,89 @@ TEST(HandModel, MissingFileIsNamed) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/hand.yml"), std::string::npos);
   }
 }
+
+// The thumb's three DOF (DESIGN.md): at zero angles the chain is the file's points exactly;
+// each DOF turns it the documented way, keeps its bone lengths, and a fixed thumb is held at
+// rest by its limits and names 14 DOF.
+TEST(HandModel, ThumbDofTurnTheChainTheDocumentedWay) {
+  const HandModel m = HandModel::defaultModel();
+  ASSERT_TRUE(m.tracksThumb());
+  EXPECT_EQ(m.stateDim(), kStateDim);
+  HandState s = HandState::Zero();
+  s[kTz] = 500;  // hand frame = camera frame, shifted by the wrist
+  const Eigen::Vector3d wrist(0, 0, 500);
+  const Keypoints rest = m.keypoints(s);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(rest[1 + i], m.geometry().thumb.points[i] + wrist) << i;
+  const auto tipAfter = [&](int dof, double angle) {
+    HandState t = s;
+    t[dof] = angle;
+    const Keypoints k = m.keypoints(t);
+    EXPECT_NEAR(chainLength(k, 1), chainLength(rest, 1), 1e-9) << stateName(dof);
+    EXPECT_EQ(k[1], rest[1]) << "the CMC joint does not move";
+    for (int j = 5; j < kNumKeypoints; ++j) EXPECT_EQ(k[j], rest[j]) << "the fingers do not move";
+    return Eigen::Vector3d(k[4] - rest[4]);
+  };
+  EXPECT_LT(tipAfter(kThumbCmcAbd, 0.5).z(), -15.0);   // off the palm, palmward
+  EXPECT_LT(tipAfter(kThumbCmcFlex, 0.5).x(), -15.0);  // across the palm
+  const Eigen::Vector3d bend = tipAfter(kThumbMcpFlex, 0.8);
+  EXPECT_LT(bend.x(), -30.0);  // curls toward the fingers
+  HandState mcpOnly = s;
+  mcpOnly[kThumbMcpFlex] = 0.8;
+  EXPECT_EQ(m.keypoints(mcpOnly)[2], rest[2]) << "MCP flexion leaves the MCP joint in place";
+  // The IP follows the MCP by ip_ratio: about the flexion axis the proximal phalanx turns by
+  // the angle, the distal one by (1 + ratio) times it.
+  const Keypoints k = m.keypoints(mcpOnly);
+  const Eigen::Vector3d axis = m.thumbAxes().mcpFlex;
+  const double ip = (1.0 + m.geometry().thumb.ipRatio) * 0.8;
+  EXPECT_LT(((k[3] - k[2]) - Eigen::AngleAxisd(0.8, axis) * (rest[3] - rest[2])).norm(), 1e-9);
+  EXPECT_LT(((k[4] - k[3]) - Eigen::AngleAxisd(ip, axis) * (rest[4] - rest[3])).norm(), 1e-9);
+
+  // Fixed: held at rest, 14 DOF written, the limits meeting there.
+  const HandModel fixed = m.withThumbTracked(false);
+  EXPECT_FALSE(fixed.tracksThumb());
+  EXPECT_EQ(fixed.stateDim(), kPaperStateDim);
+  HandState wild = s;
+  wild[kThumbCmcAbd] = 0.4, wild[kThumbCmcFlex] = -0.3, wild[kThumbMcpFlex] = 1.0;
+  const HandState held = fixed.limits().clamp(wild);
+  for (int d = kThumbCmcAbd; d < kStateDim; ++d) EXPECT_EQ(held[d], m.geometry().thumb.rest[d - kThumbCmcAbd]);
+  EXPECT_EQ(fixed.keypoints(held)[4], rest[4]);
+  EXPECT_EQ(fixed.openHand({0, 0, 500}).tail<kNumThumbDof>(), HandState::Zero().tail<kNumThumbDof>());
+}
+
+TEST(HandModel, ThumbKeysReadWriteAndDefault) {
+  const std::string y = defaultYaml();
+  // mode fixed, and back through toYaml.
+  const HandModel fixed = HandModel::fromYaml(replaced(y, "mode: tracked", "mode: fixed"), "h.yml");
+  EXPECT_FALSE(fixed.tracksThumb());
+  const HandModel back = HandModel::fromYaml(fixed.toYaml(), "back.yml");
+  EXPECT_FALSE(back.tracksThumb());
+  EXPECT_EQ(back.geometry().thumb.ipRatio, fixed.geometry().thumb.ipRatio);
+  EXPECT_EQ(back.geometry().thumb.flexToward, fixed.geometry().thumb.flexToward);
+  for (int d = kThumbCmcAbd; d < kStateDim; ++d) {
+    EXPECT_EQ(back.limits().lo[d], fixed.limits().lo[d]);
+    EXPECT_EQ(back.limits().hi[d], fixed.limits().hi[d]);
+  }
+  // A hand file written before the thumb moved (no joint keys) loads, tracked, with the
+  // embedded joints.
+  std::string old = y;
+  for (const char* key : {"  mode: tracked\n", "  rest: [0., 0., 0.]\n", "  cmc_abd_limits: [-0.35, 0.7]\n",
+                          "  cmc_flex_limits: [-0.5, 0.8]\n", "  mcp_flex_limits: [-0.2, 1.1]\n",
+                          "  ip_ratio: 1.1\n", "  flex_toward: [-1., 0., 0.3]\n"})
+    old = replaced(old, key, "");
+  ASSERT_EQ(old.find("  ip_ratio:"), std::string::npos);
+  const HandModel before = HandModel::fromYaml(old, "old.yml");
+  EXPECT_TRUE(before.tracksThumb());
+  EXPECT_EQ(before.limits().hi[kThumbMcpFlex], HandModel::defaultModel().limits().hi[kThumbMcpFlex]);
+  // Bad thumb keys are named.
+  EXPECT_NE(errorOf(replaced(y, "mode: tracked", "mode: wobbly")).find("key 'thumb.mode'"), std::string::npos);
+  EXPECT_NE(errorOf(replaced(y, "mcp_flex_limits: [-0.2, 1.1]", "mcp_flex_limits: [1.1, -0.2]"))
+                .find("key 'thumb.mcp_flex_limits'"),
+            std::string::npos);
+  EXPECT_NE(errorOf(replaced(y, "rest: [0., 0., 0.]", "rest: [0., 2., 0.]")).find("key 'thumb.rest'"),
+            std::string::npos);
+  EXPECT_NE(errorOf(replaced(y, "ip_ratio: 1.1", "ip_ratio: -1")).find("key 'thumb.ip_ratio'"),
+            std::string::npos);
+  EXPECT_NE(errorOf(replaced(y, "flex_toward: [-1., 0., 0.3]", "flex_toward: [0., 0., 0.]"))
+                .find("key 'thumb.flex_toward'"),
+            std::string::npos);
+}

@@ -100,6 +100,36 @@ TEST(OpenCl, SameSumsAsReferenceForRandomBatches) {
   expectSameRatings(w, w.model, w.particles);
 }
 
+// The tracked thumb's collision cue (its phalanges against the palm and the fingers): the
+// same on the device as in the reference, term by term, with many particles colliding; a
+// fixed thumb adds nothing.
+TEST(OpenCl, SameCollisionCueWithTheThumbPushedIntoTheHand) {
+  WorkloadSpec spec;
+  spec.particles = 300;
+  spec.seed = 11;
+  Workload w = makeWorkload(spec);
+  std::mt19937_64 rng(9);
+  const JointLimits& lim = w.model.limits();
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (HandState& s : w.particles) {  // the thumb flexed far across the palm
+    s[kThumbCmcFlex] = lim.lo[kThumbCmcFlex] + (0.5 + 0.5 * u(rng)) * (lim.hi[kThumbCmcFlex] - lim.lo[kThumbCmcFlex]);
+    s[kThumbMcpFlex] = lim.lo[kThumbMcpFlex] + (0.5 + 0.5 * u(rng)) * (lim.hi[kThumbMcpFlex] - lim.lo[kThumbMcpFlex]);
+  }
+  expectSameRatings(w, w.model, w.particles);
+  ReferenceBackend ref(w.model, w.config.rating), fixedRef(w.model.withThumbTracked(false), w.config.rating);
+  std::vector<ParticleRating> tracked, fixed;
+  ref.rate(w.particles, w.views(), tracked);
+  std::vector<HandState> atRest = w.particles;
+  for (HandState& s : atRest) s = w.model.withThumbTracked(false).limits().clamp(s);
+  fixedRef.rate(atRest, w.views(), fixed);
+  int colliding = 0;
+  for (size_t n = 0; n < tracked.size(); ++n) {
+    colliding += tracked[n].collision < fixed[n].collision ? 1 : 0;
+    EXPECT_LE(tracked[n].collision, fixed[n].collision) << n;
+  }
+  EXPECT_GT(colliding, 30) << "too few particles push the thumb into the hand to test it";
+}
+
 // The fitted hand size (a factor per particle, about the wrist): every backend rates the
 // reference's sums, and a particle of size s is the model scaled by s.
 TEST(OpenCl, SameSumsForPerParticleHandSizes) {

@@ -81,6 +81,10 @@ HandState interiorState() {
     s[handtrack::flexIndex(f)] = 0.6;
     s[handtrack::abdIndex(f)] = 0.0;
   }
+  // The thumb in the middle of its ranges, well inside its limits.
+  const handtrack::HandModel model = handtrack::HandModel::defaultModel();
+  const JointLimits& lim = model.limits();
+  for (int d = handtrack::kThumbCmcAbd; d < kStateDim; ++d) s[d] = 0.5 * (lim.lo[d] + lim.hi[d]);
   return s;
 }
 
@@ -260,19 +264,24 @@ TEST(ParticleSet, DiffuseRespectsExploreSets) {
   const HandState sigma = defaultSigma();
   std::mt19937_64 rng(3);
   for (int k = 0; k < 100; ++k) {
-    HandState pose = start, fingers = start, all = start;
+    HandState pose = start, hand = start, fingers = start, thumb = start, all = start;
     handtrack::diffuse(pose, sigma, Explore::kPose, limits(), rng);
+    handtrack::diffuse(hand, sigma, Explore::kHand, limits(), rng);
     handtrack::diffuse(fingers, sigma, Explore::kFingers, limits(), rng);
+    handtrack::diffuse(thumb, sigma, Explore::kThumb, limits(), rng);
     handtrack::diffuse(all, sigma, Explore::kAll, limits(), rng);
     for (int i = 0; i < kStateDim; ++i) {
       SCOPED_TRACE(handtrack::stateName(i));
+      const bool isThumb = i >= handtrack::kThumbCmcAbd;
       if (isPoseDof(i)) {
         EXPECT_NE(pose[i], start[i]);
-        EXPECT_EQ(fingers[i], start[i]);
+        EXPECT_EQ(hand[i], start[i]);
       } else {
         EXPECT_EQ(pose[i], start[i]);
-        EXPECT_NE(fingers[i], start[i]);
+        EXPECT_NE(hand[i], start[i]);
       }
+      EXPECT_EQ(fingers[i] != start[i], !isPoseDof(i) && !isThumb);
+      EXPECT_EQ(thumb[i] != start[i], isThumb);
       EXPECT_NE(all[i], start[i]);
     }
   }
@@ -531,8 +540,8 @@ TEST(Resampler, PartitionedSplitsIntoPoseAndFingerSets) {
       ASSERT_NE(it, poseSource.end()) << "pose is no rated particle's";
       ++poseDrawn[it->second];
     } else {
-      // Set 2: fingers drawn from the rated particles, pose at the mean.
-      ASSERT_EQ(out.explore[i], Explore::kFingers);
+      // Set 2: fingers (and thumb) drawn from the rated particles, pose at the mean.
+      ASSERT_EQ(out.explore[i], Explore::kHand);
       ASSERT_EQ(poseOf(s), poseOf(mean));
       const auto it = fingerSource.find(fingersOf(s));
       ASSERT_NE(it, fingerSource.end()) << "finger configuration is no rated particle's";
@@ -598,7 +607,7 @@ TEST(Resampler, PartitionedHonoursThePoseFraction) {
     ASSERT_EQ(out.set.states.size(), n);
     ASSERT_EQ(out.explore.size(), n);
     for (size_t i = 0; i < n; ++i) {
-      ASSERT_EQ(out.explore[i], i < nPose ? Explore::kPose : Explore::kFingers) << i;
+      ASSERT_EQ(out.explore[i], i < nPose ? Explore::kPose : Explore::kHand) << i;
       if (i < nPose) {
         ASSERT_EQ(fingersOf(out.set.states[i]), fingersOf(mean)) << i;
       } else {
@@ -654,6 +663,9 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.particles", [](const TrackerConfig& c) { return double(c.filter.particles); }},
       {"filter.seed", [](const TrackerConfig& c) { return double(c.filter.seed); }},
       {"filter.pose_fraction", [](const TrackerConfig& c) { return c.filter.poseFraction; }},
+      {"filter.thumb_share", [](const TrackerConfig& c) { return c.filter.thumbShare; }},
+      {"filter.thumb_return", [](const TrackerConfig& c) { return c.filter.thumbReturn; }},
+      {"init.thumb_from", [](const TrackerConfig& c) { return c.init.thumbFrom; }},
       {"filter.iterations_per_frame", [](const TrackerConfig& c) { return double(c.filter.iterationsPerFrame); }},
       {"filter.finger_jump_fraction", [](const TrackerConfig& c) { return c.filter.fingerJumpFraction; }},
       {"filter.hand_jump_fraction", [](const TrackerConfig& c) { return c.filter.handJumpFraction; }},
@@ -874,8 +886,21 @@ TEST(TrackerConfig, PartialFileOverridesOnlyItsKeys) {
       "%YAML:1.0\n---\nfilter:\n  seed: 9\n  sigma: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14]\n",
       "partial.yml", other);
   EXPECT_EQ(d.filter.seed, 9u);
-  for (int i = 0; i < kStateDim; ++i) EXPECT_EQ(d.filter.sigma[i], i + 1.0);
+  // 14 values are the paper's DOF: the thumb's keep the base's.
+  for (int i = 0; i < kStateDim; ++i)
+    EXPECT_EQ(d.filter.sigma[i], i < handtrack::kPaperStateDim ? i + 1.0 : 0.5) << i;
   expectSameExcept(d, other, {"filter.seed", "filter.sigma"});
+  const TrackerConfig e = handtrack::parseTrackerConfig(
+      "%YAML:1.0\n---\nfilter:\n  sigma: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17]\n",
+      "partial.yml", other);
+  for (int i = 0; i < kStateDim; ++i) EXPECT_EQ(e.filter.sigma[i], i + 1.0) << i;
+  // The thumb fixed or tracked by the config, whatever the hand file says.
+  const TrackerConfig f = handtrack::parseTrackerConfig("%YAML:1.0\n---\nhand:\n  thumb: fixed\n",
+                                                        "partial.yml", other);
+  EXPECT_EQ(f.hand.thumb, handtrack::HandParams::Thumb::kFixed);
+  EXPECT_FALSE(handtrack::withHandParams(handtrack::HandModel::defaultModel(), f.hand).tracksThumb());
+  EXPECT_EQ(other.hand.thumb, handtrack::HandParams::Thumb::kAsHandFile);
+  EXPECT_TRUE(handtrack::withHandParams(handtrack::HandModel::defaultModel(), other.hand).tracksThumb());
 
   // An empty file changes nothing.
   expectSameExcept(handtrack::parseTrackerConfig("%YAML:1.0\n---\n", "empty.yml", other), other, {});
@@ -916,6 +941,9 @@ TEST(TrackerConfig, ErrorsNameTheSourceAndTheKey) {
   expectError("filter:\n  particles: 0\n", {"filter.particles"});
   expectError("filter:\n  particles: 2.5\n", {"filter.particles"});
   expectError("filter:\n  pose_fraction: 1.5\n", {"filter.pose_fraction"});
+  expectError("filter:\n  sigma: [1, 2, 3]\n", {"filter.sigma", "14 or 17"});
+  expectError("filter:\n  thumb_return: 2\n", {"filter.thumb_return"});
+  expectError("hand:\n  thumb: loose\n", {"hand.thumb", "'tracked' or 'fixed'"});
   expectError("rating:\n  row_step: 3\n", {"rating.row_step", "1, 2 or 4"});
   expectError("filter:\n  finger_jump_fraction: 0.6\n  hand_jump_fraction: 0.5\n",
               {"finger_jump_fraction", "hand_jump_fraction", "above 1"});

@@ -155,7 +155,12 @@ int perturbationsBeatingTruth(const HandModel& model, const Scene& scene) {
   std::vector<ParticleRating> out;
   backend.rate(particles, scene.views(), out);
   int n = 0;
-  for (size_t k = 1; k < out.size(); ++k) n += out[k].pi >= out[0].pi ? 1 : 0;
+  const std::vector<Perturbation> ps = perturbations(model, scene.truth);
+  for (size_t k = 1; k < out.size(); ++k) {
+    if (out[k].pi < out[0].pi) continue;
+    ++n;
+    std::printf("  the truth ties with or loses to %s\n", ps[k - 1].what.c_str());
+  }
   return n;
 }
 
@@ -319,20 +324,21 @@ TEST(Rating, TruthBeatsSingleDofPerturbationsSweepFrames) {
   }
 }
 
-// Over the whole sweep (every 10th frame, 30 frames, 28 perturbations each) the truth loses
+// Over the whole sweep (every 10th frame, 30 frames, 34 perturbations each) the truth loses
 // to a perturbation only where a finger cannot be seen: at frame 170 the hand is turned
 // sideways and the curled little finger hides behind the ring finger, so its abduction
-// moves no visible pixel. This bounds such ties, so a rating change that makes them common
-// fails here.
+// moves no visible pixel; since the sweep moves the thumb, one index abduction and one thumb
+// CMC flexion tie the same way (4 of 1020). This bounds such ties, so a rating change that
+// makes them common fails here.
 TEST(Rating, SweepTruthRarelyTiesWithAPerturbation) {
   const HandModel model = HandModel::defaultModel();
   const std::vector<MotionFrame> sweep = makeMotion("sweep", model, 300, 1);
   int beaten = 0, total = 0;
   for (int frame = 0; frame < 300; frame += 10) {
     beaten += perturbationsBeatingTruth(model, renderScene(model, sweep[static_cast<size_t>(frame)].state));
-    total += 28;
+    total += 2 * kStateDim;
   }
-  EXPECT_LE(beaten, 3) << "of " << total << " perturbations";
+  EXPECT_LE(beaten, 4) << "of " << total << " perturbations";
 }
 
 // The same requirement through the real preprocessing, so the cue images the tracker sees

@@ -172,18 +172,34 @@ TEST(RobotHand, GifuOutOfRangeClamps) {
   }
 }
 
-TEST(RobotHand, GifuThumbHeldWhateverTheState) {
+TEST(RobotHand, GifuThumbFollowsTheThumbDofs) {
   const RobotHand h = gifu();
+  // At the model's zero thumb angles the four joints hold what the fixed thumb held.
+  const std::vector<double> rest = h.anglesDeg(openHand());
+  EXPECT_DOUBLE_EQ(angleOf(h, rest, "thumb_J1"), 18.0);
+  EXPECT_DOUBLE_EQ(angleOf(h, rest, "thumb_J2"), 36.0);
+  EXPECT_DOUBLE_EQ(angleOf(h, rest, "thumb_J3"), 10.0);
+  EXPECT_DOUBLE_EQ(angleOf(h, rest, "thumb_J4"), 7.0);
   std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  std::uniform_real_distribution<double> u(-0.3, 0.6);
   for (int trial = 0; trial < 20; ++trial) {
     HandState s = openHand();
-    for (int i = kRx; i < kStateDim; ++i) s[i] = u(rng);
+    s[kThumbCmcAbd] = u(rng), s[kThumbCmcFlex] = u(rng), s[kThumbMcpFlex] = u(rng);
     const std::vector<double> a = h.anglesDeg(s);
+    auto clampTo = [&](const std::string& n, double v) {
+      return std::clamp(v, jointOf(h, n).minDeg, jointOf(h, n).maxDeg);
+    };
+    EXPECT_NEAR(angleOf(h, a, "thumb_J1"), clampTo("thumb_J1", 18 + s[kThumbCmcAbd] * kDeg), 1e-9);
+    EXPECT_NEAR(angleOf(h, a, "thumb_J2"), clampTo("thumb_J2", 36 - s[kThumbCmcFlex] * kDeg), 1e-9);
+    EXPECT_NEAR(angleOf(h, a, "thumb_J3"), clampTo("thumb_J3", 10 + s[kThumbMcpFlex] * kDeg), 1e-9);
+    EXPECT_NEAR(angleOf(h, a, "thumb_J4"), clampTo("thumb_J4", 7 + 1.1 * s[kThumbMcpFlex] * kDeg), 1e-9);
+    // The fingers and the pose move no thumb joint.
+    HandState t = s;
+    for (int i = kRx; i < kThumbCmcAbd; ++i) t[i] = u(rng);
+    const std::vector<double> b = h.anglesDeg(t);
     for (int j = 1; j <= 4; ++j) {
       const std::string n = "thumb_J" + std::to_string(j);
-      EXPECT_EQ(jointOf(h, n).kind, RobotJoint::Kind::kFixed);
-      EXPECT_EQ(angleOf(h, a, n), jointOf(h, n).offsetDeg);
+      EXPECT_EQ(angleOf(h, b, n), angleOf(h, a, n)) << n;
     }
   }
 }
@@ -225,7 +241,7 @@ TEST(RobotHand, AllegroLimitsAreTheUrdfs) {
   EXPECT_NEAR(jointOf(h, "joint_12.0").maxDeg, 80.0, 0.05);
 }
 
-TEST(RobotHand, AllegroMapsThreeFingersAndHoldsTheThumb) {
+TEST(RobotHand, AllegroMapsThreeFingersAndTheThumb) {
   const RobotHand h = RobotHand::load(sourcePath("config/allegro_hand.yml"));
   HandState s = openHand();
   s[kIndexFlex] = 0.9, s[kMiddleFlex] = 0.5, s[kRingFlex] = 0.3, s[kRingAbd] = 0.1;
@@ -240,8 +256,15 @@ TEST(RobotHand, AllegroMapsThreeFingersAndHoldsTheThumb) {
   HandState t = s;
   t[kLittleFlex] = -0.2, t[kLittleAbd] = 0.3;
   EXPECT_EQ(h.anglesDeg(t), a);
-  for (int j = 12; j <= 15; ++j)
-    EXPECT_EQ(jointOf(h, "joint_" + std::to_string(j) + ".0").kind, RobotJoint::Kind::kFixed);
+  // The thumb joints follow the thumb DOF (mapping assumed, see the file).
+  EXPECT_NEAR(angleOf(h, a, "joint_12.0"), 36.0, 1e-9);
+  HandState th = s;
+  th[kThumbCmcFlex] = 0.3, th[kThumbCmcAbd] = 0.2, th[kThumbMcpFlex] = 0.5;
+  const std::vector<double> b = h.anglesDeg(th);
+  EXPECT_NEAR(angleOf(h, b, "joint_12.0"), 36.0 - 0.3 * kDeg, 1e-9);
+  EXPECT_NEAR(angleOf(h, b, "joint_13.0"), 18.0 + 0.2 * kDeg, 1e-9);
+  EXPECT_NEAR(angleOf(h, b, "joint_14.0"), 10.0 + 0.5 * kDeg, 1e-9);
+  EXPECT_NEAR(angleOf(h, b, "joint_15.0"), 7.0 + 1.1 * 0.5 * kDeg, 1e-9);
 }
 
 namespace {
@@ -455,16 +478,17 @@ TEST(OutputSinks, CsvHeaderAndRows) {
   while (std::getline(in, line)) rows.push_back(splitCsv(line));
   ASSERT_EQ(rows.size(), 8u);  // header + 7 frames
   const std::vector<std::string>& h = rows[0];
-  ASSERT_EQ(h.size(), 3u + 14u + 63u + 20u);
+  ASSERT_EQ(h.size(), 3u + 17u + 63u + 20u);
   EXPECT_EQ(h[0], "frame");
   EXPECT_EQ(h[1], "time_ms");
   EXPECT_EQ(h[2], "valid");
   for (int i = 0; i < kStateDim; ++i) EXPECT_EQ(h[3 + static_cast<size_t>(i)], stateName(i));
-  EXPECT_EQ(h[17], "kp0_x");
-  EXPECT_EQ(h[19], "kp0_z");
-  EXPECT_EQ(h[79], "kp20_z");
-  EXPECT_EQ(h[80], "thumb_J1");
-  EXPECT_EQ(h[99], "little_J4");
+  EXPECT_EQ(h[19], "thumb_mcp_flex");
+  EXPECT_EQ(h[20], "kp0_x");
+  EXPECT_EQ(h[22], "kp0_z");
+  EXPECT_EQ(h[82], "kp20_z");
+  EXPECT_EQ(h[83], "thumb_J1");
+  EXPECT_EQ(h[102], "little_J4");
   for (size_t r = 1; r < rows.size(); ++r) {
     ASSERT_EQ(rows[r].size(), h.size()) << "row " << r;
     EXPECT_EQ(std::stoi(rows[r][0]), static_cast<int>(r - 1));
@@ -472,9 +496,23 @@ TEST(OutputSinks, CsvHeaderAndRows) {
   }
   const FrameOutput f2 = frameFor(robot, model, 2, true);
   EXPECT_NEAR(std::stod(rows[3][3]), f2.state[kTx], 1e-6);
-  EXPECT_NEAR(std::stod(rows[3][79]), f2.keypoints[20].z(), 1e-6);
-  EXPECT_NEAR(std::stod(rows[3][83]), f2.jointDeg[3], 1e-6);
-  EXPECT_EQ(rows[6][80], "");
+  EXPECT_NEAR(std::stod(rows[3][82]), f2.keypoints[20].z(), 1e-6);
+  EXPECT_NEAR(std::stod(rows[3][86]), f2.jointDeg[3], 1e-6);
+  EXPECT_EQ(rows[6][83], "");
+  // With the thumb fixed (the paper's model), the paper's 14 state columns.
+  const std::string path14 = (tempDir("csv14") / "out.csv").string();
+  {
+    CsvSink sink(path14, robot.jointNames(), handtrack::kPaperStateDim);
+    sink.write(frameFor(robot, model, 0, true));
+  }
+  std::istringstream in14(readText(path14));
+  std::getline(in14, line);
+  const std::vector<std::string> h14 = splitCsv(line);
+  ASSERT_EQ(h14.size(), 3u + 14u + 63u + 20u);
+  EXPECT_EQ(h14[16], "little_abd");
+  EXPECT_EQ(h14[17], "kp0_x");
+  std::getline(in14, line);
+  EXPECT_EQ(splitCsv(line).size(), h14.size());
   EXPECT_THROW(CsvSink("/nonexistent_dir/out.csv"), Error);
 }
 

@@ -80,3 +80,28 @@ TEST(SequenceIo, KeypointOnlyRecordsHaveNoState) {
   EXPECT_FALSE(toJson(r).contains("state"));
   EXPECT_TRUE(frameRecordFromJson(toJson(FrameRecord{}), "x:1").hasState);
 }
+
+// The state has 17 keys with the thumb tracked, the paper's 14 with it fixed; a reader takes
+// either (the thumb's three all together or not at all).
+TEST(SequenceIo, StateOfFourteenOrSeventeenDof) {
+  FrameRecord r;
+  for (int i = 0; i < kStateDim; ++i) r.state[i] = 0.1 * i - 0.3;
+  EXPECT_EQ(toJson(r)["state"].size(), 17u);
+  EXPECT_TRUE(toJson(r)["state"].contains("thumb_mcp_flex"));
+  r.stateDim = kPaperStateDim;
+  const nlohmann::json j = toJson(r);
+  EXPECT_EQ(j["state"].size(), 14u);
+  EXPECT_FALSE(j["state"].contains("thumb_cmc_abd"));
+  const FrameRecord back = frameRecordFromJson(j, "x.jsonl:1");
+  EXPECT_EQ(back.stateDim, kPaperStateDim);
+  EXPECT_EQ(back.state.head<kPaperStateDim>(), r.state.head<kPaperStateDim>());
+  EXPECT_EQ(back.state[kThumbMcpFlex], 0.0);
+  nlohmann::json partial = toJson(FrameRecord{});
+  partial["state"].erase("thumb_mcp_flex");
+  try {
+    frameRecordFromJson(partial, "x.jsonl:2");
+    FAIL() << "a thumb with two of its three DOF was read";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("x.jsonl:2: key 'state.thumb_mcp_flex'"), std::string::npos) << e.what();
+  }
+}

@@ -1,6 +1,9 @@
 // End-to-end tracking: accuracy on synthetic and real frames, loss and recovery,
 // determinism, and what `handtrack track` does with bad input.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include "handtrack/robot_hand.hpp"
+#include <set>
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -147,7 +150,8 @@ fs::path quickConfig(const fs::path& dir) {
 // Measured at the time of writing (the default config: one iteration a frame, every second
 // row, motion prediction and hand jumps): keypoint error 4.0 mm, wrist 1.9 mm, held theta_MCP
 // MSE 0.0058 rad^2, 0 frames to converge (3.3 mm, 1.2 mm and 0.0035 with two iterations and
-// every row); the bounds leave some room but fail when tracking degrades.
+// every row); since the motion moves the thumb and the tracker tracks it, 7.4 mm, wrist
+// 6.1 mm, 0.0155 rad^2, 0 frames. The bounds leave some room but fail when tracking degrades.
 TEST(Tracking, ShortTransitionsSequenceStaysAccurate) {
   const HandModel model = HandModel::defaultModel();
   const auto motion = makeMotion("transitions", model, 300, 1);
@@ -160,8 +164,8 @@ TEST(Tracking, ShortTransitionsSequenceStaysAccurate) {
             << r.wristMm.mean << " mm, held theta_MCP MSE " << r.holdMcpMseMean << " rad^2, converge "
             << r.table.averageFrames << " frames\n";
   EXPECT_EQ(r.invalidFrames, 0);
-  EXPECT_LT(r.keypoints.all.mean, 8.0);
-  EXPECT_LT(r.wristMm.mean, 6.0);
+  EXPECT_LT(r.keypoints.all.mean, 9.0);
+  EXPECT_LT(r.wristMm.mean, 7.5);
   EXPECT_LT(r.holdMcpMseMean, 0.02);
   EXPECT_LT(r.table.averageFrames, 4.65);  // the paper's Table I average
 }
@@ -271,7 +275,10 @@ TEST(Tracking, LosesAndFindsTheHandAgain) {
 // of the 30 were valid (the face fitted again every five frames).
 TEST(Tracking, HandAwayWithAFaceInViewIsNotCalledValid) {
   const HandModel model = HandModel::defaultModel();
-  const auto motion = makeMotion("transitions", model, 300, 4);
+  // The thumb held at rest in the images (the motion of a fixed-thumb model), tracked as
+  // usual: this test is about the face and the hand's absence; the moving thumb makes this
+  // cluttered sequence harder for a fixed and a tracked thumb alike (perf/RESULTS.md).
+  const auto motion = makeMotion("transitions", model.withThumbTracked(false), 300, 4);
   RenderOptions ro;
   ro.seed = 4;
   ro.background = Background::kClutter;
@@ -376,9 +383,10 @@ TEST(Tracking, SameSeedSameEstimatesOtherSeedOther) {
   EXPECT_NE(a.back().state, other.back().state);
 }
 
-// Factored resampling and interleaved views (IV.E, IV.F) still track, if less precisely.
+// Factored resampling and interleaved views (IV.E, IV.F) still track, if less precisely: the
+// paper's variants on the paper's model (the thumb fixed, in the images and the tracker).
 TEST(Tracking, FactoredResamplingAndInterleavedViewsTrack) {
-  const HandModel model = HandModel::defaultModel();
+  const HandModel model = HandModel::defaultModel().withThumbTracked(false);
   const auto motion = makeMotion("transitions", model, 300, 1);
   RenderOptions ro;
   const Clip clip = renderClip(model, motion, 0, 12, ro);
@@ -584,6 +592,42 @@ TEST(Tracking, HandJumpsSetAllFourFlexionsToOneShare) {
   }
 }
 
+// A moving thumb (the sweep moves all 17 DOF) is tracked: its tip about as well as the index
+// tip, and the Gifu thumb joints, driven by the thumb DOF, follow the truth's.
+TEST(Tracking, AMovingThumbIsTrackedAndDrivesTheGifuThumb) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("sweep", model, 300, 7);
+  RenderOptions ro;
+  ro.seed = 7;
+  const Clip clip = renderClip(model, motion, 0, 90, ro);
+  const auto est = track(model, defaultTrackerConfig(), clip);
+  const RobotHand gifu = RobotHand::load(std::string(HANDTRACK_SOURCE_DIR) + "/config/gifu_hand3.yml");
+  double thumbTip = 0, indexTip = 0, jointErr[4] = {0, 0, 0, 0}, lo[4], hi[4];
+  for (int j = 0; j < 4; ++j) lo[j] = 1e9, hi[j] = -1e9;
+  int n = 0;
+  for (size_t i = 10; i < est.size(); ++i) {  // after the first estimate has settled
+    if (!est[i].valid) continue;
+    thumbTip += (est[i].keypoints[4] - clip.truth[i].keypoints[4]).norm();
+    indexTip += (est[i].keypoints[8] - clip.truth[i].keypoints[8]).norm();
+    const std::vector<double> a = gifu.anglesDeg(est[i].state), b = gifu.anglesDeg(clip.truth[i].state);
+    for (int j = 0; j < 4; ++j) {  // thumb_J1..J4 come first
+      jointErr[j] += std::abs(a[static_cast<size_t>(j)] - b[static_cast<size_t>(j)]);
+      lo[j] = std::min(lo[j], b[static_cast<size_t>(j)]), hi[j] = std::max(hi[j], b[static_cast<size_t>(j)]);
+    }
+    ++n;
+  }
+  ASSERT_GT(n, 60);
+  std::printf("moving thumb: thumb tip %.1f mm, index tip %.1f mm; Gifu thumb J1-J4 mean error %.1f %.1f %.1f %.1f deg"
+              " (truth ranges %.0f %.0f %.0f %.0f deg)\n",
+              thumbTip / n, indexTip / n, jointErr[0] / n, jointErr[1] / n, jointErr[2] / n, jointErr[3] / n,
+              hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], hi[3] - lo[3]);
+  EXPECT_LT(thumbTip, 1.5 * indexTip);
+  for (int j = 0; j < 4; ++j) {
+    EXPECT_GT(hi[j] - lo[j], 20.0) << "thumb_J" << j + 1 << ": the truth hardly moves it";
+    EXPECT_LT(jointErr[j] / n, 0.35 * (hi[j] - lo[j])) << "thumb_J" << j + 1;
+  }
+}
+
 // ---- the program on bad input ----
 
 class TrackCommand : public ::testing::Test {
@@ -619,6 +663,28 @@ TEST_F(TrackCommand, WritesOneValidLinePerFrame) {
   EXPECT_NE(err.find("p95"), std::string::npos);
   // A frame called invalid says why; a valid one has no reason.
   for (const FrameRecord& r : est) EXPECT_EQ(r.extra.contains("invalid_reason"), !r.valid) << "frame " << r.frame;
+}
+
+// The state names 17 DOF with the thumb tracked (the default), the paper's 14 with it fixed
+// by --thumb or the config's hand.thumb; --thumb wins over the config.
+TEST_F(TrackCommand, ThumbFixedWritesThePapersFourteenDof) {
+  std::string err;
+  const auto stateKeys = [&](const std::string& extra) {
+    EXPECT_EQ(track(extra, err), 0) << err;
+    std::ifstream in(out());
+    std::string line;
+    std::set<size_t> sizes;
+    while (std::getline(in, line)) sizes.insert(nlohmann::json::parse(line)["state"].size());
+    return sizes;
+  };
+  EXPECT_EQ(stateKeys(""), std::set<size_t>{17});
+  EXPECT_EQ(stateKeys("--thumb fixed"), std::set<size_t>{14});
+  const fs::path fixedCfg = dir_ / "fixed.yml";
+  std::ofstream(fixedCfg) << "%YAML:1.0\n---\nhand:\n  thumb: fixed\nfilter:\n  particles: 60\ninit:\n  iterations: 2\n";
+  config_ = fixedCfg;
+  EXPECT_EQ(stateKeys(""), std::set<size_t>{14});
+  EXPECT_EQ(stateKeys("--thumb tracked"), std::set<size_t>{17});
+  EXPECT_NE(track("--thumb loose", err), 0);
 }
 
 // Blank frames (the hand gone from both views) are written invalid, each with its reason.

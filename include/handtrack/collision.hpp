@@ -19,7 +19,14 @@ void closestSegmentParams(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
 // Sum over pairs of segments of different fingers of max(0, r_i + r_j - d_ij - tolerance).
 double fingerPenetrationMm(const Segments& segs, const CollisionParams& p);
 
-// pi_coll in [0, 1]: 1 without collision, falling linearly with the total penetration.
-double collisionCue(const Segments& segs, const CollisionParams& p);
+// The same sum for the thumb's two phalanges against every finger segment and palm cone:
+// how far a thumb posture passes through the hand.
+double thumbPenetrationMm(const Segments& segs, const CollisionParams& p);
+
+// pi_coll in [0, 1]: 1 without collision, falling linearly with the total penetration of
+// the fingers and, where the thumb is tracked (withThumb), of the thumb (a fixed thumb, as in
+// the paper, is left out). A tracked thumb is otherwise free to lie inside the palm or the
+// fingers, where the silhouettes cannot see it.
+double collisionCue(const Segments& segs, const CollisionParams& p, bool withThumb = false);
 
 }  // namespace handtrack

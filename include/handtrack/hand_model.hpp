@@ -1,5 +1,7 @@
 // The 3D hand model of the paper (IV.B, Fig. 2): a right (or mirrored left) hand made only of
-// truncated cones, 14 DOF. Geometry, rest angles and joint limits come from a YAML file.
+// truncated cones: the paper's 14 DOF and three of the thumb (hand_state.hpp), the thumb held
+// at rest when it is fixed as in the paper. Geometry, rest angles and joint limits come from
+// a YAML file.
 //
 // Hand frame (right hand): origin at the wrist, fingers along -y, thumb toward +x, palm
 // facing -z. With a zero rotation vector the hand frame is the camera frame, so the default
@@ -46,9 +48,25 @@ struct FingerGeometry {
   double restFlex = 0;                  // flexion of the relaxed open hand
 };
 
+// The thumb: a chain CMC -> MCP -> IP -> tip whose posture at zero thumb angles is `points`.
+// CMC abduction turns the whole chain about the palm-plane axis perpendicular to the
+// metacarpal (the tip leaves the palm, -z); CMC flexion turns it about the palm's normal (the
+// tip crosses toward the little finger, -x); MCP flexion bends the two phalanges toward
+// `flexToward`, and the IP joint bends ipRatio times as far.
 struct ThumbGeometry {
-  std::array<Eigen::Vector3d, 4> points{};  // CMC, MCP, IP, tip in the hand frame (fixed)
+  std::array<Eigen::Vector3d, 4> points{};  // CMC, MCP, IP, tip in the hand frame
   std::array<double, 4> radii{};
+  bool tracked = true;  // false: held at `rest`, the paper's fixed thumb (14 DOF)
+  std::array<double, kNumThumbDof> rest{};  // cmc_abd, cmc_flex, mcp_flex of the relaxed thumb
+  std::array<double, kNumThumbDof> lo{-0.35, -0.5, -0.2}, hi{0.7, 0.8, 1.1};  // rad
+  double ipRatio = 1.1;
+  Eigen::Vector3d flexToward{-1.0, 0.0, 0.3};  // hand frame, any length
+};
+
+// Unit rotation axes of the thumb's joints in the hand frame, derived from ThumbGeometry.
+struct ThumbAxes {
+  Eigen::Vector3d cmcAbd = Eigen::Vector3d::Zero(), cmcFlex = Eigen::Vector3d::Zero(),
+                  mcpFlex = Eigen::Vector3d::Zero();
 };
 
 struct HandGeometry {
@@ -76,10 +94,16 @@ class HandModel {
 
   HandModel withSide(HandSide side) const;
   HandModel withScale(double scale) const;
+  // The thumb tracked (17 DOF) or fixed at its rest angles (the paper's 14).
+  HandModel withThumbTracked(bool tracked) const;
 
   const HandGeometry& geometry() const { return g_; }
   HandSide side() const { return g_.side; }
   const JointLimits& limits() const { return limits_; }
+  const ThumbAxes& thumbAxes() const { return thumbAxes_; }
+  bool tracksThumb() const { return g_.thumb.tracked; }
+  // The DOF a tracker estimates and writes: 17, or 14 with the thumb fixed.
+  int stateDim() const { return g_.thumb.tracked ? kStateDim : kPaperStateDim; }
 
   // Forward kinematics: the state's segments and keypoints in the camera frame (mm).
   // `size` multiplies the geometry's scale, about the wrist: the fitted size of the user's
@@ -92,11 +116,13 @@ class HandModel {
 
  private:
   void fingerPoints(const HandState& s, int f, std::array<Eigen::Vector3d, 4>& p) const;
+  void thumbPoints(const HandState& s, std::array<Eigen::Vector3d, 4>& p) const;
   // Hand frame -> camera frame: mirror for a left hand, then the global rotation.
   Eigen::Matrix3d orientation(const HandState& s) const;
 
   HandGeometry g_;
   JointLimits limits_;
+  ThumbAxes thumbAxes_;
 };
 
 }  // namespace handtrack

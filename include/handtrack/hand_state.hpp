@@ -1,4 +1,6 @@
-// The 14-DOF configuration vector s_n of the paper (IV.B), in the fixed order of DESIGN.md.
+// The configuration vector s_n of the paper (IV.B) in the fixed order of DESIGN.md: its 14
+// DOF, then the three thumb DOF this project adds (held at their rest values when the thumb
+// is fixed, as in the paper's model; the output then names only the first 14).
 #pragma once
 #include <Eigen/Core>
 #include <array>
@@ -7,8 +9,9 @@
 
 namespace handtrack {
 
-inline constexpr int kStateDim = 14;
-inline constexpr int kNumFingers = 4;  // index, middle, ring, little (the thumb is fixed)
+inline constexpr int kStateDim = 17;
+inline constexpr int kPaperStateDim = 14;  // the paper's model: the thumb fixed
+inline constexpr int kNumFingers = 4;  // index, middle, ring, little (the thumb apart)
 inline constexpr int kNumKeypoints = 21;
 
 // Indices into the state vector. Units: mm for t*, rad for the rest.
@@ -17,7 +20,11 @@ enum StateIndex : int {
   kRx, kRy, kRz,      // hand orientation, rotation vector
   kIndexFlex, kIndexAbd, kMiddleFlex, kMiddleAbd,
   kRingFlex, kRingAbd, kLittleFlex, kLittleAbd,
+  // Thumb: CMC palmar abduction (away from the palm), CMC flexion (across the palm, toward
+  // the little finger), MCP flexion (the IP joint follows it by the hand file's ratio).
+  kThumbCmcAbd, kThumbCmcFlex, kThumbMcpFlex,
 };
+inline constexpr int kNumThumbDof = 3;
 
 using HandState = Eigen::Matrix<double, kStateDim, 1>;
 using Keypoints = std::array<Eigen::Vector3d, kNumKeypoints>;

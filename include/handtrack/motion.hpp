@@ -25,7 +25,7 @@ HandState posture(const HandModel& model, int number, const HandState& globalPos
 // `transitions`: the paper's experiment (V.A). An initial hold of posture 1, then every
 // ordered pair of postures once (an Eulerian circuit of the complete graph on five postures,
 // so each change starts where the last ended), each a smooth change followed by a hold.
-// `sweep`: all 14 DOF moving smoothly over most of their ranges, with slow global rotation
+// `sweep`: all DOF (the thumb's too, unless fixed) moving smoothly over most of their ranges, with slow global rotation
 // and translation (wrist 380-560 mm away).
 std::vector<MotionFrame> makeMotion(const std::string& name, const HandModel& model, int frames,
                                     uint64_t seed);

@@ -33,13 +33,16 @@ class OutputSink {
 class CsvSink : public OutputSink {
  public:
   // Throws handtrack::Error naming the file when it cannot be created.
-  explicit CsvSink(const std::string& path, std::vector<std::string> robotJointNames = {});
+  // stateDim: the DOF columns, 17 or the paper's 14 (the thumb fixed).
+  explicit CsvSink(const std::string& path, std::vector<std::string> robotJointNames = {},
+                   int stateDim = kStateDim);
   void write(const FrameOutput& f) override;
   const std::string& path() const { return path_; }
 
  private:
   std::string path_;
   std::vector<std::string> jointNames_;
+  int stateDim_ = kStateDim;
   std::ofstream out_;
 };
 

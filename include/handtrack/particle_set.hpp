@@ -19,8 +19,9 @@ struct ParticleSet {
 };
 
 // Which DOFs a particle explores: set 1 of the partitioned resampler moves the global pose,
-// set 2 the fingers; plain (factored) resampling moves all.
-enum class Explore { kAll, kPose, kFingers };
+// set 2 the fingers (kFingers), set 3 the tracked thumb (kThumb); without a set 3 set 2
+// moves fingers and thumb (kHand); plain (factored) resampling moves all.
+enum class Explore { kAll, kPose, kFingers, kThumb, kHand };
 
 // Diffusion of one frame: s += N(0, sigma) per DOF (the rotation composed as a small
 // rotation rather than added to the rotation vector), then clamped to the limits.

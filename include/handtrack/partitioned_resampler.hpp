@@ -1,7 +1,8 @@
 // Resampling for the next iteration (paper IV.E). Partitioned: the set is split in two;
 // set 1 draws its global pose from all particles by weight and takes the last mean finger
-// configuration, set 2 draws its fingers by weight and takes the last mean pose; both then
-// merge. Factored (Isard and Blake's plain resampling) is kept for comparison.
+// configuration, set 2 draws its fingers and thumb by weight and takes the last mean pose;
+// both then merge. Set 2 then diffuses either its fingers or (a share of it) its thumb, so a
+// particle's rating tells about the one it moved. Factored (Isard and Blake's plain resampling) is kept for comparison.
 #pragma once
 #include <random>
 
@@ -18,8 +19,10 @@ struct ResampledSet {
 
 class PartitionedResampler {
  public:
-  PartitionedResampler(ResamplingMode mode, double poseFraction)
-      : mode_(mode), poseFraction_(poseFraction) {}
+  // thumbShare: the share of set 2 that searches the thumb (Explore::kThumb) while the rest
+  // search the fingers; 0 when the thumb is fixed.
+  PartitionedResampler(ResamplingMode mode, double poseFraction, double thumbShare = 0.0)
+      : mode_(mode), poseFraction_(poseFraction), thumbShare_(thumbShare) {}
 
   // `mean` is the estimate of this iteration (eq. 6). Size factors, where the set has them,
   // go with the global pose: set 1 draws them with it, set 2 takes their weighted mean.
@@ -30,6 +33,7 @@ class PartitionedResampler {
  private:
   ResamplingMode mode_;
   double poseFraction_;  // share of particles in set 1 (pose)
+  double thumbShare_;
 };
 
 // Systematic (low-variance) resampling: `count` indices drawn in proportion to `weights`.

@@ -16,6 +16,7 @@ struct FrameRecord {
   int frame = 0;
   double timeMs = 0;
   HandState state = HandState::Zero();
+  int stateDim = kStateDim;  // keys of `state` written / read: 17, or 14 with the thumb fixed
   bool hasState = true;  // false: keypoints only (e.g. real ground truth, no model state)
   Keypoints keypoints = zeroKeypoints();
   bool valid = true;  // false: the tracker had lost the hand in this frame
@@ -30,8 +31,10 @@ struct FrameRecord {
 nlohmann::json toJson(const FrameRecord& r);
 // `where` names the file and line for error messages ("truth.jsonl:12").
 FrameRecord frameRecordFromJson(const nlohmann::json& j, const std::string& where);
-nlohmann::json stateToJson(const HandState& s);
-HandState stateFromJson(const nlohmann::json& j, const std::string& where);
+// The first `dims` DOF by name (17, or the paper's 14 with the thumb fixed).
+nlohmann::json stateToJson(const HandState& s, int dims = kStateDim);
+// Reads 14 or 17 DOF (the thumb's left at 0 when absent); `dims` receives which.
+HandState stateFromJson(const nlohmann::json& j, const std::string& where, int* dims = nullptr);
 
 // Reads every line; throws handtrack::Error naming file:line and the key on bad input.
 std::vector<FrameRecord> readJsonLines(const std::string& path);

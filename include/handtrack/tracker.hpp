@@ -88,6 +88,7 @@ class Tracker {
   std::vector<char> fullyRated_;
   std::vector<float> pi_;
   FrameQuality lastQuality_;
+  bool thumbHeld_ = false;  // the thumb not searched (the first initialising iterations)
   HandState lastEstimate_ = HandState::Zero();
   HandState previousEstimate_ = HandState::Zero();  // the frame before's, for the motion
   bool hasMotion_ = false;  // both estimates are of this tracking run

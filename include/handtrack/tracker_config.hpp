@@ -5,6 +5,7 @@
 #include <string>
 
 #include "handtrack/cue_images.hpp"
+#include "handtrack/hand_model.hpp"
 #include "handtrack/partitioned_resampler.hpp"
 #include "handtrack/rating_backend.hpp"
 
@@ -16,6 +17,8 @@ struct FilterParams {
   HandState sigma = HandState::Zero();  // per-DOF diffusion per iteration
   ResamplingMode resampling = ResamplingMode::kPartitioned;
   double poseFraction = 0.5;  // share of set 1 (pose) in partitioned resampling
+  double thumbShare = 0.0;    // share of set 2 that searches the tracked thumb alone (a set 3)
+  double thumbReturn = 0.1;   // share of its way back to rest the tracked thumb goes per iteration
   int iterationsPerFrame = 1;
   // Share of the finger-exploring particles that redraw one finger's flexion uniformly over
   // its range: diffusion alone follows a fast closing or opening of the hand only slowly.
@@ -37,6 +40,7 @@ struct InitParams {
   int minBlobPixels = 150;          // at processing resolution, per view
   int iterations = 10;              // filter iterations on the frame where the hand is found
   double secondViewShare = 0.5;     // FilterParams::secondViewShare for those iterations
+  double thumbFrom = 0.5;           // share of those iterations that hold the tracked thumb at rest
   double sigmaScale = 3.0;          // initial spread, in units of FilterParams::sigma, annealed to 1
   double lambdaScale = 0.25;        // initial lambda, as a share of rating.lambda, annealed to 1
   double palmCentreDepthMm = 10.0;  // palm axis behind the skin seen at the palm centre
@@ -73,7 +77,15 @@ struct OutputParams {
   double minCutoffHz = 1.0, beta = 0.05, dCutoffHz = 1.0;
 };
 
+// What the tracker config may change in the hand model: the thumb tracked (17 DOF) or fixed
+// at rest as in the paper (14); unset, the hand file's `thumb.mode` holds.
+struct HandParams {
+  enum class Thumb { kAsHandFile, kTracked, kFixed };
+  Thumb thumb = Thumb::kAsHandFile;
+};
+
 struct TrackerConfig {
+  HandParams hand;
   FilterParams filter;
   InitParams init;
   RatingParams rating;
@@ -81,6 +93,9 @@ struct TrackerConfig {
   OutputParams output;
   SizeParams size;
 };
+
+// The hand model with the config's changes to it (HandParams).
+HandModel withHandParams(const HandModel& model, const HandParams& p);
 
 // The embedded defaults.
 TrackerConfig defaultTrackerConfig();
