@@ -68,43 +68,7 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   LapClock clock;
   HandState sigma = config_.filter.sigma * sigmaScale;
   if (thumbHeld_) sigma.tail<kNumThumbDof>().setZero();
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const JointLimits& lim = model_.limits();
-  const int allChains = kNumFingers + (model_.tracksThumb() ? 1 : 0);
-  const double keep = 1.0 - config_.filter.thumbReturn;
-  for (size_t i = 0; i < set_.size(); ++i) {
-    if (model_.tracksThumb() && !thumbHeld_ && explore_[i] != Explore::kPose &&
-        explore_[i] != Explore::kFingers) {
-      // The thumb drifts back toward rest unless the images hold it away: in front of the palm
-      // it changes the silhouette little, and a free random walk there ends up explaining the
-      // fingers' pixels.
-      for (int d = kThumbCmcAbd; d < kStateDim; ++d) {
-        const double rest = model_.geometry().thumb.rest[static_cast<size_t>(d - kThumbCmcAbd)];
-        set_.states[i][d] = rest + keep * (set_.states[i][d] - rest);
-      }
-    }
-    diffuse(set_.states[i], sigma, explore_[i], lim, rng_);
-    if (explore_[i] == Explore::kPose) continue;
-    const double jump = u(rng_);
-    if (explore_[i] == Explore::kThumb) {
-      if (jump < config_.filter.fingerJumpFraction) set_.states[i][kThumbMcpFlex] = atShare(lim, kThumbMcpFlex, u(rng_));
-      continue;
-    }
-    // Searching all DOF (after a hand is found), the tracked thumb is a fifth chain.
-    const int chains = explore_[i] == Explore::kAll && !thumbHeld_ ? allChains : kNumFingers;
-    if (jump < config_.filter.fingerJumpFraction) {
-      // One finger's flexion (or the tracked thumb's MCP) anywhere in its range.
-      const int k = static_cast<int>(u(rng_) * chains) % chains;
-      const int f = k < kNumFingers ? flexIndex(k) : kThumbMcpFlex;
-      set_.states[i][f] = atShare(lim, f, u(rng_));
-    } else if (jump < config_.filter.fingerJumpFraction + config_.filter.handJumpFraction) {
-      // All four fingers (and the thumb's MCP) to one share of their ranges: a hand closing
-      // or opening at once.
-      const double q = u(rng_);
-      for (int f = 0; f < kNumFingers; ++f) set_.states[i][flexIndex(f)] = atShare(lim, flexIndex(f), q);
-      if (explore_[i] == Explore::kAll && !thumbHeld_) set_.states[i][kThumbMcpFlex] = atShare(lim, kThumbMcpFlex, q);
-    }
-  }
+  for (size_t i = 0; i < set_.size(); ++i) predictParticle(i, sigma);
   diffuseSizes(sigmaScale);
 
   std::vector<const ViewCues*> views = {&left, &right};
@@ -152,6 +116,47 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   explore_ = std::move(next.explore);
   timings_.resampleMs += clock.lap();
   return mean;
+}
+
+// One particle's prediction: the tracked thumb drawn back toward rest, diffusion of what its
+// set explores, then the jumps of a finger (or the thumb) or of the whole hand.
+void Tracker::predictParticle(size_t i, const HandState& sigma) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const JointLimits& lim = model_.limits();
+  HandState& s = set_.states[i];
+  const Explore what = explore_[i];
+  if (model_.tracksThumb() && !thumbHeld_ && what != Explore::kPose && what != Explore::kFingers) {
+    // The thumb drifts back toward rest unless the images hold it away: in front of the palm
+    // it changes the silhouette little, and a free random walk there ends up explaining the
+    // fingers' pixels.
+    const double keep = 1.0 - config_.filter.thumbReturn;
+    for (int d = kThumbCmcAbd; d < kStateDim; ++d) {
+      const double rest = model_.geometry().thumb.rest[static_cast<size_t>(d - kThumbCmcAbd)];
+      s[d] = rest + keep * (s[d] - rest);
+    }
+  }
+  diffuse(s, sigma, what, lim, rng_);
+  if (what == Explore::kPose) return;
+  const double jump = u(rng_);
+  if (what == Explore::kThumb) {
+    if (jump < config_.filter.fingerJumpFraction) s[kThumbMcpFlex] = atShare(lim, kThumbMcpFlex, u(rng_));
+    return;
+  }
+  // Searching all DOF (while a hand is found), the tracked thumb is a fifth chain.
+  const bool withThumb = what == Explore::kAll && model_.tracksThumb() && !thumbHeld_;
+  const int chains = kNumFingers + (withThumb ? 1 : 0);
+  if (jump < config_.filter.fingerJumpFraction) {
+    // One finger's flexion (or the thumb's MCP) anywhere in its range.
+    const int k = static_cast<int>(u(rng_) * chains) % chains;
+    const int f = k < kNumFingers ? flexIndex(k) : kThumbMcpFlex;
+    s[f] = atShare(lim, f, u(rng_));
+  } else if (jump < config_.filter.fingerJumpFraction + config_.filter.handJumpFraction) {
+    // All four fingers (and the thumb's MCP) to one share of their ranges: a hand closing or
+    // opening at once.
+    const double q = u(rng_);
+    for (int f = 0; f < kNumFingers; ++f) s[flexIndex(f)] = atShare(lim, flexIndex(f), q);
+    if (withThumb) s[kThumbMcpFlex] = atShare(lim, kThumbMcpFlex, q);
+  }
 }
 
 void Tracker::rateCascade(const ViewCues& left, const ViewCues& right, double share) {

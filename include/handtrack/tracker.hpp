@@ -62,6 +62,7 @@ class Tracker {
                     double lambdaScale, double secondViewShare, const PartitionedResampler& resampler);
   // Rates every particle in one view and the best share of them also in the other.
   void rateCascade(const ViewCues& left, const ViewCues& right, double share);
+  void predictParticle(size_t i, const HandState& sigma);
   // Moves the velocity share of the particles by the last frame's motion.
   void predict();
   // Sets r.valid and r.reason from this frame's evidence; counts and declares a loss.
