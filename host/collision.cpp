@@ -45,6 +45,16 @@ bool mayPenetrate(const Reach& u, const Reach& v, double toleranceMm) {
   return bound > 0.0 && (u.mid - v.mid).squaredNorm() <= bound * bound;
 }
 
+// max(0, r_u + r_v - d - tolerance) at the closest points of the two axes (the order of
+// operations of fk_project.cl's segmentPenetration).
+double pairPenetrationMm(const Segment& u, const Segment& v, double toleranceMm) {
+  double s = 0, t = 0;
+  closestSegmentParams(u.a, u.b, v.a, v.b, s, t);
+  const double d = ((u.a + s * (u.b - u.a)) - (v.a + t * (v.b - v.a))).norm();
+  const double reach = u.ra + s * (u.rb - u.ra) + v.ra + t * (v.rb - v.ra);
+  return std::max(0.0, reach - d - toleranceMm);
+}
+
 }  // namespace
 
 double fingerPenetrationMm(const Segments& segs, const CollisionParams& p) {
@@ -60,13 +70,8 @@ double fingerPenetrationMm(const Segments& segs, const CollisionParams& p) {
           if (!mayPenetrate(balls[static_cast<size_t>(3 * f + i)], balls[static_cast<size_t>(3 * g + j)],
                             p.toleranceMm))
             continue;
-          const Segment& u = segs[static_cast<size_t>(fingerSegment(f, i))];
-          const Segment& v = segs[static_cast<size_t>(fingerSegment(g, j))];
-          double s = 0, t = 0;
-          closestSegmentParams(u.a, u.b, v.a, v.b, s, t);
-          const double d = ((u.a + s * (u.b - u.a)) - (v.a + t * (v.b - v.a))).norm();
-          const double reach = u.ra + s * (u.rb - u.ra) + v.ra + t * (v.rb - v.ra);
-          total += std::max(0.0, reach - d - p.toleranceMm);
+          total += pairPenetrationMm(segs[static_cast<size_t>(fingerSegment(f, i))],
+                                     segs[static_cast<size_t>(fingerSegment(g, j))], p.toleranceMm);
         }
       }
     }
@@ -81,15 +86,11 @@ namespace {
 void addThumbPenetration(const Segments& segs, const CollisionParams& p, double& total) {
   for (int i = 5; i < 7; ++i) {
     const Segment& u = segs[static_cast<size_t>(i)];
+    const Reach ball = reachOf(u);
     for (int j = 0; j < kNumSegments; ++j) {
-      if (segs[static_cast<size_t>(j)].part == kPartThumb) continue;
       const Segment& v = segs[static_cast<size_t>(j)];
-      if (!mayPenetrate(reachOf(u), reachOf(v), p.toleranceMm)) continue;
-      double s = 0, t = 0;
-      closestSegmentParams(u.a, u.b, v.a, v.b, s, t);
-      const double d = ((u.a + s * (u.b - u.a)) - (v.a + t * (v.b - v.a))).norm();
-      const double reach = u.ra + s * (u.rb - u.ra) + v.ra + t * (v.rb - v.ra);
-      total += std::max(0.0, reach - d - p.toleranceMm);
+      if (v.part == kPartThumb || !mayPenetrate(ball, reachOf(v), p.toleranceMm)) continue;
+      total += pairPenetrationMm(u, v, p.toleranceMm);
     }
   }
 }

@@ -222,10 +222,11 @@ void rotateAbout(const double a[3], double sn, double c, double v[3]) {
   for (int i = 0; i < 3; ++i) v[i] = v[i] * c + x[i] * sn + a[i] * (d * (1.0 - c));
 }
 
-void rotateAll(const Eigen::Vector3d& axis, double angle, double v[3][3]) {
+// The `count` vectors from v turned about `axis` by `angle`.
+void rotateAll(const Eigen::Vector3d& axis, double angle, double (*v)[3], int count) {
   const double a[3] = {axis.x(), axis.y(), axis.z()};
   const double sn = std::sin(angle), c = std::cos(angle);
-  for (int j = 0; j < 3; ++j) rotateAbout(a, sn, c, v[j]);
+  for (int j = 0; j < count; ++j) rotateAbout(a, sn, c, v[j]);
 }
 
 }  // namespace
@@ -347,13 +348,11 @@ void HandModel::thumbPoints(const HandState& s, std::array<Eigen::Vector3d, 4>& 
   for (size_t j = 0; j < 3; ++j)
     for (int i = 0; i < 3; ++i) v[j][i] = th.points[j + 1][i] - th.points[j][i];
   if (mcp != 0.0) {
-    const double a[3] = {thumbAxes_.mcpFlex.x(), thumbAxes_.mcpFlex.y(), thumbAxes_.mcpFlex.z()};
-    rotateAbout(a, std::sin(mcp), std::cos(mcp), v[1]);
-    const double ip = (1.0 + th.ipRatio) * mcp;  // the distal phalanx: MCP and IP bends
-    rotateAbout(a, std::sin(ip), std::cos(ip), v[2]);
+    rotateAll(thumbAxes_.mcpFlex, mcp, v + 1, 1);
+    rotateAll(thumbAxes_.mcpFlex, (1.0 + th.ipRatio) * mcp, v + 2, 1);  // MCP and IP bends
   }
-  if (abd != 0.0) rotateAll(thumbAxes_.cmcAbd, abd, v);
-  if (flex != 0.0) rotateAll(thumbAxes_.cmcFlex, flex, v);
+  if (abd != 0.0) rotateAll(thumbAxes_.cmcAbd, abd, v, 3);
+  if (flex != 0.0) rotateAll(thumbAxes_.cmcFlex, flex, v, 3);
   for (size_t j = 0; j < 3; ++j)
     for (int i = 0; i < 3; ++i) p[j + 1][i] = p[j][i] + v[j][i];
 }

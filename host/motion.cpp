@@ -24,7 +24,6 @@ HandState clearOfTheThumb(const HandModel& model, HandState s) {
   return s;
 }
 
-// Hierholzer's algorithm on the complete directed graph of n postures from node 0.
 // How far each frame's thumb must swing out of the palm, widened to the largest push within
 // +-w frames and averaged over that window: the thumb then leaves before a contact and
 // returns after it, without jumps.
@@ -65,6 +64,7 @@ void smoothThumbClearance(const HandModel& model, std::vector<MotionFrame>& fram
   for (MotionFrame& f : frames) f.state = clearOfTheThumb(model, f.state);
 }
 
+// Hierholzer's algorithm on the complete directed graph of n postures from node 0.
 std::vector<std::pair<int, int>> eulerianCircuit(int n) {
   std::vector<std::vector<int>> next(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i)
@@ -188,7 +188,8 @@ HandState posture(const HandModel& model, int number, const HandState& globalPos
                                                {0.05, 0.0, -0.05, -0.1}};
   // The thumb: CMC abduction, CMC flexion, MCP flexion. Open: spread out of the palm; fist
   // and pointing: in front of the curled index; V sign: over the curled ring finger;
-  // half-closed: half way (each clear of the fingers: collision.hpp's thumbPenetrationMm). (A fixed thumb stays at rest: the limits hold it.)
+  // half-closed: half way. Each is clear of the fingers (collision.hpp's thumbPenetrationMm);
+  // a fixed thumb stays at rest, held by its limits.
   static const double kThumb[kNumPostures][kNumThumbDof] = {{0.1, -0.3, 0.05},
                                                             {0.4, -0.05, 0.3},
                                                             {0.4, 0.1, 0.3},

@@ -67,6 +67,13 @@ static void rotateAbout(__constant double* a, double sn, double c, double v[3]) 
   for (int i = 0; i < 3; ++i) v[i] = v[i] * c + x[i] * sn + a[i] * (d * (1.0 - c));
 }
 
+// The `count` vectors from v turned about a by `angle`, as rotateAll in hand_model.cpp.
+static void rotateAll(__constant double* a, double angle, double (*v)[3], int count) {
+  double c;
+  const double sn = sincos(angle, &c);
+  for (int j = 0; j < count; ++j) rotateAbout(a, sn, c, v[j]);
+}
+
 // Hand-frame thumb points (unscaled), as HandModel::thumbPoints.
 static void thumbPoints(__global const double* s, __constant double* g, double p[4][3]) {
   for (int j = 0; j < 4; ++j)
@@ -76,22 +83,12 @@ static void thumbPoints(__global const double* s, __constant double* g, double p
   double v[3][3];
   for (int j = 0; j < 3; ++j)
     for (int i = 0; i < 3; ++i) v[j][i] = p[j + 1][i] - p[j][i];
-  double c, sn;
   if (mcp != 0.0) {
-    sn = sincos(mcp, &c);
-    rotateAbout(g + G_THUMB_AXES + 6, sn, c, v[1]);
-    const double ip = (1.0 + g[G_THUMB_IP]) * mcp;
-    sn = sincos(ip, &c);
-    rotateAbout(g + G_THUMB_AXES + 6, sn, c, v[2]);
+    rotateAll(g + G_THUMB_AXES + 6, mcp, v + 1, 1);
+    rotateAll(g + G_THUMB_AXES + 6, (1.0 + g[G_THUMB_IP]) * mcp, v + 2, 1);  // MCP and IP bends
   }
-  if (abd != 0.0) {
-    sn = sincos(abd, &c);
-    for (int j = 0; j < 3; ++j) rotateAbout(g + G_THUMB_AXES, sn, c, v[j]);
-  }
-  if (flex != 0.0) {
-    sn = sincos(flex, &c);
-    for (int j = 0; j < 3; ++j) rotateAbout(g + G_THUMB_AXES + 3, sn, c, v[j]);
-  }
+  if (abd != 0.0) rotateAll(g + G_THUMB_AXES, abd, v, 3);
+  if (flex != 0.0) rotateAll(g + G_THUMB_AXES + 3, flex, v, 3);
   for (int j = 0; j < 3; ++j)
     for (int i = 0; i < 3; ++i) p[j + 1][i] = p[j][i] + v[j][i];
 }
