@@ -67,6 +67,7 @@ add_library(handtrack_core STATIC
   host/evaluation.cpp
   host/synthetic_sequence.cpp
   host/cue_images.cpp
+  host/wrist_cut.cpp
   host/particle_set.cpp
   host/partitioned_resampler.cpp
   host/hand_detector.cpp

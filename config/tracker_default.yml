@@ -101,6 +101,12 @@ cues:
   val_hi: 255
   morphology_radius: 1
   edge_mask_dilation: 2
+  # Cut the skin and edge images this far (mm) past the last estimate's palm, across the
+  # hand's axis, so a bare forearm cannot pull the model along it (wrist_cut.hpp). 0: off,
+  # the default: the cut follows the estimate and can lock in a slide toward the fingers
+  # (perf/RESULTS.md: 15 mm helps a forearm in view, costs a sleeved hand about as much).
+  wrist_cut_mm: 0
+  wrist_cut_min_foreshortening: 0.6
 size:
   # Fit the user's hand size (`track --fit-hand`): each particle carries a size factor, the
   # hand model scaled about the wrist, diffused and resampled with the global pose; frozen

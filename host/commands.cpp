@@ -65,11 +65,16 @@ void addSynthCommand(CLI::App& app) {
   auto distractor = std::make_shared<bool>(false);
   cmd->add_flag("--distractor", *distractor,
                 "a face-sized skin-coloured ellipsoid stays in view behind the hand");
+  auto forearm = std::make_shared<bool>(false);
+  cmd->add_flag("--forearm", *forearm,
+                "a bare forearm joined to the wrist (short sleeves), its wrist bending; not "
+                "part of the truth");
   addHandOptions(cmd, *hand);
-  cmd->callback([o, hand, background, absent, distractor] {
+  cmd->callback([o, hand, background, absent, distractor, forearm] {
     o->render.background = parseBackground(*background);
     if (!absent->empty()) parseAbsentRange(*absent, *o);
     if (*distractor) o->render.distractor = Distractor{};
+    if (*forearm) o->forearm = Forearm{};
     const HandModel model = loadHand(*hand);
     const int n = writeSyntheticSequence(*o, model, defaultSyntheticCamera());
     std::cerr << "handtrack synth: wrote " << n << " stereo frames to " << o->outDir << "\n";

@@ -148,19 +148,22 @@ Renderer::Renderer(const StereoCamera& camera, const RenderOptions& options)
   }
 }
 
-RenderedView Renderer::render(const Segments& segs, int view, int frame) const {
-  return renderScene(&segs, view, frame);
+RenderedView Renderer::render(const Segments& segs, int view, int frame,
+                              const std::vector<Segment>& body) const {
+  std::vector<Segment> skin(segs.begin(), segs.end());
+  skin.insert(skin.end(), body.begin(), body.end());
+  return renderScene(skin, view, frame);
 }
 
 RenderedView Renderer::renderWithoutHand(int view, int frame) const {
-  return renderScene(nullptr, view, frame);
+  return renderScene({}, view, frame);
 }
 
-RenderedView Renderer::renderScene(const Segments* segs, int view, int frame) const {
+RenderedView Renderer::renderScene(const std::vector<Segment>& skin, int view, int frame) const {
   const cv::Size size = camera_.imageSize();
   RenderedView out{background_[view].clone(),
                    cv::Mat1f(size, std::numeric_limits<float>::infinity())};
-  if (segs != nullptr) drawHand(*segs, view, out);
+  if (!skin.empty()) drawSkin(skin, view, out);
   if (options_.distractor) drawDistractor(view, out);
   if (options_.noiseSigma > 0) {
     // Noise depends on (seed, view, frame) only, so a frame renders the same in any order.
@@ -175,7 +178,7 @@ RenderedView Renderer::renderScene(const Segments* segs, int view, int frame) co
   return out;
 }
 
-void Renderer::drawHand(const Segments& segs, int view, RenderedView& out) const {
+void Renderer::drawSkin(const std::vector<Segment>& segs, int view, RenderedView& out) const {
   const cv::Size size = camera_.imageSize();
   // This camera's extrinsics (identity for the left one), as the pinhole view carries them.
   const PinholeView pv = camera_.pinholeView(view, size);

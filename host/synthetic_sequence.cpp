@@ -1,5 +1,7 @@
 #include "handtrack/synthetic_sequence.hpp"
 
+#include <cmath>
+#include <Eigen/Geometry>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 
@@ -42,6 +44,23 @@ bool handAbsent(const SynthOptions& o, int frame) {
 
 }  // namespace
 
+Segment forearmSegment(const Keypoints& kp, const Forearm& f, double scale, int frame) {
+  // The hand's frame from its keypoints: y from the middle knuckle to the wrist, x across the
+  // knuckles, n their normal (for a right hand the palm side's opposite).
+  const Eigen::Vector3d wrist = kp[0];
+  const Eigen::Vector3d y = (wrist - kp[9]).normalized();
+  const Eigen::Vector3d across = kp[5] - kp[17];
+  const Eigen::Vector3d x = (across - across.dot(y) * y).normalized();
+  const Eigen::Vector3d n = x.cross(y);
+  const double t = static_cast<double>(frame);
+  const double flex = f.flexRad * std::sin(2 * M_PI * t / 90.0);
+  const double dev = f.deviationRad * std::sin(2 * M_PI * t / 130.0 + 1.0);
+  const Eigen::Vector3d d = (y + std::tan(flex) * n + std::tan(dev) * x).normalized();
+  // Starts a little inside the wrist, so hand and forearm join without a gap.
+  return {wrist - 4.0 * scale * d, wrist + f.lengthMm * scale * d, f.wristRadiusMm * scale,
+          f.elbowRadiusMm * scale, -1};
+}
+
 void parseAbsentRange(const std::string& text, SynthOptions& o) {
   const auto bad = [&] {
     return Error("--absent: expected FIRST-LAST frame numbers with 0 <= FIRST <= LAST, got '" +
@@ -81,8 +100,12 @@ int writeSyntheticSequence(const SynthOptions& o, const HandModel& model,
     const MotionFrame& m = motion[static_cast<size_t>(i)];
     const bool absent = handAbsent(o, i);
     const Segments segs = model.segments(m.state);
+    std::vector<Segment> body;
+    if (o.forearm)
+      body.push_back(forearmSegment(model.keypoints(m.state), *o.forearm, model.geometry().scale, i));
     for (int v = 0; v < 2; ++v) {
-      const RenderedView r = absent ? renderer.renderWithoutHand(v, i) : renderer.render(segs, v, i);
+      const RenderedView r =
+          absent ? renderer.renderWithoutHand(v, i) : renderer.render(segs, v, i, body);
       writeImage(framePath(o.outDir, v, i), r.colour);
       if (o.writeDepth) {
         const fs::path p = fs::path(o.outDir) / "depth" / fs::path(framePath("", v, i));

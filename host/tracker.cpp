@@ -304,6 +304,7 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
 TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
   ++frame_;
   TrackResult r;
+  const ViewCues* rated[2] = {&left, &right};  // the views as rated: cut at the wrist or not
   if (!tracking_) {
     LapClock clock;
     DetectorParams dp;
@@ -335,16 +336,29 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
   } else {
     const HandState before = lastEstimate_;
     LapClock clock;
+    // The forearm cut off at the last estimate's wrist (wrist_cut.hpp; off by default).
+    const Segments segs = model_.segments(lastEstimate_, size_);
+    const std::optional<WristLine> lineL = wristLine(left.view, segs, config_.wristCut);
+    const std::optional<WristLine> lineR = wristLine(right.view, segs, config_.wristCut);
+    if (lineL) {
+      cutLeft_ = cutAtWrist(left, *lineL);
+      rated[0] = &cutLeft_;
+    }
+    if (lineR) {
+      cutRight_ = cutAtWrist(right, *lineR);
+      rated[1] = &cutRight_;
+    }
+    timings_.cuesMs += clock.lap();  // the cut is part of the cue images
     predict();
     timings_.diffuseMs += clock.lap();
     for (int k = 0; k < config_.filter.iterationsPerFrame; ++k)
-      lastEstimate_ = iterate(left, right, 1.0, 1.0, config_.filter.secondViewShare, resampler_);
+      lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler_);
     previousEstimate_ = before;
     hasMotion_ = true;
   }
   r.estimate = lastEstimate_;
   r.quality = lastQuality_;
-  judge(left, right, r);
+  judge(*rated[0], *rated[1], r);
   return r;
 }
 

@@ -130,6 +130,12 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   };
   s["cues.morphology_radius"] = [&](auto& n, auto& k) { q.morphologyRadius = p.integer(n, k, 0); };
   s["cues.edge_mask_dilation"] = [&](auto& n, auto& k) { q.edgeMaskDilation = p.integer(n, k, 0); };
+  WristCutParams& w = c.wristCut;
+  s["cues.wrist_cut_mm"] = [&](auto& n, auto& k) {
+    w.marginMm = p.number(n, k);
+    if (!(w.marginMm >= 0)) throwFileError(p.source, k, "must be 0 (no cut) or a distance in mm");
+  };
+  s["cues.wrist_cut_min_foreshortening"] = [&](auto& n, auto& k) { w.minForeshortening = p.fraction(n, k); };
   SizeParams& z = c.size;
   s["size.fit"] = [&](auto& n, auto& k) { z.fit = p.integer(n, k, 0) != 0; };
   s["size.sigma"] = [&](auto& n, auto& k) { z.sigma = p.fraction(n, k); };

@@ -15,6 +15,7 @@ add_executable(handtrack_tests
   test_robot_output.cpp
   test_opencl.cpp
   test_pixel_budget.cpp
+  test_wrist_cut.cpp
   test_fuzz_regressions.cpp
   ../fuzz/fuzz_targets.cpp
 )

@@ -704,6 +704,8 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"cues.val_hi", [](const TrackerConfig& c) { return double(c.cues.skin.valHi); }},
       {"cues.morphology_radius", [](const TrackerConfig& c) { return double(c.cues.morphologyRadius); }},
       {"cues.edge_mask_dilation", [](const TrackerConfig& c) { return double(c.cues.edgeMaskDilation); }},
+      {"cues.wrist_cut_mm", [](const TrackerConfig& c) { return c.wristCut.marginMm; }},
+      {"cues.wrist_cut_min_foreshortening", [](const TrackerConfig& c) { return c.wristCut.minForeshortening; }},
   };
 }
 
@@ -947,6 +949,8 @@ TEST(TrackerConfig, ErrorsNameTheSourceAndTheKey) {
   expectError("rating:\n  row_step: 3\n", {"rating.row_step", "1, 2 or 4"});
   expectError("filter:\n  finger_jump_fraction: 0.6\n  hand_jump_fraction: 0.5\n",
               {"finger_jump_fraction", "hand_jump_fraction", "above 1"});
+  expectError("cues:\n  wrist_cut_mm: -5\n", {"cues.wrist_cut_mm"});
+  expectError("cues:\n  wrist_cut_min_foreshortening: 1.5\n", {"cues.wrist_cut_min_foreshortening"});
   expectError("filter: [\n", {});
 }
 

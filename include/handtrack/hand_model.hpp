@@ -32,7 +32,8 @@ struct Segment {
 };
 
 // 4 palm cones (wrist to each finger's MCP), 3 thumb, 3 per finger.
-inline constexpr int kNumSegments = 4 + 3 + 3 * kNumFingers;
+inline constexpr int kNumPalmSegments = 4;  // the first four of Segments
+inline constexpr int kNumSegments = kNumPalmSegments + 3 + 3 * kNumFingers;
 using Segments = std::array<Segment, kNumSegments>;
 // Index of finger f's segment k (0 proximal, 1 middle, 2 distal) in Segments.
 constexpr int fingerSegment(int finger, int k) { return 7 + 3 * finger + k; }

@@ -7,6 +7,7 @@
 #include <optional>
 #include <opencv2/core.hpp>
 #include <string>
+#include <vector>
 
 #include "handtrack/hand_model.hpp"
 #include "handtrack/stereo_camera.hpp"
@@ -39,7 +40,9 @@ class Renderer {
  public:
   Renderer(const StereoCamera& camera, const RenderOptions& options);
 
-  RenderedView render(const Segments& segs, int view, int frame) const;
+  // `body`: more cones drawn with the hand in its skin (a forearm, say), not part of it.
+  RenderedView render(const Segments& segs, int view, int frame,
+                      const std::vector<Segment>& body = {}) const;
   // The scene as it is when the hand has left the view: background and distractor only.
   RenderedView renderWithoutHand(int view, int frame) const;
 
@@ -53,8 +56,8 @@ class Renderer {
   cv::Mat3b background_[2];
   cv::Mat3f rays_[2];  // unit ray direction of each pixel, in that camera's frame
 
-  RenderedView renderScene(const Segments* segs, int view, int frame) const;
-  void drawHand(const Segments& segs, int view, RenderedView& out) const;
+  RenderedView renderScene(const std::vector<Segment>& skin, int view, int frame) const;
+  void drawSkin(const std::vector<Segment>& segs, int view, RenderedView& out) const;
   void drawDistractor(int view, RenderedView& out) const;
 };
 

@@ -9,7 +9,7 @@ namespace handtrack {
 struct StageTimings {
   // Per frame, in the order the data flows (ms, summed over the run).
   double readMs = 0;      // frame grab or file decode
-  double cuesMs = 0;      // undistortion, skin mask, edge image (both views)
+  double cuesMs = 0;      // undistortion, skin mask, edge image, wrist cut (both views)
   double detectMs = 0;    // skin blob search for a new hand
   double diffuseMs = 0;   // prediction, diffusion and jumps of every particle
   double rateMs = 0;      // the rating backend: projection, z-buffers, cue sums, eq. 5

@@ -2,6 +2,7 @@
 // (DIR/left, DIR/right, DIR/calib.yml, DIR/truth.jsonl).
 #pragma once
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "handtrack/hand_model.hpp"
@@ -9,6 +10,22 @@
 #include "handtrack/stereo_camera.hpp"
 
 namespace handtrack {
+
+// A bare forearm joined to the wrist (`synth --forearm`, the common short-sleeved case): a
+// round cone from the wrist away from the fingers, in the hand's skin, its wrist flexing and
+// deviating slowly. It is not the hand: the truth is the hand's alone, and the tracker must
+// not be pulled along it.
+struct Forearm {
+  double lengthMm = 250;      // wrist to where it is cut (out of view at hand distances)
+  double wristRadiusMm = 23;  // scaled with the hand
+  double elbowRadiusMm = 32;
+  double flexRad = 0.35;      // wrist flexion amplitude (toward the palm), period 90 frames
+  double deviationRad = 0.15; // radial/ulnar deviation amplitude, period 130 frames
+};
+
+// The forearm's cone in frame `frame` for a hand with these keypoints (camera frame, mm) and
+// scale (HandGeometry::scale times any size factor).
+Segment forearmSegment(const Keypoints& kp, const Forearm& f, double scale, int frame);
 
 struct SynthOptions {
   std::string outDir;
@@ -20,6 +37,7 @@ struct SynthOptions {
   // Frames absentFirst..absentLast (inclusive) are rendered without the hand, as if it had
   // left the view; their truth lines say "valid": false. None when absentFirst < 0.
   int absentFirst = -1, absentLast = -1;
+  std::optional<Forearm> forearm;  // none by default
 };
 
 // Parses `synth --absent A-B` (frame numbers, 0 <= A <= B) into o.absentFirst/absentLast;

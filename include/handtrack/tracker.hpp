@@ -88,6 +88,7 @@ class Tracker {
   std::vector<float> firstMix_;
   std::vector<char> fullyRated_;
   std::vector<float> pi_;
+  ViewCues cutLeft_, cutRight_;  // this frame's cues cut at the wrist
   FrameQuality lastQuality_;
   bool thumbHeld_ = false;  // the thumb not searched (the first initialising iterations)
   HandState lastEstimate_ = HandState::Zero();

@@ -8,6 +8,7 @@
 #include "handtrack/hand_model.hpp"
 #include "handtrack/partitioned_resampler.hpp"
 #include "handtrack/rating_backend.hpp"
+#include "handtrack/wrist_cut.hpp"
 
 namespace handtrack {
 
@@ -92,6 +93,7 @@ struct TrackerConfig {
   CueParams cues;
   OutputParams output;
   SizeParams size;
+  WristCutParams wristCut;
 };
 
 // The hand model with the config's changes to it (HandParams).
