@@ -21,6 +21,10 @@ filter:
   # diffusion: in front of the palm the thumb barely changes the silhouette, and a free random
   # walk there drifts until it explains the fingers' pixels (perf/RESULTS.md).
   thumb_return: 0.1
+  # Share of the particles whose thumb moves (diffused, drawn toward rest) in an iteration
+  # while tracking; the others keep theirs. 0.6 was 0.6-0.9 mm better on the transitions and
+  # 0.3-0.6 mm worse on the sweep, whose thumb never rests (perf/RESULTS.md): 1 by default.
+  thumb_move_share: 1.
   # One iteration a frame is the real-time trade on two cores (perf/RESULTS.md); two
   # (config/tracker_accurate.yml, which also rates every row) follow a fast closing or
   # opening of the hand a frame or two sooner, at about a third of the frame rate.

@@ -125,7 +125,17 @@ void Tracker::predictParticle(size_t i, const HandState& sigma) {
   const JointLimits& lim = model_.limits();
   HandState& s = set_.states[i];
   const Explore what = explore_[i];
-  if (model_.tracksThumb() && !thumbHeld_ && what != Explore::kPose && what != Explore::kFingers) {
+  // While tracking, only a share of the particles move the thumb: the others keep theirs
+  // (neither diffused nor drawn toward rest), so a thumb the images do not move stays put.
+  const bool thumbStill = model_.tracksThumb() && !thumbHeld_ && tracking_ &&
+                          config_.filter.thumbMoveShare < 1.0 && u(rng_) >= config_.filter.thumbMoveShare;
+  HandState still;
+  const HandState* spread = &sigma;
+  if (thumbStill) {
+    still = sigma;
+    still.tail<kNumThumbDof>().setZero();
+    spread = &still;
+  } else if (model_.tracksThumb() && !thumbHeld_ && what != Explore::kPose && what != Explore::kFingers) {
     // The thumb drifts back toward rest unless the images hold it away: in front of the palm
     // it changes the silhouette little, and a free random walk there ends up explaining the
     // fingers' pixels.
@@ -135,7 +145,7 @@ void Tracker::predictParticle(size_t i, const HandState& sigma) {
       s[d] = rest + keep * (s[d] - rest);
     }
   }
-  diffuse(s, sigma, what, lim, rng_);
+  diffuse(s, *spread, what, lim, rng_);
   if (what == Explore::kPose) return;
   const double jump = u(rng_);
   if (what == Explore::kThumb) {

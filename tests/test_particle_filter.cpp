@@ -665,6 +665,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.pose_fraction", [](const TrackerConfig& c) { return c.filter.poseFraction; }},
       {"filter.thumb_share", [](const TrackerConfig& c) { return c.filter.thumbShare; }},
       {"filter.thumb_return", [](const TrackerConfig& c) { return c.filter.thumbReturn; }},
+      {"filter.thumb_move_share", [](const TrackerConfig& c) { return c.filter.thumbMoveShare; }},
       {"init.thumb_from", [](const TrackerConfig& c) { return c.init.thumbFrom; }},
       {"filter.iterations_per_frame", [](const TrackerConfig& c) { return double(c.filter.iterationsPerFrame); }},
       {"filter.finger_jump_fraction", [](const TrackerConfig& c) { return c.filter.fingerJumpFraction; }},
@@ -945,6 +946,7 @@ TEST(TrackerConfig, ErrorsNameTheSourceAndTheKey) {
   expectError("filter:\n  pose_fraction: 1.5\n", {"filter.pose_fraction"});
   expectError("filter:\n  sigma: [1, 2, 3]\n", {"filter.sigma", "14 or 17"});
   expectError("filter:\n  thumb_return: 2\n", {"filter.thumb_return"});
+  expectError("filter:\n  thumb_move_share: -0.1\n", {"filter.thumb_move_share"});
   expectError("hand:\n  thumb: loose\n", {"hand.thumb", "'tracked' or 'fixed'"});
   expectError("rating:\n  row_step: 3\n", {"rating.row_step", "1, 2 or 4"});
   expectError("filter:\n  finger_jump_fraction: 0.6\n  hand_jump_fraction: 0.5\n",

@@ -592,6 +592,38 @@ TEST(Tracking, HandJumpsSetAllFourFlexionsToOneShare) {
   }
 }
 
+// filter.thumb_move_share: while tracking, only that share of the finger-searching particles
+// move their thumb; the others rate the thumb they were resampled with.
+TEST(Tracking, ThumbMoveShareHoldsTheOtherThumbsStill) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  const Clip clip = renderClip(model, motion, 0, 3, RenderOptions{});
+  for (const double share : {0.0, 0.5, 1.0}) {
+    TrackerConfig c = smallConfig(200);
+    c.init.iterations = 2;
+    c.filter.velocityFraction = 0.0;
+    c.filter.thumbMoveShare = share;
+    c.filter.secondViewShare = 1.0;  // one rating a frame: batches are frames
+    RecordingBackend backend(model, c.rating);
+    Tracker tracker(model, c, backend);
+    for (int f = 0; f < 3; ++f) tracker.track(clip.cues[static_cast<size_t>(f)][0], clip.cues[static_cast<size_t>(f)][1]);
+    const std::vector<HandState>& before = backend.batches[backend.batches.size() - 2];
+    const std::vector<HandState>& last = backend.batches.back();
+    ASSERT_EQ(last.size(), 200u);
+    std::set<std::array<double, kNumThumbDof>> seen;
+    for (const HandState& s : before) seen.insert({s[kThumbCmcAbd], s[kThumbCmcFlex], s[kThumbMcpFlex]});
+    int kept = 0;  // of the 100 searching the fingers and thumb (the second half)
+    for (size_t i = 100; i < last.size(); ++i)
+      kept += seen.count({last[i][kThumbCmcAbd], last[i][kThumbCmcFlex], last[i][kThumbMcpFlex]}) > 0;
+    if (share == 0.0) EXPECT_EQ(kept, 100);
+    if (share == 0.5) {
+      EXPECT_GT(kept, 30);
+      EXPECT_LT(kept, 70);
+    }
+    if (share == 1.0) EXPECT_LE(kept, 2);
+  }
+}
+
 // A moving thumb (the sweep moves all 17 DOF) is tracked: its tip about as well as the index
 // tip, and the Gifu thumb joints, driven by the thumb DOF, follow the truth's.
 TEST(Tracking, AMovingThumbIsTrackedAndDrivesTheGifuThumb) {
