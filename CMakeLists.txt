@@ -4,6 +4,8 @@ project(handtrack VERSION 0.1.0 LANGUAGES CXX)
 option(HANDTRACK_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(HANDTRACK_BUILD_BENCHMARKS "Build the Google Benchmark perf harness" ON)
 option(HANDTRACK_FUZZ "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
+# MPI rating across ranks (host/mpi_rating.cpp): AUTO uses it when MPI is found.
+set(HANDTRACK_MPI AUTO CACHE STRING "Rate across MPI ranks: ON, OFF or AUTO (when found)")
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -91,6 +93,23 @@ target_link_libraries(handtrack_core
   PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE handtrack_embedded handtrack_kernels OpenCL::OpenCL)
 handtrack_warnings(handtrack_core)
+
+if(NOT HANDTRACK_MPI STREQUAL "OFF")
+  if(HANDTRACK_MPI STREQUAL "ON")
+    find_package(MPI REQUIRED COMPONENTS CXX)
+  else()
+    find_package(MPI QUIET COMPONENTS CXX)
+  endif()
+endif()
+set(HANDTRACK_HAVE_MPI ${MPI_CXX_FOUND})
+if(HANDTRACK_HAVE_MPI)
+  target_sources(handtrack_core PRIVATE host/mpi_rating.cpp)
+  target_link_libraries(handtrack_core PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(handtrack_core PUBLIC HANDTRACK_HAVE_MPI=1)
+  message(STATUS "handtrack: MPI rating enabled")
+else()
+  message(STATUS "handtrack: MPI rating disabled")
+endif()
 
 add_executable(handtrack host/main.cpp host/commands.cpp)
 target_link_libraries(handtrack PRIVATE handtrack_core CLI11::CLI11)

@@ -6,6 +6,9 @@
 #include <fstream>
 #include <iostream>
 
+#ifdef HANDTRACK_HAVE_MPI
+#include "handtrack/mpi_rating.hpp"
+#endif
 #include "handtrack/errors.hpp"
 #include "handtrack/evaluation.hpp"
 #include "handtrack/hand_model.hpp"
@@ -228,6 +231,18 @@ void addTrackCommand(CLI::App& app) {
     if (model.geometry().sizeFitted) config.size.fit = false;
     if (o->fitHand || !o->saveHand.empty()) config.size.fit = true;
     if (o->hand.scale != 0) config.size.fit = false;
+#ifdef HANDTRACK_HAVE_MPI
+    // Under mpirun, ranks other than 0 only rate: rank 0 reads, tracks and writes.
+    if (mpiSize() > 1 && mpiRank() != 0) {
+      const std::unique_ptr<RatingBackend> local = makeBackend(o->track.backend, model, config.rating, o->track.opencl);
+      serveRatings(*local);
+      return;
+    }
+    // However rank 0 ends, the other ranks are told to stop.
+    struct StopRanks {
+      ~StopRanks() { stopRatingRanks(); }
+    } stopRanks;
+#endif
     if (!o->saveHand.empty()) checkWritable(o->saveHand, "--save-hand");
     std::unique_ptr<StereoSource> source = openSource(*o);
     StereoCamera camera = loadCamera(*o, *source);

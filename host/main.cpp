@@ -5,8 +5,15 @@
 
 #include "commands.hpp"
 #include "handtrack/errors.hpp"
+#ifdef HANDTRACK_HAVE_MPI
+#include "handtrack/mpi_rating.hpp"
+#endif
 
 int main(int argc, char** argv) {
+#ifdef HANDTRACK_HAVE_MPI
+  // Under mpirun every rank runs this program with the same arguments (mpi_rating.hpp).
+  const handtrack::MpiEnvironment mpi(argc, argv);
+#endif
   CLI::App app{"handtrack: markerless 3D hand tracking from a calibrated stereo camera"};
   app.require_subcommand(1);
   handtrack::cli::addSynthCommand(app);

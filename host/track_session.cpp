@@ -15,6 +15,9 @@
 #include "handtrack/robot_hand.hpp"
 #include "handtrack_embedded.hpp"
 #include "handtrack/parallel_backend.hpp"
+#ifdef HANDTRACK_HAVE_MPI
+#include "handtrack/mpi_rating.hpp"
+#endif
 #include "handtrack/pixel_budget.hpp"
 #include "handtrack/sequence_io.hpp"
 #include "handtrack/tracker.hpp"
@@ -137,6 +140,18 @@ std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandMo
   throw Error("--backend: unknown backend '" + name + "' (known: cpu, reference, opencl, auto)");
 }
 
+namespace {
+
+// Under mpirun with several ranks, rank 0 rates through all of them (mpi_rating.hpp).
+std::unique_ptr<RatingBackend> distributed(std::unique_ptr<RatingBackend> local) {
+#ifdef HANDTRACK_HAVE_MPI
+  if (mpiSize() > 1) return std::make_unique<MpiRatingBackend>(std::move(local));
+#endif
+  return local;
+}
+
+}  // namespace
+
 TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
                          const HandModel& handFile, TrackerConfig config, const TrackOptions& o) {
   const HandModel model = withHandParams(handFile, config.hand);
@@ -151,7 +166,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   // of LLVM holds the dynamic loader's lock while the first frame is decoded and its cue
   // images made (each library call's first binding waits for it).
   std::unique_ptr<RatingBackend> backend;
-  if (o.backend != "auto") backend = makeBackend(o.backend, model, config.rating, opencl);
+  if (o.backend != "auto") backend = distributed(makeBackend(o.backend, model, config.rating, opencl));
   Outputs outputs = makeOutputs(o, config, camera.imageSize(), model.stateDim());
   JsonLinesWriter out(o.outPath);
   TrackSummary summary;
@@ -220,7 +235,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     times.processingPixels += static_cast<double>(processing.area());
     times.cuesMs += clock.lap();
     if (!tracker) {
-      if (!backend) backend = makeBackend(o.backend, model, config.rating, opencl);
+      if (!backend) backend = distributed(makeBackend(o.backend, model, config.rating, opencl));
       tracker = std::make_unique<Tracker>(model, config, *backend);
     }
     const TrackResult r = tracker->track(views[0], views[1]);

@@ -29,3 +29,10 @@ target_compile_definitions(handtrack_tests PRIVATE
 add_dependencies(handtrack_tests handtrack)
 handtrack_warnings(handtrack_tests)
 gtest_discover_tests(handtrack_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# Two MPI ranks on loopback rate as one process does (mpi_rating.hpp).
+if(HANDTRACK_HAVE_MPI)
+  add_test(NAME Mpi.TwoRanksGiveTheEstimatesOfOneProcess
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi_two_ranks.sh $<TARGET_FILE:handtrack> ${MPIEXEC_EXECUTABLE})
+  set_tests_properties(Mpi.TwoRanksGiveTheEstimatesOfOneProcess PROPERTIES TIMEOUT 300)
+endif()

@@ -1,0 +1,61 @@
+// Rating across machines through MPI (the paper's cluster, V.C): rank 0 reads the frames,
+// makes the cue images and runs the filter; every rating it sends each rank its slice of the
+// particles (and the cue images whenever they change) and gathers the ratings. Ranks
+// 1..N-1 rate with their own local backend (OpenCL or CPU) until rank 0 says stop. Each
+// particle's rating is independent of the split, so the estimates are those of one process.
+// Built only with MPI (HANDTRACK_MPI); `mpirun -np N handtrack track ...` uses it.
+#pragma once
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "handtrack/rating_backend.hpp"
+
+namespace handtrack {
+
+// MPI for this process: initialised when it was launched by mpirun (or another MPI
+// launcher), finalised at scope end. Outside a launcher nothing is touched: one process.
+class MpiEnvironment {
+ public:
+  MpiEnvironment(int& argc, char**& argv);
+  ~MpiEnvironment();
+  MpiEnvironment(const MpiEnvironment&) = delete;
+  MpiEnvironment& operator=(const MpiEnvironment&) = delete;
+};
+
+// The launch this process is part of: rank and number of ranks (0 and 1 without MPI).
+int mpiRank();
+int mpiSize();
+
+// Rank 0's side: rates through `local` and ranks 1..N-1, particles split evenly.
+class MpiRatingBackend final : public RatingBackend {
+ public:
+  explicit MpiRatingBackend(std::unique_ptr<RatingBackend> local);
+  ~MpiRatingBackend() override;
+  // "mpi: N ranks (host: backend, ...)", with the communication time so far.
+  std::string name() const override;
+  void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+            std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override;
+  RatingBackend& local() { return *local_; }
+
+ private:
+  struct ViewSlot {
+    const uchar* data = nullptr;
+    int64_t sequence = -2;
+  };
+  std::unique_ptr<RatingBackend> local_;
+  std::vector<std::string> ranks_;  // "host: backend" of each rank
+  std::vector<ViewSlot> sent_;      // what each view slot of the workers holds
+  int nextSlot_ = 0;
+  double commMs_ = 0;
+  double bytes_ = 0;
+  int ratings_ = 0;
+};
+
+// Ranks 1..N-1: rates what rank 0 sends with `local` until it says stop (or ends).
+void serveRatings(RatingBackend& local);
+
+// Rank 0: tells the other ranks to stop (once; also when no rating was ever asked for).
+void stopRatingRanks();
+
+}  // namespace handtrack
