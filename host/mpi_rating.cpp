@@ -88,9 +88,30 @@ void bcastView(ViewCues& v) {
   bcast(v.edge.data, static_cast<int>(size.area()), MPI_BYTE, "sending a view's edge image");
 }
 
-// Particles [first(r), first(r + 1)) go to rank r.
-size_t firstOf(size_t n, int r, int ranks) {
-  return n * static_cast<size_t>(r) / static_cast<size_t>(ranks);
+// How many of n particles each rank rates: in proportion to its measured speed (particles
+// a ms; 0 where not measured yet, and then all alike), at least kMinShare of them each, so
+// that every rank goes on being measured.
+constexpr double kMinShare = 0.02;
+std::vector<int> splitBySpeed(size_t n, const std::vector<double>& speed) {
+  const size_t ranks = speed.size();
+  const bool known = std::all_of(speed.begin(), speed.end(), [](double s) { return s > 0; });
+  std::vector<double> w(ranks, 1.0);
+  if (known) {
+    double sum = 0;
+    for (double s : speed) sum += s;
+    for (size_t r = 0; r < ranks; ++r) w[r] = std::max(speed[r] / sum, kMinShare);
+  }
+  double total = 0;
+  for (double x : w) total += x;
+  std::vector<int> counts(ranks);
+  double before = 0;
+  for (size_t r = 0; r < ranks; ++r) {
+    const auto first = static_cast<size_t>(std::llround(static_cast<double>(n) * before / total));
+    before += w[r];
+    const size_t last = r + 1 == ranks ? n : static_cast<size_t>(std::llround(static_cast<double>(n) * before / total));
+    counts[r] = static_cast<int>(last - first);
+  }
+  return counts;
 }
 
 std::vector<uint32_t> packRatings(const std::vector<ParticleRating>& r, size_t views) {
@@ -123,14 +144,16 @@ void unpackRatings(const uint32_t* in, size_t count, size_t views, ParticleRatin
 
 // The rating of one call, every rank's part of it (collective). On rank 0 `particles`,
 // `sizes` and `out` are the whole set; elsewhere they are filled here.
-void rateShare(RatingBackend& local, const std::vector<const ViewCues*>& views, size_t n, bool hasSizes,
-               const std::vector<HandState>* all, const std::vector<double>* allSizes,
-               std::vector<ParticleRating>* allOut, double* localMs = nullptr) {
+// msByRank (rank 0): each rank's time in its local backend.
+void rateShare(RatingBackend& local, const std::vector<const ViewCues*>& views, const std::vector<int>& counts,
+               bool hasSizes, const std::vector<HandState>* all, const std::vector<double>* allSizes,
+               std::vector<ParticleRating>* allOut, std::vector<double>* msByRank) {
   const int ranks = mpiSize(), me = mpiRank();
-  std::vector<int> counts(static_cast<size_t>(ranks)), displs(static_cast<size_t>(ranks));
+  std::vector<int> displs(static_cast<size_t>(ranks));
+  size_t n = 0;
   for (int r = 0; r < ranks; ++r) {
-    displs[static_cast<size_t>(r)] = static_cast<int>(firstOf(n, r, ranks));
-    counts[static_cast<size_t>(r)] = static_cast<int>(firstOf(n, r + 1, ranks) - firstOf(n, r, ranks));
+    displs[static_cast<size_t>(r)] = static_cast<int>(n);
+    n += static_cast<size_t>(counts[static_cast<size_t>(r)]);
   }
   const int mine = counts[static_cast<size_t>(me)];
   // States as plain doubles, kStateDim a particle.
@@ -156,7 +179,10 @@ void rateShare(RatingBackend& local, const std::vector<const ViewCues*>& views, 
   std::vector<ParticleRating> rated;
   const auto t0 = std::chrono::steady_clock::now();
   local.rate(part, views, rated, sizes);
-  if (localMs) *localMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::vector<double> times(me == 0 ? static_cast<size_t>(ranks) : 0);
+  check(MPI_Gather(&ms, 1, MPI_DOUBLE, times.data(), 1, MPI_DOUBLE, 0, MPI_COMM_WORLD), "gathering the rating times");
+  if (me == 0 && msByRank) *msByRank = times;
   const std::vector<uint32_t> packed = packRatings(rated, views.size());
   const int w = static_cast<int>(4 * views.size() + kRatingWordsFixed);
   std::vector<uint32_t> gathered(me == 0 ? n * static_cast<size_t>(w) : 0);
@@ -199,7 +225,7 @@ int mpiSize() {
 }
 
 MpiRatingBackend::MpiRatingBackend(std::unique_ptr<RatingBackend> local)
-    : local_(std::move(local)), sent_(kSlots) {
+    : local_(std::move(local)), sent_(kSlots), speed_(static_cast<size_t>(mpiSize()), 0.0) {
   std::array<int64_t, 4> h{kHello, 0, 0, 0};
   bcast(h.data(), 4, MPI_INT64_T, "greeting the ranks");
   ranks_ = gatherNames(*local_);
@@ -210,10 +236,10 @@ MpiRatingBackend::~MpiRatingBackend() = default;
 std::string MpiRatingBackend::name() const {
   std::string s = "mpi: " + std::to_string(ranks_.size()) + " ranks (";
   for (size_t r = 0; r < ranks_.size(); ++r) {
-    const size_t share = 100 * (firstOf(1000, static_cast<int>(r) + 1, static_cast<int>(ranks_.size())) -
-                                firstOf(1000, static_cast<int>(r), static_cast<int>(ranks_.size()))) / 1000;
-    s += (r ? "; " : "") + std::string("rank ") + std::to_string(r) + " " + ranks_[r] + ", " +
-         std::to_string(share) + " %";
+    const int share = splitBySpeed(1000, speed_)[r];
+    char pct[32];
+    std::snprintf(pct, sizeof pct, ", %.1f %%", share / 10.0);
+    s += (r ? "; " : "") + std::string("rank ") + std::to_string(r) + " " + ranks_[r] + pct;
   }
   char tail[160];
   std::snprintf(tail, sizeof tail, "); %d ratings, %.2f ms and %.0f kB of communication a rating",
@@ -248,6 +274,7 @@ void MpiRatingBackend::rate(const std::vector<HandState>& particles, const std::
     slot[2 + v] = 1;
     sent_[static_cast<size_t>(slot[v])] = {views[v]->skin.data, views[v]->sequence};
   }
+  const std::vector<int> counts = splitBySpeed(particles.size(), speed_);
   std::array<int64_t, 4> h{kRate, static_cast<int64_t>(particles.size()), static_cast<int64_t>(views.size()),
                            sizes.empty() ? 0 : 1};
   bcast(h.data(), 4, MPI_INT64_T, "asking for a rating");
@@ -262,11 +289,19 @@ void MpiRatingBackend::rate(const std::vector<HandState>& particles, const std::
     }
   const double setupMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   const auto t1 = std::chrono::steady_clock::now();
-  double localMs = 0;
-  rateShare(*local_, views, particles.size(), !sizes.empty(), &particles, &sizes, &out, &localMs);
+  std::vector<int64_t> counts64(counts.begin(), counts.end());
+  bcast(counts64.data(), static_cast<int>(counts64.size()), MPI_INT64_T, "sending the shares");
+  std::vector<double> ms;
+  rateShare(*local_, views, counts, !sizes.empty(), &particles, &sizes, &out, &ms);
   const double shareMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
   // Beyond rank 0's own part: sending, receiving and waiting for the slowest rank.
-  commMs_ += setupMs + shareMs - localMs;
+  commMs_ += setupMs + shareMs - ms[0];
+  // Each rank's speed, smoothed over the ratings, sets its next share.
+  for (size_t r = 0; r < speed_.size(); ++r)
+    if (counts[r] > 0 && ms[r] > 0) {
+      const double s = counts[r] / ms[r];
+      speed_[r] = speed_[r] > 0 ? 0.8 * speed_[r] + 0.2 * s : s;
+    }
   const double n = static_cast<double>(particles.size());
   bytes_ += n * (kStateDim * 8.0 + (sizes.empty() ? 0 : 8.0) + 4.0 * (4 * views.size() + kRatingWordsFixed)) *
             (mpiSize() - 1) / mpiSize();
@@ -290,7 +325,10 @@ void serveRatings(RatingBackend& local) {
       if (slot[2 + v]) bcastView(slots[static_cast<size_t>(slot[v])]);
     std::vector<const ViewCues*> views;
     for (size_t v = 0; v < nViews; ++v) views.push_back(&slots[static_cast<size_t>(slot[v])]);
-    rateShare(local, views, static_cast<size_t>(h[1]), h[3] != 0, nullptr, nullptr, nullptr);
+    std::vector<int64_t> counts64(static_cast<size_t>(mpiSize()));
+    bcast(counts64.data(), static_cast<int>(counts64.size()), MPI_INT64_T, "receiving the shares");
+    const std::vector<int> counts(counts64.begin(), counts64.end());
+    rateShare(local, views, counts, h[3] != 0, nullptr, nullptr, nullptr, nullptr);
   }
 }
 

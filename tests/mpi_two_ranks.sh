@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # MPI rating (issue 13): `mpirun -np 2 handtrack track` writes the same estimates as one
-# process with the same seed, and says it rated on two ranks. Usage: mpi_two_ranks.sh HANDTRACK MPIEXEC
+# process with the same seed, and says it rated on two ranks; ranks of unequal speed get
+# unequal shares. Usage: mpi_two_ranks.sh HANDTRACK MPIEXEC
 set -euo pipefail
 bin=$1
 mpiexec=$2
@@ -33,4 +34,17 @@ for x, y in zip(a, b):
 print("largest state difference", worst)
 sys.exit(0 if worst <= 1e-6 else 1)
 PY
-echo "ok: two ranks give one process's estimates"
+# Ranks of unequal speed (MPMD: rank 1 rates with the single-threaded per-pixel reference,
+# several times slower than the row masks): the shares follow the measured speeds, and the
+# estimates are still one process's.
+ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" \
+  "$mpiexec" "${flags[@]}" -np 1 "$bin" track --sequence "$dir/seq" --backend cpu --particles 600 \
+    --out "$dir/mixed.jsonl" --no-progress : -np 1 "$bin" track --sequence "$dir/seq" --backend reference \
+    --particles 600 --out "$dir/unused.jsonl" --no-progress 2>"$dir/mixed.log" || { echo "FAIL: mpirun (mixed):"; cat "$dir/mixed.log"; exit 1; }
+cmp "$dir/one.jsonl" "$dir/mixed.jsonl" || { echo "FAIL: the mixed ranks' estimates differ"; exit 1; }
+[ ! -e "$dir/unused.jsonl" ] || { echo "FAIL: rank 1 wrote an output"; exit 1; }
+share=$(grep -o "rank 1 [^;)]*cpu-reference, [0-9.]* %" "$dir/mixed.log" | grep -o "[0-9.]* %$" | tr -d ' %')
+[ -n "$share" ] || { echo "FAIL: no share of rank 1 in:"; cat "$dir/mixed.log"; exit 1; }
+python3 -c "import sys; s = float('$share'); print('share of the slower rank', s, '%'); sys.exit(0 if s < 35 else 1)" ||
+  { echo "FAIL: the slower rank's share did not fall"; cat "$dir/mixed.log"; exit 1; }
+echo "ok: two ranks give one process's estimates; shares follow the ranks' speeds"

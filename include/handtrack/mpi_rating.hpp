@@ -1,6 +1,7 @@
 // Rating across machines through MPI (the paper's cluster, V.C): rank 0 reads the frames,
 // makes the cue images and runs the filter; every rating it sends each rank its slice of the
-// particles (and the cue images whenever they change) and gathers the ratings. Ranks
+// particles, in proportion to the rank's measured speed (and the cue images whenever they
+// change), and gathers the ratings. Ranks
 // 1..N-1 rate with their own local backend (OpenCL or CPU) until rank 0 says stop. Each
 // particle's rating is independent of the split, so the estimates are those of one process.
 // Built only with MPI (HANDTRACK_MPI); `mpirun -np N handtrack track ...` uses it.
@@ -27,12 +28,13 @@ class MpiEnvironment {
 int mpiRank();
 int mpiSize();
 
-// Rank 0's side: rates through `local` and ranks 1..N-1, particles split evenly.
+// Rank 0's side: rates through `local` and ranks 1..N-1, the particles split in proportion
+// to each rank's measured speed (evenly until every rank has been timed).
 class MpiRatingBackend final : public RatingBackend {
  public:
   explicit MpiRatingBackend(std::unique_ptr<RatingBackend> local);
   ~MpiRatingBackend() override;
-  // "mpi: N ranks (host: backend, ...)", with the communication time so far.
+  // "mpi: N ranks (host: backend, share, ...)", with the communication time so far.
   std::string name() const override;
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
             std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override;
@@ -47,6 +49,7 @@ class MpiRatingBackend final : public RatingBackend {
   std::vector<std::string> ranks_;  // "host: backend" of each rank
   std::vector<ViewSlot> sent_;      // what each view slot of the workers holds
   int nextSlot_ = 0;
+  std::vector<double> speed_;       // particles a ms each rank rated at, smoothed (0: not yet)
   double commMs_ = 0;
   double bytes_ = 0;
   int ratings_ = 0;
