@@ -615,12 +615,14 @@ TEST(Tracking, ThumbMoveShareHoldsTheOtherThumbsStill) {
     int kept = 0;  // of the 100 searching the fingers and thumb (the second half)
     for (size_t i = 100; i < last.size(); ++i)
       kept += seen.count({last[i][kThumbCmcAbd], last[i][kThumbCmcFlex], last[i][kThumbMcpFlex]}) > 0;
-    if (share == 0.0) EXPECT_EQ(kept, 100);
-    if (share == 0.5) {
+    if (share == 0.0) {
+      EXPECT_EQ(kept, 100);
+    } else if (share == 0.5) {
       EXPECT_GT(kept, 30);
       EXPECT_LT(kept, 70);
+    } else {
+      EXPECT_LE(kept, 2);
     }
-    if (share == 1.0) EXPECT_LE(kept, 2);
   }
 }
 
