@@ -8,6 +8,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include <opencv2/imgproc.hpp>
+
 #include "handtrack/errors.hpp"
 
 namespace handtrack {
@@ -64,9 +66,11 @@ std::vector<std::string> gatherNames(const RatingBackend& local) {
   return out;
 }
 
-// A view's images and projection, as broadcast: 16 doubles, 4 ints, the sequence, then
-// skin and edge bytes.
-void bcastView(ViewCues& v) {
+// A view's images and projection, as broadcast: 16 doubles, 4 ints, the sequence, then the
+// skin mask as bits (a byte a pixel should it hold other values than 0 and 1) and the edge
+// image within the box of its non-zero pixels. Returns the images' bytes.
+double bcastView(ViewCues& v) {
+  const bool root = mpiRank() == 0;
   std::array<double, 16> d{v.view.fx, v.view.fy, v.view.cx, v.view.cy};
   for (int i = 0; i < 9; ++i) d[static_cast<size_t>(4 + i)] = v.view.R(i / 3, i % 3);
   for (int i = 0; i < 3; ++i) d[static_cast<size_t>(13 + i)] = v.view.t[i];
@@ -84,8 +88,37 @@ void bcastView(ViewCues& v) {
   const cv::Size size(v.view.width, v.view.height);
   if (v.skin.size() != size || !v.skin.isContinuous()) v.skin = cv::Mat1b(size);
   if (v.edge.size() != size || !v.edge.isContinuous()) v.edge = cv::Mat1b(size);
-  bcast(v.skin.data, static_cast<int>(size.area()), MPI_BYTE, "sending a view's skin mask");
-  bcast(v.edge.data, static_cast<int>(size.area()), MPI_BYTE, "sending a view's edge image");
+  const size_t area = static_cast<size_t>(size.area());
+  std::array<int64_t, 5> layout{1, 0, 0, 0, 0};  // skin as bits; the edge box x, y, w, h
+  if (root) {
+    layout[0] = std::all_of(v.skin.data, v.skin.data + area, [](uchar c) { return c <= 1; }) ? 1 : 0;
+    const cv::Rect box = cv::boundingRect(v.edge);
+    layout[1] = box.x, layout[2] = box.y, layout[3] = box.width, layout[4] = box.height;
+  }
+  bcast(layout.data(), 5, MPI_INT64_T, "sending a view's layout");
+  double bytes = 0;
+  if (layout[0]) {
+    std::vector<uchar> bits((area + 7) / 8, 0);
+    if (root)
+      for (size_t i = 0; i < area; ++i) bits[i / 8] = static_cast<uchar>(bits[i / 8] | (v.skin.data[i] << (i % 8)));
+    bcast(bits.data(), static_cast<int>(bits.size()), MPI_BYTE, "sending a view's skin mask");
+    if (!root)
+      for (size_t i = 0; i < area; ++i) v.skin.data[i] = static_cast<uchar>(bits[i / 8] >> (i % 8) & 1);
+    bytes += static_cast<double>(bits.size());
+  } else {
+    bcast(v.skin.data, static_cast<int>(area), MPI_BYTE, "sending a view's skin mask");
+    bytes += static_cast<double>(area);
+  }
+  const cv::Rect box(static_cast<int>(layout[1]), static_cast<int>(layout[2]), static_cast<int>(layout[3]),
+                     static_cast<int>(layout[4]));
+  if (!root) v.edge.setTo(0);
+  if (box.area() > 0) {
+    cv::Mat1b inside = root ? cv::Mat1b(v.edge(box).clone()) : cv::Mat1b(box.size());
+    bcast(inside.data, box.area(), MPI_BYTE, "sending a view's edge image");
+    if (!root) inside.copyTo(v.edge(box));
+    bytes += box.area();
+  }
+  return bytes;
 }
 
 // How many of n particles each rank rates: in proportion to its measured speed (particles
@@ -284,8 +317,7 @@ void MpiRatingBackend::rate(const std::vector<HandState>& particles, const std::
       ViewCues copy = *views[v];
       if (!copy.skin.isContinuous()) copy.skin = copy.skin.clone();
       if (!copy.edge.isContinuous()) copy.edge = copy.edge.clone();
-      bcastView(copy);
-      bytes_ += 2.0 * copy.skin.total() * (mpiSize() - 1);
+      bytes_ += bcastView(copy) * (mpiSize() - 1);
     }
   const double setupMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   const auto t1 = std::chrono::steady_clock::now();
