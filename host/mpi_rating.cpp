@@ -196,7 +196,10 @@ void rateShare(RatingBackend& local, const std::vector<const ViewCues*>& views, 
       for (int d = 0; d < kStateDim; ++d) send[i * kStateDim + static_cast<size_t>(d)] = (*all)[i][d];
   }
   std::vector<int> dc(counts), dd(displs);
-  for (int r = 0; r < ranks; ++r) dc[static_cast<size_t>(r)] *= kStateDim, dd[static_cast<size_t>(r)] *= kStateDim;
+  for (size_t r = 0; r < dc.size(); ++r) {
+    dc[r] *= kStateDim;
+    dd[r] *= kStateDim;
+  }
   check(MPI_Scatterv(send.data(), dc.data(), dd.data(), MPI_DOUBLE, recv.data(), mine * kStateDim, MPI_DOUBLE, 0,
                      MPI_COMM_WORLD),
         "sending the particles");
@@ -204,11 +207,12 @@ void rateShare(RatingBackend& local, const std::vector<const ViewCues*>& views, 
   for (size_t i = 0; i < part.size(); ++i)
     for (int d = 0; d < kStateDim; ++d) part[i][d] = recv[i * kStateDim + static_cast<size_t>(d)];
   std::vector<double> sizes;
-  if (hasSizes) sizes.assign(static_cast<size_t>(mine), 1.0);
-  if (hasSizes)
+  if (hasSizes) {
+    sizes.assign(static_cast<size_t>(mine), 1.0);
     check(MPI_Scatterv(me == 0 ? allSizes->data() : nullptr, counts.data(), displs.data(), MPI_DOUBLE,
                        sizes.data(), mine, MPI_DOUBLE, 0, MPI_COMM_WORLD),
           "sending the particles' sizes");
+  }
   std::vector<ParticleRating> rated;
   const auto t0 = std::chrono::steady_clock::now();
   local.rate(part, views, rated, sizes);
@@ -219,8 +223,10 @@ void rateShare(RatingBackend& local, const std::vector<const ViewCues*>& views, 
   const std::vector<uint32_t> packed = packRatings(rated, views.size());
   const int w = static_cast<int>(4 * views.size() + kRatingWordsFixed);
   std::vector<uint32_t> gathered(me == 0 ? n * static_cast<size_t>(w) : 0);
-  for (int r = 0; r < ranks; ++r) dc[static_cast<size_t>(r)] = counts[static_cast<size_t>(r)] * w,
-                                   dd[static_cast<size_t>(r)] = displs[static_cast<size_t>(r)] * w;
+  for (size_t r = 0; r < dc.size(); ++r) {
+    dc[r] = counts[r] * w;
+    dd[r] = displs[r] * w;
+  }
   check(MPI_Gatherv(packed.data(), mine * w, MPI_UINT32_T, gathered.data(), dc.data(), dd.data(), MPI_UINT32_T,
                     0, MPI_COMM_WORLD),
         "gathering the ratings");
@@ -268,10 +274,10 @@ MpiRatingBackend::~MpiRatingBackend() = default;
 
 std::string MpiRatingBackend::name() const {
   std::string s = "mpi: " + std::to_string(ranks_.size()) + " ranks (";
+  const std::vector<int> permille = splitBySpeed(1000, speed_);
   for (size_t r = 0; r < ranks_.size(); ++r) {
-    const int share = splitBySpeed(1000, speed_)[r];
     char pct[32];
-    std::snprintf(pct, sizeof pct, ", %.1f %%", share / 10.0);
+    std::snprintf(pct, sizeof pct, ", %.1f %%", permille[r] / 10.0);
     s += (r ? "; " : "") + std::string("rank ") + std::to_string(r) + " " + ranks_[r] + pct;
   }
   char tail[160];

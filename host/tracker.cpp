@@ -346,19 +346,20 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
   } else {
     const HandState before = lastEstimate_;
     LapClock clock;
-    // The forearm cut off at the last estimate's wrist (wrist_cut.hpp; off by default).
-    const Segments segs = model_.segments(lastEstimate_, size_);
-    const std::optional<WristLine> lineL = wristLine(left.view, segs, config_.wristCut);
-    const std::optional<WristLine> lineR = wristLine(right.view, segs, config_.wristCut);
-    if (lineL) {
-      cutLeft_ = cutAtWrist(left, *lineL);
-      rated[0] = &cutLeft_;
+    // The forearm cut off at the last estimate's wrist (wrist_cut.hpp; off by default, and
+    // then not even the estimate's segments are made).
+    if (config_.wristCut.marginMm > 0) {
+      const Segments segs = model_.segments(lastEstimate_, size_);
+      if (const auto line = wristLine(left.view, segs, config_.wristCut)) {
+        cutLeft_ = cutAtWrist(left, *line);
+        rated[0] = &cutLeft_;
+      }
+      if (const auto line = wristLine(right.view, segs, config_.wristCut)) {
+        cutRight_ = cutAtWrist(right, *line);
+        rated[1] = &cutRight_;
+      }
+      timings_.cuesMs += clock.lap();  // the cut is part of the cue images
     }
-    if (lineR) {
-      cutRight_ = cutAtWrist(right, *lineR);
-      rated[1] = &cutRight_;
-    }
-    timings_.cuesMs += clock.lap();  // the cut is part of the cue images
     predict();
     timings_.diffuseMs += clock.lap();
     for (int k = 0; k < config_.filter.iterationsPerFrame; ++k)

@@ -38,7 +38,6 @@ class MpiRatingBackend final : public RatingBackend {
   std::string name() const override;
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
             std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override;
-  RatingBackend& local() { return *local_; }
 
  private:
   struct ViewSlot {
