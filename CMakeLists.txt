@@ -56,6 +56,7 @@ add_library(handtrack_core STATIC
   host/hand_state.cpp
   host/hand_model.cpp
   host/stereo_camera.cpp
+  host/stereo_calibration.cpp
   host/stereo_depth_check.cpp
   host/round_cone.cpp
   host/z_buffer.cpp
@@ -111,7 +112,7 @@ else()
   message(STATUS "handtrack: MPI rating disabled")
 endif()
 
-add_executable(handtrack host/main.cpp host/commands.cpp)
+add_executable(handtrack host/main.cpp host/commands.cpp host/camera_commands.cpp)
 target_link_libraries(handtrack PRIVATE handtrack_core CLI11::CLI11)
 handtrack_warnings(handtrack)
 

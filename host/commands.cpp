@@ -19,6 +19,39 @@
 
 namespace handtrack::cli {
 
+void addInputOptions(CLI::App* cmd, InputOptions& o) {
+  auto* seq = cmd->add_option("--sequence", o.sequence, "stereo sequence folder (left/, right/, calib.yml)");
+  auto* l = cmd->add_option("--left", o.left, "left video or image pattern (e.g. left/%06d.png)");
+  auto* r = cmd->add_option("--right", o.right, "right video or image pattern");
+  auto* sbs = cmd->add_option("--sbs", o.sbs, "side-by-side stereo video (left view in the left half)");
+  auto* cam = cmd->add_option("--camera", o.cameras, "two live cameras: left and right device index")->expected(2);
+  cmd->add_option("--camera-timeout", o.cameraTimeoutS,
+                  "seconds to wait for a live camera's frame before stopping")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  l->needs(r);
+  r->needs(l);
+  seq->excludes(l)->excludes(sbs)->excludes(cam);
+  sbs->excludes(l)->excludes(cam);
+  cam->excludes(l);
+}
+
+std::unique_ptr<StereoSource> openInput(const InputOptions& o) {
+  if (!o.sequence.empty()) return openSequenceDir(o.sequence);
+  if (!o.left.empty()) return openVideoPair(o.left, o.right);
+  if (!o.sbs.empty()) return openSideBySide(o.sbs);
+  if (o.cameras.size() == 2) return openCameraPair(o.cameras[0], o.cameras[1]);
+  throw Error("no input: give --sequence, --left/--right, --sbs or --camera");
+}
+
+int liveTimeoutMs(const InputOptions& o) {
+  return o.cameras.size() == 2 ? static_cast<int>(o.cameraTimeoutS * 1000) : 0;
+}
+
+void checkWritable(const std::string& path, const std::string& what) {
+  std::ofstream probe(path, std::ios::app);
+  if (!probe) throw Error(what + " " + path + ": cannot open for writing");
+}
+
 namespace {
 
 struct HandOptions {
@@ -87,9 +120,8 @@ void addSynthCommand(CLI::App& app) {
 namespace {
 
 struct TrackCliOptions {
-  std::string sequence, left, right, sbs, calib, intrinsics, extrinsics, config;
-  std::vector<int> cameras;
-  double cameraTimeoutS = 5.0;
+  InputOptions input;
+  std::string calib, intrinsics, extrinsics, config;
   double squareSizeMm = 0;
   int particles = 0;  // 0: as in the config
   long long seed = -1;
@@ -105,19 +137,7 @@ struct TrackCliOptions {
 };
 
 void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
-  auto* seq = cmd->add_option("--sequence", o.sequence, "stereo sequence folder (left/, right/, calib.yml)");
-  auto* l = cmd->add_option("--left", o.left, "left video or image pattern (e.g. left/%06d.png)");
-  auto* r = cmd->add_option("--right", o.right, "right video or image pattern");
-  auto* sbs = cmd->add_option("--sbs", o.sbs, "side-by-side stereo video (left view in the left half)");
-  auto* cam = cmd->add_option("--camera", o.cameras, "two live cameras: left and right device index")->expected(2);
-  cmd->add_option("--camera-timeout", o.cameraTimeoutS,
-                  "seconds to wait for a live camera's frame before stopping")
-      ->check(CLI::PositiveNumber)->capture_default_str();
-  l->needs(r);
-  r->needs(l);
-  seq->excludes(l)->excludes(sbs)->excludes(cam);
-  sbs->excludes(l)->excludes(cam);
-  cam->excludes(l);
+  addInputOptions(cmd, o.input);
   auto* calib = cmd->add_option("--calib", o.calib, "calibration file (default: SEQUENCE/calib.yml)");
   auto* intr = cmd->add_option("--intrinsics", o.intrinsics, "OpenCV stereo_calib intrinsics.yml (with --extrinsics)");
   auto* extr = cmd->add_option("--extrinsics", o.extrinsics, "OpenCV stereo_calib extrinsics.yml");
@@ -152,12 +172,6 @@ void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
                   "(reuse with --hand)");
 }
 
-// A hand file that cannot be written is refused before the first frame, not after the run.
-void checkWritable(const std::string& path, const std::string& what) {
-  std::ofstream probe(path, std::ios::app);
-  if (!probe) throw Error(what + " " + path + ": cannot open for writing");
-}
-
 void saveFittedHand(const HandModel& model, const TrackSummary& s, const std::string& path) {
   HandGeometry g = model.geometry();
   g.scale = s.handScale;
@@ -167,14 +181,6 @@ void saveFittedHand(const HandModel& model, const TrackSummary& s, const std::st
   if (!out) throw Error("--save-hand " + path + ": cannot write");
   std::fprintf(stderr, "handtrack track: hand model with scale %.3f written to %s%s\n", g.scale, path.c_str(),
                g.sizeFitted ? "" : " (the fit had not settled: tracking with it fits again)");
-}
-
-std::unique_ptr<StereoSource> openSource(const TrackCliOptions& o) {
-  if (!o.sequence.empty()) return openSequenceDir(o.sequence);
-  if (!o.left.empty()) return openVideoPair(o.left, o.right);
-  if (!o.sbs.empty()) return openSideBySide(o.sbs);
-  if (o.cameras.size() == 2) return openCameraPair(o.cameras[0], o.cameras[1]);
-  throw Error("no input: give --sequence, --left/--right, --sbs or --camera");
 }
 
 StereoCamera loadCamera(const TrackCliOptions& o, StereoSource& source) {
@@ -188,7 +194,8 @@ StereoCamera loadCamera(const TrackCliOptions& o, StereoSource& source) {
     if (probe != ReadStatus::kFrame) throw Error(source.describe() + ": cannot read a first frame to size the calibration");
     return StereoCamera::loadStereoCalibPair(o.intrinsics, o.extrinsics, o.squareSizeMm, first.left.size());
   }
-  if (!o.sequence.empty()) return StereoCamera::load((std::filesystem::path(o.sequence) / "calib.yml").string());
+  if (!o.input.sequence.empty())
+    return StereoCamera::load((std::filesystem::path(o.input.sequence) / "calib.yml").string());
   throw Error("no calibration: give --calib FILE or --intrinsics/--extrinsics");
 }
 
@@ -244,12 +251,10 @@ void addTrackCommand(CLI::App& app) {
     } stopRanks;
 #endif
     if (!o->saveHand.empty()) checkWritable(o->saveHand, "--save-hand");
-    std::unique_ptr<StereoSource> source = openSource(*o);
+    std::unique_ptr<StereoSource> source = openInput(o->input);
     StereoCamera camera = loadCamera(*o, *source);
-    if (!o->intrinsics.empty()) source = openSource(*o);  // rewind past the probe frame
-    // Live cameras get a bounded wait for each frame; files never stall.
-    const int timeoutMs = o->cameras.size() == 2 ? static_cast<int>(o->cameraTimeoutS * 1000) : 0;
-    source = readAhead(std::move(source), timeoutMs);
+    if (!o->intrinsics.empty()) source = openInput(o->input);  // rewind past the probe frame
+    source = readAhead(std::move(source), liveTimeoutMs(o->input));
     const StopSignals stop;
     TrackOptions to = o->track;
     to.stopRequested = [&stop] { return stop.received(); };

@@ -19,6 +19,8 @@ int main(int argc, char** argv) {
   handtrack::cli::addSynthCommand(app);
   handtrack::cli::addTrackCommand(app);
   handtrack::cli::addEvalCommand(app);
+  handtrack::cli::addCalibrateCommand(app);
+  handtrack::cli::addRecordCommand(app);
   handtrack::cli::addDemoCommand(app);
   handtrack::cli::addDevicesCommand(app);
   // OpenCV's own log lines would interleave with ours; errors reach the user as exceptions.

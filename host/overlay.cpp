@@ -264,14 +264,19 @@ void LiveWindow::disable(const std::string& why) {
 }
 
 bool LiveWindow::show(const cv::Mat& bgr) {
-  if (!active_ || bgr.empty()) return true;
+  const int key = showAndKey(bgr);
+  return key != 27 && key != 'q';
+}
+
+int LiveWindow::showAndKey(const cv::Mat& bgr) {
+  if (!active_ || bgr.empty()) return -1;
   try {
     cv::imshow(title_, bgr);
-    const int key = cv::waitKey(1) & 0xff;
-    return key != 27 && key != 'q';
+    const int key = cv::waitKey(1);
+    return key < 0 ? -1 : key & 0xff;
   } catch (const cv::Exception& e) {
     disable("cannot open a window (" + e.err + ")");
-    return true;
+    return -1;
   }
 }
 

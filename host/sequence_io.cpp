@@ -6,6 +6,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 
 #include "handtrack/errors.hpp"
 
@@ -140,6 +141,47 @@ std::string framePath(const std::string& dir, int view, int frame) {
   char name[32];
   std::snprintf(name, sizeof(name), "%06d.png", frame);
   return (std::filesystem::path(dir) / (view == 0 ? "left" : "right") / name).string();
+}
+
+SequenceWriter::SequenceWriter(const std::string& dir, const StereoCamera* camera) : dir_(dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  for (const char* view : {"left", "right"}) {
+    fs::create_directories(fs::path(dir) / view, ec);
+    if (ec) throw Error(dir + "/" + view + ": cannot create (" + ec.message() + ")");
+  }
+  if (fs::exists(framePath(dir, 0, 0)) || fs::exists(framePath(dir, 1, 0)))
+    throw Error(dir + ": already holds a sequence (left/000000.png); give an empty or new folder");
+  if (camera) camera->save((fs::path(dir) / "calib.yml").string());
+  const std::string times = (fs::path(dir) / "timestamps.csv").string();
+  times_.open(times, std::ios::trunc);
+  if (!times_) throw Error(times + ": cannot open for writing");
+  times_ << "frame,source_frame,time_ms\n" << std::flush;
+}
+
+void SequenceWriter::write(const cv::Mat& left, const cv::Mat& right, int sourceFrame, double timeMs) {
+  if (left.empty() || right.empty()) throw Error(dir_ + ": an empty image is not written (frame " +
+                                                 std::to_string(sourceFrame) + " of the source)");
+  // Fast PNG compression: a live camera's frames must be written at its rate.
+  const std::vector<int> params = {cv::IMWRITE_PNG_COMPRESSION, 1};
+  const std::string paths[2] = {framePath(dir_, 0, written_), framePath(dir_, 1, written_)};
+  const cv::Mat* images[2] = {&left, &right};
+  for (int v = 1; v >= 0; --v) {
+    const std::string tmp = paths[v] + ".tmp.png";
+    bool ok = false;
+    try {
+      ok = cv::imwrite(tmp, *images[v], params);
+    } catch (const cv::Exception&) {
+    }
+    std::error_code ec;
+    if (ok) std::filesystem::rename(tmp, paths[v], ec);
+    if (!ok || ec) throw Error(paths[v] + ": cannot write" + (ec ? " (" + ec.message() + ")" : ""));
+  }
+  char line[96];
+  std::snprintf(line, sizeof(line), "%d,%d,%.3f\n", written_, sourceFrame, timeMs);
+  times_ << line << std::flush;
+  if (!times_) throw Error(dir_ + "/timestamps.csv: write failed");
+  ++written_;
 }
 
 int countSequenceFrames(const std::string& dir) {

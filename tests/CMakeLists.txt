@@ -4,6 +4,7 @@ include(GoogleTest)
 add_executable(handtrack_tests
   test_hand_model.cpp
   test_stereo_camera.cpp
+  test_calibration.cpp
   test_sequence_io.cpp
   test_z_buffer.cpp
   test_rating.cpp

@@ -75,6 +75,8 @@ class LiveWindow {
   explicit LiveWindow(std::string title);  // std::cerr, displayAvailableFromEnvironment()
   // Shows the frame; returns false once the user pressed Esc or q in the window.
   bool show(const cv::Mat& bgr);
+  // Shows the frame; returns the key pressed in the window meanwhile (-1: none, or no window).
+  int showAndKey(const cv::Mat& bgr);
   bool active() const { return active_; }
 
  private:

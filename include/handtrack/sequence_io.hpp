@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "handtrack/hand_state.hpp"
+#include "handtrack/stereo_camera.hpp"
 
 namespace handtrack {
 
@@ -55,6 +56,27 @@ class JsonLinesWriter {
  private:
   std::string path_;
   int fd_ = -1;
+};
+
+// Writes stereo frames as a sequence folder (what `handtrack record` makes): DIR/left/ and
+// DIR/right/ PNGs numbered from 000000 without gaps, DIR/calib.yml when a camera is given,
+// and DIR/timestamps.csv (`frame,source_frame,time_ms`, one line a frame, flushed) so the
+// time between frames, and frames the source lost, can be read afterwards. A pair's two
+// images are written under temporary names and renamed, the left one last, so a run killed
+// at any moment leaves whole pairs only.
+class SequenceWriter {
+ public:
+  // Refuses (handtrack::Error naming it) a folder that already holds frames, or one that
+  // cannot be written.
+  SequenceWriter(const std::string& dir, const StereoCamera* camera);
+  void write(const cv::Mat& left, const cv::Mat& right, int sourceFrame, double timeMs);
+  int written() const { return written_; }
+  const std::string& dir() const { return dir_; }
+
+ private:
+  std::string dir_;
+  std::ofstream times_;
+  int written_ = 0;
 };
 
 // DIR/left/000123.png and DIR/right/000123.png.
