@@ -164,6 +164,9 @@ void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
   cmd->add_option("--overlay", o.track.overlayPath, "overlay of the model on both views: FILE.mp4 / FILE.avi, or a folder for PNGs");
   cmd->add_flag("--show", o.track.show, "show the overlay live (when a display exists)");
   cmd->add_flag("--timings", o.track.timings, "print where the run's time went, stage by stage");
+  cmd->add_option("--mpi-timeout", o.track.mpiTimeoutS,
+                  "under mpirun: seconds rank 0 waits for a rank's ratings before rating alone")
+      ->check(CLI::PositiveNumber)->capture_default_str();
   addHandOptions(cmd, o.hand);
   cmd->add_flag("--fit-hand", o.fitHand,
                 "fit the size of the user's hand while tracking (frozen after 60 well-explained frames)");
@@ -239,6 +242,8 @@ void addTrackCommand(CLI::App& app) {
     if (o->fitHand || !o->saveHand.empty()) config.size.fit = true;
     if (o->hand.scale != 0) config.size.fit = false;
 #ifdef HANDTRACK_HAVE_MPI
+    // Ranks sharing a machine share out its OpenCL devices unless --device says which.
+    if (mpiSize() > 1) o->track.opencl.deviceRotation = mpiLocalRank();
     // Under mpirun, ranks other than 0 only rate: rank 0 reads, tracks and writes.
     if (mpiSize() > 1 && mpiRank() != 0) {
       const std::unique_ptr<RatingBackend> local = makeBackend(o->track.backend, model, config.rating, o->track.opencl);
@@ -247,8 +252,9 @@ void addTrackCommand(CLI::App& app) {
     }
     // However rank 0 ends, the other ranks are told to stop.
     struct StopRanks {
-      ~StopRanks() { stopRatingRanks(); }
-    } stopRanks;
+      ~StopRanks() { stopRatingRanks(timeoutS); }
+      double timeoutS;
+    } stopRanks{o->track.mpiTimeoutS};
 #endif
     if (!o->saveHand.empty()) checkWritable(o->saveHand, "--save-hand");
     std::unique_ptr<StereoSource> source = openInput(o->input);

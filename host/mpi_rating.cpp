@@ -42,8 +42,53 @@ void check(int rc, const char* what) {
   throw Error(std::string("MPI: ") + what + " failed: " + std::string(text, static_cast<size_t>(len)));
 }
 
-void bcast(void* data, int count, MPI_Datatype type, const char* what) {
-  check(MPI_Bcast(data, count, type, 0, MPI_COMM_WORLD), what);
+using Clock = std::chrono::steady_clock;
+
+// Whether rank 0 gave up on a rank that stopped answering. MPI_COMM_WORLD is state of the
+// process, and so is this: from then on nothing waits on that rank, and the end is
+// MPI_Abort (MPI_Finalize would wait for it).
+bool& ranksAbandoned() {
+  static bool abandoned = false;
+  return abandoned;
+}
+
+// How a rank takes part in an exchange. Rank 0 never waits past `deadline` (it throws
+// Silent), and sends from copies kept in `keep`, since an operation it gave up on may still
+// read its buffer. The other ranks wait as long as it takes: rank 0 ends them.
+struct Link {
+  bool root = false;
+  Clock::time_point deadline{};
+  std::vector<std::vector<unsigned char>>* keep = nullptr;
+};
+struct Silent {};
+
+void finish(MPI_Request& r, const Link& link, const char* what) {
+  if (!link.root) {
+    check(MPI_Wait(&r, MPI_STATUS_IGNORE), what);
+    return;
+  }
+  for (int done = 0;;) {
+    check(MPI_Test(&r, &done, MPI_STATUS_IGNORE), what);
+    if (done) return;
+    if (Clock::now() > link.deadline) throw Silent{};
+  }
+}
+
+// The root's copy of `bytes` bytes at `data`, alive as long as `link.keep`.
+void* kept(const Link& link, const void* data, size_t bytes) {
+  const auto* b = static_cast<const unsigned char*>(data);
+  link.keep->emplace_back(b, b + bytes);
+  return link.keep->back().data();
+}
+
+// Non-blocking on both sides (a blocking collective matches no non-blocking one).
+void bcast(void* data, int count, MPI_Datatype type, const Link& link, const char* what) {
+  int size = 0;
+  MPI_Type_size(type, &size);
+  void* buf = link.root ? kept(link, data, static_cast<size_t>(count) * static_cast<size_t>(size)) : data;
+  MPI_Request r;
+  check(MPI_Ibcast(buf, count, type, 0, MPI_COMM_WORLD, &r), what);
+  finish(r, link, what);
 }
 
 std::string rankName(const RatingBackend& local) {
@@ -53,30 +98,26 @@ std::string rankName(const RatingBackend& local) {
   return std::string(host, static_cast<size_t>(len)) + ": " + local.name();
 }
 
-// Every rank's name, gathered on rank 0 (collective: rank 0 after kHello, the others on it).
-std::vector<std::string> gatherNames(const RatingBackend& local) {
-  std::array<char, kNameChars> mine{};
+constexpr int kTagHello = 11, kTagRatings = 12;
+
+// A worker's answer to kHello: its name, to rank 0.
+void sendName(const RatingBackend& local) {
+  std::array<uint32_t, kNameChars / 4> mine{};
   const std::string n = rankName(local).substr(0, kNameChars - 1);
   std::memcpy(mine.data(), n.data(), n.size());
-  std::vector<char> all(static_cast<size_t>(kNameChars * mpiSize()));
-  check(MPI_Gather(mine.data(), kNameChars, MPI_CHAR, all.data(), kNameChars, MPI_CHAR, 0, MPI_COMM_WORLD),
-        "gathering the ranks' names");
-  std::vector<std::string> out;
-  for (int r = 0; r < mpiSize(); ++r) out.emplace_back(all.data() + static_cast<size_t>(r) * kNameChars);
-  return out;
+  check(MPI_Send(mine.data(), kNameChars / 4, MPI_UINT32_T, 0, kTagHello, MPI_COMM_WORLD), "sending this rank's name");
 }
-
 // A view's images and projection, as broadcast: 16 doubles, 4 ints, the sequence, then the
 // skin mask as bits (a byte a pixel should it hold other values than 0 and 1) and the edge
 // image within the box of its non-zero pixels. Returns the images' bytes.
-double bcastView(ViewCues& v) {
-  const bool root = mpiRank() == 0;
+double bcastView(ViewCues& v, const Link& link) {
+  const bool root = link.root;
   std::array<double, 16> d{v.view.fx, v.view.fy, v.view.cx, v.view.cy};
   for (int i = 0; i < 9; ++i) d[static_cast<size_t>(4 + i)] = v.view.R(i / 3, i % 3);
   for (int i = 0; i < 3; ++i) d[static_cast<size_t>(13 + i)] = v.view.t[i];
   std::array<int64_t, 5> n{v.view.width, v.view.height, v.skinPixels, v.maxIntensity, v.sequence};
-  bcast(d.data(), 16, MPI_DOUBLE, "sending a view's projection");
-  bcast(n.data(), 5, MPI_INT64_T, "sending a view's size");
+  bcast(d.data(), 16, MPI_DOUBLE, link, "sending a view's projection");
+  bcast(n.data(), 5, MPI_INT64_T, link, "sending a view's size");
   v.view.fx = d[0], v.view.fy = d[1], v.view.cx = d[2], v.view.cy = d[3];
   for (int i = 0; i < 9; ++i) v.view.R(i / 3, i % 3) = d[static_cast<size_t>(4 + i)];
   for (int i = 0; i < 3; ++i) v.view.t[i] = d[static_cast<size_t>(13 + i)];
@@ -95,18 +136,18 @@ double bcastView(ViewCues& v) {
     const cv::Rect box = cv::boundingRect(v.edge);
     layout[1] = box.x, layout[2] = box.y, layout[3] = box.width, layout[4] = box.height;
   }
-  bcast(layout.data(), 5, MPI_INT64_T, "sending a view's layout");
+  bcast(layout.data(), 5, MPI_INT64_T, link, "sending a view's layout");
   double bytes = 0;
   if (layout[0]) {
     std::vector<uchar> bits((area + 7) / 8, 0);
     if (root)
       for (size_t i = 0; i < area; ++i) bits[i / 8] = static_cast<uchar>(bits[i / 8] | (v.skin.data[i] << (i % 8)));
-    bcast(bits.data(), static_cast<int>(bits.size()), MPI_BYTE, "sending a view's skin mask");
+    bcast(bits.data(), static_cast<int>(bits.size()), MPI_BYTE, link, "sending a view's skin mask");
     if (!root)
       for (size_t i = 0; i < area; ++i) v.skin.data[i] = static_cast<uchar>(bits[i / 8] >> (i % 8) & 1);
     bytes += static_cast<double>(bits.size());
   } else {
-    bcast(v.skin.data, static_cast<int>(area), MPI_BYTE, "sending a view's skin mask");
+    bcast(v.skin.data, static_cast<int>(area), MPI_BYTE, link, "sending a view's skin mask");
     bytes += static_cast<double>(area);
   }
   const cv::Rect box(static_cast<int>(layout[1]), static_cast<int>(layout[2]), static_cast<int>(layout[3]),
@@ -114,7 +155,7 @@ double bcastView(ViewCues& v) {
   if (!root) v.edge.setTo(0);
   if (box.area() > 0) {
     cv::Mat1b inside = root ? cv::Mat1b(v.edge(box).clone()) : cv::Mat1b(box.size());
-    bcast(inside.data, box.area(), MPI_BYTE, "sending a view's edge image");
+    bcast(inside.data, box.area(), MPI_BYTE, link, "sending a view's edge image");
     if (!root) inside.copyTo(v.edge(box));
     bytes += box.area();
   }
@@ -175,65 +216,63 @@ void unpackRatings(const uint32_t* in, size_t count, size_t views, ParticleRatin
   }
 }
 
-// The rating of one call, every rank's part of it (collective). On rank 0 `particles`,
-// `sizes` and `out` are the whole set; elsewhere they are filled here.
-// msByRank (rank 0): each rank's time in its local backend.
-void rateShare(RatingBackend& local, const std::vector<const ViewCues*>& views, const std::vector<int>& counts,
-               bool hasSizes, const std::vector<HandState>* all, const std::vector<double>* allSizes,
-               std::vector<ParticleRating>* allOut, std::vector<double>* msByRank) {
-  const int ranks = mpiSize(), me = mpiRank();
-  std::vector<int> displs(static_cast<size_t>(ranks));
-  size_t n = 0;
-  for (int r = 0; r < ranks; ++r) {
-    displs[static_cast<size_t>(r)] = static_cast<int>(n);
-    n += static_cast<size_t>(counts[static_cast<size_t>(r)]);
+// States as plain doubles, kStateDim a particle.
+std::vector<double> packStates(const std::vector<HandState>& p) {
+  std::vector<double> out(p.size() * kStateDim);
+  for (size_t i = 0; i < p.size(); ++i)
+    for (int d = 0; d < kStateDim; ++d) out[i * kStateDim + static_cast<size_t>(d)] = p[i][d];
+  return out;
+}
+
+std::vector<int> offsets(const std::vector<int>& counts, int scale) {
+  std::vector<int> o(counts.size());
+  int at = 0;
+  for (size_t r = 0; r < counts.size(); ++r) {
+    o[r] = at * scale;
+    at += counts[r];
   }
-  const int mine = counts[static_cast<size_t>(me)];
-  // States as plain doubles, kStateDim a particle.
-  std::vector<double> send(me == 0 ? n * kStateDim : 0), recv(static_cast<size_t>(mine) * kStateDim);
-  if (me == 0) {
-    for (size_t i = 0; i < n; ++i)
-      for (int d = 0; d < kStateDim; ++d) send[i * kStateDim + static_cast<size_t>(d)] = (*all)[i][d];
-  }
-  std::vector<int> dc(counts), dd(displs);
-  for (size_t r = 0; r < dc.size(); ++r) {
-    dc[r] *= kStateDim;
-    dd[r] *= kStateDim;
-  }
-  check(MPI_Scatterv(send.data(), dc.data(), dd.data(), MPI_DOUBLE, recv.data(), mine * kStateDim, MPI_DOUBLE, 0,
-                     MPI_COMM_WORLD),
-        "sending the particles");
+  return o;
+}
+
+std::vector<int> scaled(std::vector<int> counts, int scale) {
+  for (int& c : counts) c *= scale;
+  return counts;
+}
+
+// A worker's part of one rating: its share of the particles (and sizes) from rank 0's
+// scatter, rated locally, sent back to rank 0 with the time the local backend took.
+void rateWorkerShare(RatingBackend& local, const std::vector<const ViewCues*>& views, const std::vector<int>& counts,
+                     bool hasSizes) {
+  const Link link;
+  const int mine = counts[static_cast<size_t>(mpiRank())];
+  std::vector<double> recv(static_cast<size_t>(mine) * kStateDim);
+  MPI_Request r;
+  check(MPI_Iscatterv(nullptr, nullptr, nullptr, MPI_DOUBLE, recv.data(), mine * kStateDim, MPI_DOUBLE, 0,
+                      MPI_COMM_WORLD, &r),
+        "receiving the particles");
+  finish(r, link, "receiving the particles");
   std::vector<HandState> part(static_cast<size_t>(mine));
   for (size_t i = 0; i < part.size(); ++i)
     for (int d = 0; d < kStateDim; ++d) part[i][d] = recv[i * kStateDim + static_cast<size_t>(d)];
   std::vector<double> sizes;
   if (hasSizes) {
     sizes.assign(static_cast<size_t>(mine), 1.0);
-    check(MPI_Scatterv(me == 0 ? allSizes->data() : nullptr, counts.data(), displs.data(), MPI_DOUBLE,
-                       sizes.data(), mine, MPI_DOUBLE, 0, MPI_COMM_WORLD),
-          "sending the particles' sizes");
+    check(MPI_Iscatterv(nullptr, nullptr, nullptr, MPI_DOUBLE, sizes.data(), mine, MPI_DOUBLE, 0, MPI_COMM_WORLD, &r),
+          "receiving the particles' sizes");
+    finish(r, link, "receiving the particles' sizes");
   }
   std::vector<ParticleRating> rated;
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = Clock::now();
   local.rate(part, views, rated, sizes);
-  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  std::vector<double> times(me == 0 ? static_cast<size_t>(ranks) : 0);
-  check(MPI_Gather(&ms, 1, MPI_DOUBLE, times.data(), 1, MPI_DOUBLE, 0, MPI_COMM_WORLD), "gathering the rating times");
-  if (me == 0 && msByRank) *msByRank = times;
+  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  // The answer: the ms as two words, then the ratings.
   const std::vector<uint32_t> packed = packRatings(rated, views.size());
-  const int w = static_cast<int>(4 * views.size() + kRatingWordsFixed);
-  std::vector<uint32_t> gathered(me == 0 ? n * static_cast<size_t>(w) : 0);
-  for (size_t r = 0; r < dc.size(); ++r) {
-    dc[r] = counts[r] * w;
-    dd[r] = displs[r] * w;
-  }
-  check(MPI_Gatherv(packed.data(), mine * w, MPI_UINT32_T, gathered.data(), dc.data(), dd.data(), MPI_UINT32_T,
-                    0, MPI_COMM_WORLD),
-        "gathering the ratings");
-  if (me == 0) {
-    allOut->resize(n);
-    unpackRatings(gathered.data(), n, views.size(), allOut->data());
-  }
+  uint32_t msWords[2];
+  std::memcpy(msWords, &ms, sizeof ms);
+  std::vector<uint32_t> answer = {msWords[0], msWords[1]};
+  answer.insert(answer.end(), packed.begin(), packed.end());
+  check(MPI_Send(answer.data(), static_cast<int>(answer.size()), MPI_UINT32_T, 0, kTagRatings, MPI_COMM_WORLD),
+        "sending the ratings");
 }
 
 }  // namespace
@@ -246,7 +285,10 @@ MpiEnvironment::MpiEnvironment(int& argc, char**& argv) {
 }
 
 MpiEnvironment::~MpiEnvironment() {
-  if (mpiRunning()) MPI_Finalize();
+  if (!mpiRunning()) return;
+  // A rank given up on would hold MPI_Finalize for good; everything is written by now.
+  if (ranksAbandoned()) MPI_Abort(MPI_COMM_WORLD, 0);
+  MPI_Finalize();
 }
 
 int mpiRank() {
@@ -263,16 +305,117 @@ int mpiSize() {
   return n;
 }
 
-MpiRatingBackend::MpiRatingBackend(std::unique_ptr<RatingBackend> local)
-    : local_(std::move(local)), sent_(kSlots), speed_(static_cast<size_t>(mpiSize()), 0.0) {
-  std::array<int64_t, 4> h{kHello, 0, 0, 0};
-  bcast(h.data(), 4, MPI_INT64_T, "greeting the ranks");
-  ranks_ = gatherNames(*local_);
+int mpiLocalRank() {
+  if (!mpiRunning()) return 0;
+  MPI_Comm node;
+  check(MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, 0, MPI_INFO_NULL, &node),
+        "finding the ranks of this machine");
+  int r = 0;
+  MPI_Comm_rank(node, &r);
+  MPI_Comm_free(&node);
+  return r;
 }
 
-MpiRatingBackend::~MpiRatingBackend() = default;
+// Rank 0's receive of every worker's answer, kept (with everything sent in the same
+// exchange) for as long as MPI may write into it: for good, once the worker is given up on.
+struct MpiRatingBackend::Exchange {
+  std::vector<std::vector<unsigned char>> keep;
+  std::vector<std::vector<uint32_t>> answers;
+  std::vector<MPI_Request> requests;  // one a worker (index 0: rank 0, unused)
+  std::vector<int> counts, displs, stateCounts, stateDispls;
+};
+
+namespace {
+
+using Exchange = MpiRatingBackend::Exchange;
+
+void postAnswers(Exchange& x, const std::vector<size_t>& words, int tag) {
+  const size_t ranks = words.size();
+  x.answers.resize(ranks);
+  x.requests.assign(ranks, MPI_REQUEST_NULL);
+  for (size_t r = 1; r < ranks; ++r) {
+    x.answers[r].assign(words[r], 0);
+    check(MPI_Irecv(x.answers[r].data(), static_cast<int>(words[r]), MPI_UINT32_T, static_cast<int>(r), tag,
+                    MPI_COMM_WORLD, &x.requests[r]),
+          "waiting for a rank's answer");
+  }
+}
+
+// Waits for every answer until the deadline; then throws Silent (those not in are the
+// ranks that did not answer: their requests are not MPI_REQUEST_NULL).
+void awaitAnswers(Exchange& x, Clock::time_point deadline) {
+  for (;;) {
+    bool all = true;
+    for (MPI_Request& r : x.requests) {
+      if (r == MPI_REQUEST_NULL) continue;
+      int done = 0;
+      check(MPI_Test(&r, &done, MPI_STATUS_IGNORE), "waiting for a rank's answer");
+      all = all && done;
+    }
+    if (all) return;
+    if (Clock::now() > deadline) throw Silent{};
+  }
+}
+
+std::string silentRanks(const Exchange& x, const std::vector<std::string>& names) {
+  std::string s;
+  for (size_t r = 1; r < x.requests.size(); ++r)
+    if (x.requests[r] != MPI_REQUEST_NULL)
+      s += (s.empty() ? "" : ", ") + std::string("rank ") + std::to_string(r) +
+           (r < names.size() && !names[r].empty() ? " (" + names[r] + ")" : "");
+  return s;
+}
+
+Clock::time_point after(double seconds) {
+  return Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+}
+
+}  // namespace
+
+MpiRatingBackend::MpiRatingBackend(std::unique_ptr<RatingBackend> local, double timeoutS)
+    : local_(std::move(local)),
+      sent_(kSlots),
+      speed_(static_cast<size_t>(mpiSize()), 0.0),
+      timeoutS_(timeoutS) {
+  ranks_.assign(static_cast<size_t>(mpiSize()), "");
+  ranks_[0] = rankName(*local_);
+  auto x = std::make_unique<Exchange>();
+  postAnswers(*x, std::vector<size_t>(ranks_.size(), kNameChars / 4), kTagHello);
+  // The workers built their backends meanwhile; a cold kernel cache can take a minute.
+  const Link link{true, after(std::max(timeoutS_, 60.0)), &x->keep};
+  try {
+    std::array<int64_t, 4> h{kHello, 0, 0, 0};
+    bcast(h.data(), 4, MPI_INT64_T, link, "greeting the ranks");
+    awaitAnswers(*x, link.deadline);
+  } catch (const Silent&) {
+    giveUp(std::move(x), "did not answer the greeting");
+    return;
+  }
+  for (size_t r = 1; r < ranks_.size(); ++r) {
+    const char* c = reinterpret_cast<const char*>(x->answers[r].data());
+    ranks_[r] = std::string(c, strnlen(c, kNameChars));
+  }
+}
+
+MpiRatingBackend::~MpiRatingBackend() {
+  // MPI may still write into what was given up on, until MPI_Abort ends the process.
+  for (auto& x : abandoned_) static_cast<void>(x.release());
+}
+
+void MpiRatingBackend::giveUp(std::unique_ptr<Exchange> x, const char* what) {
+  const std::string who = silentRanks(*x, ranks_);
+  abandonedNote_ = who + " " + what + " within " + std::to_string(static_cast<int>(timeoutS_)) + " s at rating " +
+                   std::to_string(ratings_ + 1);
+  std::fprintf(stderr,
+               "\nhandtrack: warning: MPI %s; rating on rank 0 alone from now on (the estimates do not depend on "
+               "the split; the run ends with MPI_Abort, which ends the other ranks)\n",
+               abandonedNote_.c_str());
+  abandoned_.push_back(std::move(x));
+  ranksAbandoned() = true;
+}
 
 std::string MpiRatingBackend::name() const {
+  if (!abandonedNote_.empty()) return "mpi: rank 0 alone (" + abandonedNote_ + "), " + local_->name();
   std::string s = "mpi: " + std::to_string(ranks_.size()) + " ranks (";
   const std::vector<int> permille = splitBySpeed(1000, speed_);
   for (size_t r = 0; r < ranks_.size(); ++r) {
@@ -290,7 +433,13 @@ void MpiRatingBackend::rate(const std::vector<HandState>& particles, const std::
                             std::vector<ParticleRating>& out, const std::vector<double>& sizes) {
   checkSizes(sizes, particles.size());
   if (views.size() > 2) throw Error("MPI rating: at most two views a rating");
-  const auto t0 = std::chrono::steady_clock::now();
+  if (ranksAbandoned()) {
+    local_->rate(particles, views, out, sizes);
+    return;
+  }
+  const auto t0 = Clock::now();
+  auto x = std::make_unique<Exchange>();
+  const Link link{true, after(timeoutS_), &x->keep};
   // Which worker slot holds each view; views not held yet are sent.
   std::array<int64_t, 4> slot{-1, -1, 0, 0};  // slot of view 0, 1; new flags
   std::array<bool, kSlots> used{};
@@ -311,69 +460,121 @@ void MpiRatingBackend::rate(const std::vector<HandState>& particles, const std::
     nextSlot_ = (static_cast<int>(slot[v]) + 1) % kSlots;
     used[static_cast<size_t>(slot[v])] = true;
     slot[2 + v] = 1;
-    sent_[static_cast<size_t>(slot[v])] = {views[v]->skin.data, views[v]->sequence};
   }
-  const std::vector<int> counts = splitBySpeed(particles.size(), speed_);
-  std::array<int64_t, 4> h{kRate, static_cast<int64_t>(particles.size()), static_cast<int64_t>(views.size()),
-                           sizes.empty() ? 0 : 1};
-  bcast(h.data(), 4, MPI_INT64_T, "asking for a rating");
-  bcast(slot.data(), 4, MPI_INT64_T, "naming the views");
-  for (size_t v = 0; v < views.size(); ++v)
-    if (slot[2 + v]) {
-      ViewCues copy = *views[v];
-      if (!copy.skin.isContinuous()) copy.skin = copy.skin.clone();
-      if (!copy.edge.isContinuous()) copy.edge = copy.edge.clone();
-      bytes_ += bcastView(copy) * (mpiSize() - 1);
+  x->counts = splitBySpeed(particles.size(), speed_);
+  const size_t w = 4 * views.size() + kRatingWordsFixed;
+  std::vector<size_t> answerWords;
+  for (int c : x->counts) answerWords.push_back(2 + static_cast<size_t>(c) * w);
+  postAnswers(*x, answerWords, kTagRatings);
+  double ms0 = 0;
+  try {
+    std::array<int64_t, 4> h{kRate, static_cast<int64_t>(particles.size()), static_cast<int64_t>(views.size()),
+                             sizes.empty() ? 0 : 1};
+    bcast(h.data(), 4, MPI_INT64_T, link, "asking for a rating");
+    bcast(slot.data(), 4, MPI_INT64_T, link, "naming the views");
+    for (size_t v = 0; v < views.size(); ++v)
+      if (slot[2 + v]) {
+        ViewCues copy = *views[v];
+        if (!copy.skin.isContinuous()) copy.skin = copy.skin.clone();
+        if (!copy.edge.isContinuous()) copy.edge = copy.edge.clone();
+        bytes_ += bcastView(copy, link) * (mpiSize() - 1);
+        // Held by the workers once sent (a view given up on half-way is sent again).
+        sent_[static_cast<size_t>(slot[v])] = {views[v]->skin.data, views[v]->sequence};
+      }
+    std::vector<int64_t> counts64(x->counts.begin(), x->counts.end());
+    bcast(counts64.data(), static_cast<int>(counts64.size()), MPI_INT64_T, link, "sending the shares");
+    // Rank 0 keeps its own share (MPI_IN_PLACE) and rates it while the others rate theirs.
+    x->stateCounts = scaled(x->counts, kStateDim);
+    x->stateDispls = offsets(x->counts, kStateDim);
+    x->displs = offsets(x->counts, 1);
+    const std::vector<double> states = packStates(particles);
+    void* stateBuf = kept(link, states.data(), states.size() * sizeof(double));
+    MPI_Request r;
+    check(MPI_Iscatterv(stateBuf, x->stateCounts.data(), x->stateDispls.data(), MPI_DOUBLE, MPI_IN_PLACE, 0,
+                        MPI_DOUBLE, 0, MPI_COMM_WORLD, &r),
+          "sending the particles");
+    finish(r, link, "sending the particles");
+    if (!sizes.empty()) {
+      void* sizeBuf = kept(link, sizes.data(), sizes.size() * sizeof(double));
+      check(MPI_Iscatterv(sizeBuf, x->counts.data(), x->displs.data(), MPI_DOUBLE, MPI_IN_PLACE, 0, MPI_DOUBLE, 0,
+                          MPI_COMM_WORLD, &r),
+            "sending the particles' sizes");
+      finish(r, link, "sending the particles' sizes");
     }
-  const double setupMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  const auto t1 = std::chrono::steady_clock::now();
-  std::vector<int64_t> counts64(counts.begin(), counts.end());
-  bcast(counts64.data(), static_cast<int>(counts64.size()), MPI_INT64_T, "sending the shares");
-  std::vector<double> ms;
-  rateShare(*local_, views, counts, !sizes.empty(), &particles, &sizes, &out, &ms);
-  const double shareMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+    const size_t mine = static_cast<size_t>(x->counts[0]);
+    const std::vector<HandState> part(particles.begin(), particles.begin() + static_cast<std::ptrdiff_t>(mine));
+    const std::vector<double> partSizes =
+        sizes.empty() ? std::vector<double>{} : std::vector<double>(sizes.begin(), sizes.begin() + static_cast<std::ptrdiff_t>(mine));
+    std::vector<ParticleRating> rated;
+    const auto tr = Clock::now();
+    local_->rate(part, views, rated, partSizes);
+    ms0 = std::chrono::duration<double, std::milli>(Clock::now() - tr).count();
+    awaitAnswers(*x, link.deadline);
+    out.resize(particles.size());
+    std::copy(rated.begin(), rated.end(), out.begin());
+  } catch (const Silent&) {
+    giveUp(std::move(x), "did not answer");
+    local_->rate(particles, views, out, sizes);
+    return;
+  }
+  for (size_t r = 1; r < x->answers.size(); ++r)
+    unpackRatings(x->answers[r].data() + 2, static_cast<size_t>(x->counts[r]), views.size(),
+                  out.data() + x->displs[r]);
   // Beyond rank 0's own part: sending, receiving and waiting for the slowest rank.
-  commMs_ += setupMs + shareMs - ms[0];
+  commMs_ += std::chrono::duration<double, std::milli>(Clock::now() - t0).count() - ms0;
   // Each rank's speed, smoothed over the ratings, sets its next share.
-  for (size_t r = 0; r < speed_.size(); ++r)
-    if (counts[r] > 0 && ms[r] > 0) {
-      const double s = counts[r] / ms[r];
+  for (size_t r = 0; r < speed_.size(); ++r) {
+    double ms = ms0;
+    if (r > 0) std::memcpy(&ms, x->answers[r].data(), sizeof ms);
+    if (x->counts[r] > 0 && ms > 0) {
+      const double s = x->counts[r] / ms;
       speed_[r] = speed_[r] > 0 ? 0.8 * speed_[r] + 0.2 * s : s;
     }
+  }
   const double n = static_cast<double>(particles.size());
-  bytes_ += n * (kStateDim * 8.0 + (sizes.empty() ? 0 : 8.0) + 4.0 * (4 * views.size() + kRatingWordsFixed)) *
-            (mpiSize() - 1) / mpiSize();
+  bytes_ += n * (kStateDim * 8.0 + (sizes.empty() ? 0 : 8.0) + 4.0 * w) * (mpiSize() - 1) / mpiSize();
   ++ratings_;
 }
 
 void serveRatings(RatingBackend& local) {
+  const Link link;
   std::vector<ViewCues> slots(kSlots);
   for (;;) {
     std::array<int64_t, 4> h{};
-    bcast(h.data(), 4, MPI_INT64_T, "waiting for rank 0");
+    bcast(h.data(), 4, MPI_INT64_T, link, "waiting for rank 0");
     if (h[0] == kStop) return;
     if (h[0] == kHello) {
-      gatherNames(local);
+      sendName(local);
       continue;
     }
     std::array<int64_t, 4> slot{};
-    bcast(slot.data(), 4, MPI_INT64_T, "receiving the views' names");
+    bcast(slot.data(), 4, MPI_INT64_T, link, "receiving the views' names");
     const size_t nViews = static_cast<size_t>(h[2]);
     for (size_t v = 0; v < nViews; ++v)
-      if (slot[2 + v]) bcastView(slots[static_cast<size_t>(slot[v])]);
+      if (slot[2 + v]) bcastView(slots[static_cast<size_t>(slot[v])], link);
     std::vector<const ViewCues*> views;
     for (size_t v = 0; v < nViews; ++v) views.push_back(&slots[static_cast<size_t>(slot[v])]);
     std::vector<int64_t> counts64(static_cast<size_t>(mpiSize()));
-    bcast(counts64.data(), static_cast<int>(counts64.size()), MPI_INT64_T, "receiving the shares");
+    bcast(counts64.data(), static_cast<int>(counts64.size()), MPI_INT64_T, link, "receiving the shares");
     const std::vector<int> counts(counts64.begin(), counts64.end());
-    rateShare(local, views, counts, h[3] != 0, nullptr, nullptr, nullptr, nullptr);
+    rateWorkerShare(local, views, counts, h[3] != 0);
   }
 }
 
-void stopRatingRanks() {
-  if (mpiSize() <= 1 || mpiRank() != 0) return;
-  std::array<int64_t, 4> h{kStop, 0, 0, 0};
-  MPI_Bcast(h.data(), 4, MPI_INT64_T, 0, MPI_COMM_WORLD);
+void stopRatingRanks(double timeoutS) {
+  if (mpiSize() <= 1 || mpiRank() != 0 || ranksAbandoned()) return;
+  // Kept past a timeout: MPI may still read it.
+  auto* keep = new std::vector<std::vector<unsigned char>>();
+  const Link link{true, after(timeoutS), keep};
+  try {
+    std::array<int64_t, 4> h{kStop, 0, 0, 0};
+    bcast(h.data(), 4, MPI_INT64_T, link, "telling the ranks to stop");
+    delete keep;
+  } catch (const Silent&) {
+    std::fprintf(stderr, "handtrack: warning: MPI: the ranks did not take the stop within %.0f s; ending them\n",
+                 timeoutS);
+    ranksAbandoned() = true;
+  }
 }
 
 }  // namespace handtrack

@@ -4,6 +4,7 @@
 #define CL_HPP_TARGET_OPENCL_VERSION 120
 #define CL_HPP_MINIMUM_OPENCL_VERSION 120
 #include <CL/opencl.hpp>
+#include <algorithm>
 
 #include <cstdio>
 #include <cstdlib>
@@ -108,9 +109,9 @@ std::vector<Found> discover() {
   return out;
 }
 
-Found choose(const std::string& spec) {
+Found choose(const std::string& spec, int rotation = 0) {
   const std::vector<Found> all = discover();
-  if (spec.empty()) return all.front();
+  if (spec.empty()) return all[static_cast<size_t>(std::max(rotation, 0)) % all.size()];
   const bool digits = spec.find_first_not_of("0123456789") == std::string::npos;
   if (digits) {
     const size_t n = std::stoul(spec);
@@ -199,7 +200,7 @@ struct OpenClBackend::Impl {
   Impl(const HandModel& m, const RatingParams& p, const OpenClOptions& o) : model(m), params(p), options(o) {
     if (options.kernelDir.empty())
       if (const char* dir = std::getenv("HANDTRACK_KERNEL_DIR")) options.kernelDir = dir;
-    const Found f = checked([&] { return choose(o.device); });
+    const Found f = checked([&] { return choose(o.device, o.deviceRotation); });
     info = f.info;
     if (!info.fp64)
       throw Error("OpenCL device '" + info.deviceName +

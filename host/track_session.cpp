@@ -143,9 +143,11 @@ std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandMo
 namespace {
 
 // Under mpirun with several ranks, rank 0 rates through all of them (mpi_rating.hpp).
-std::unique_ptr<RatingBackend> distributed(std::unique_ptr<RatingBackend> local) {
+std::unique_ptr<RatingBackend> distributed(std::unique_ptr<RatingBackend> local, double timeoutS) {
 #ifdef HANDTRACK_HAVE_MPI
-  if (mpiSize() > 1) return std::make_unique<MpiRatingBackend>(std::move(local));
+  if (mpiSize() > 1) return std::make_unique<MpiRatingBackend>(std::move(local), timeoutS);
+#else
+  static_cast<void>(timeoutS);
 #endif
   return local;
 }
@@ -166,7 +168,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   // of LLVM holds the dynamic loader's lock while the first frame is decoded and its cue
   // images made (each library call's first binding waits for it).
   std::unique_ptr<RatingBackend> backend;
-  if (o.backend != "auto") backend = distributed(makeBackend(o.backend, model, config.rating, opencl));
+  if (o.backend != "auto") backend = distributed(makeBackend(o.backend, model, config.rating, opencl), o.mpiTimeoutS);
   Outputs outputs = makeOutputs(o, config, camera.imageSize(), model.stateDim());
   JsonLinesWriter out(o.outPath);
   TrackSummary summary;
@@ -235,7 +237,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     times.processingPixels += static_cast<double>(processing.area());
     times.cuesMs += clock.lap();
     if (!tracker) {
-      if (!backend) backend = distributed(makeBackend(o.backend, model, config.rating, opencl));
+      if (!backend) backend = distributed(makeBackend(o.backend, model, config.rating, opencl), o.mpiTimeoutS);
       tracker = std::make_unique<Tracker>(model, config, *backend);
     }
     const TrackResult r = tracker->track(views[0], views[1]);

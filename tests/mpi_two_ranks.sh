@@ -47,4 +47,41 @@ share=$(grep -o "rank 1 [^;)]*cpu-reference, [0-9.]* %" "$dir/mixed.log" | grep 
 [ -n "$share" ] || { echo "FAIL: no share of rank 1 in:"; cat "$dir/mixed.log"; exit 1; }
 python3 -c "import sys; s = float('$share'); print('share of the slower rank', s, '%'); sys.exit(0 if s < 35 else 1)" ||
   { echo "FAIL: the slower rank's share did not fall"; cat "$dir/mixed.log"; exit 1; }
-echo "ok: two ranks give one process's estimates; shares follow the ranks' speeds"
+# Faults. The pid of rank 1 of the run writing OUT.
+rank1() {
+  for p in $(pgrep -f -- "--out $1"); do
+    tr '\0' '\n' < "/proc/$p/environ" 2>/dev/null | grep -qx 'OMPI_COMM_WORLD_RANK=1' && echo "$p"
+  done
+}
+# Starts a 2-rank run into OUT in the background and waits for its third line.
+start_run() {
+  ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" \
+    "$mpiexec" "${flags[@]}" -np 2 "$bin" track --sequence "$dir/seq" --backend cpu --particles 600 \
+      --out "$1" --no-progress --mpi-timeout 2 2>"$1.log" &
+  run_pid=$!
+  for _ in $(seq 1 300); do
+    [ -e "$1" ] && [ "$(wc -l < "$1")" -ge 3 ] && return 0
+    sleep 0.05
+  done
+  echo "FAIL: the run did not reach its third frame"; cat "$1.log"; exit 1
+}
+# A rank that stops answering (SIGSTOP): rank 0 names it, rates alone, writes every frame
+# with the one-process estimates, and the run exits 0.
+start_run "$dir/stalled.jsonl"
+kill -STOP $(rank1 "$dir/stalled.jsonl")
+rc=0; wait "$run_pid" || rc=$?
+[ "$rc" -eq 0 ] || { echo "FAIL: the stalled run exited $rc"; cat "$dir/stalled.jsonl.log"; exit 1; }
+grep -q "MPI rank 1 (.*) did not answer within 2 s" "$dir/stalled.jsonl.log" ||
+  { echo "FAIL: the silent rank is not named:"; cat "$dir/stalled.jsonl.log"; exit 1; }
+cmp "$dir/one.jsonl" "$dir/stalled.jsonl" || { echo "FAIL: rating alone changed the estimates"; exit 1; }
+# A rank that dies (SIGKILL): mpirun names it and ends the run; the lines written are whole
+# and are the one-process run's first lines.
+start_run "$dir/killed.jsonl"
+kill -KILL $(rank1 "$dir/killed.jsonl")
+rc=0; wait "$run_pid" || rc=$?
+[ "$rc" -ne 0 ] || { echo "FAIL: a killed rank gave exit 0"; exit 1; }
+grep -q "rank 1 .*exited on signal 9" "$dir/killed.jsonl.log" || { echo "FAIL: the dead rank is not named:"; cat "$dir/killed.jsonl.log"; exit 1; }
+n=$(wc -l < "$dir/killed.jsonl")
+head -n "$n" "$dir/one.jsonl" | cmp - "$dir/killed.jsonl" || { echo "FAIL: the lines written before the kill are not whole"; exit 1; }
+echo "ok: two ranks give one process's estimates; shares follow the ranks' speeds; a silent rank is named and" \
+  "rank 0 finishes alone ($(wc -l < "$dir/stalled.jsonl") frames); a dead rank ends the run with $n whole lines"

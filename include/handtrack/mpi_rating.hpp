@@ -27,37 +27,51 @@ class MpiEnvironment {
 // The launch this process is part of: rank and number of ranks (0 and 1 without MPI).
 int mpiRank();
 int mpiSize();
+// This rank's place among the ranks on its own machine (0 without MPI). Collective: every
+// rank calls it.
+int mpiLocalRank();
 
 // Rank 0's side: rates through `local` and ranks 1..N-1, the particles split in proportion
-// to each rank's measured speed (evenly until every rank has been timed).
+// to each rank's measured speed (evenly until every rank has been timed). A rank that does
+// not answer within `timeoutS` is named on stderr, and rank 0 rates everything alone from
+// then on (the estimates do not depend on the split); the process then ends with MPI_Abort
+// (exit status 0) instead of waiting for that rank in MPI_Finalize.
 class MpiRatingBackend final : public RatingBackend {
  public:
-  explicit MpiRatingBackend(std::unique_ptr<RatingBackend> local);
+  MpiRatingBackend(std::unique_ptr<RatingBackend> local, double timeoutS);
   ~MpiRatingBackend() override;
-  // "mpi: N ranks (host: backend, share, ...)", with the communication time so far.
+  // "mpi: N ranks (host: backend, share, ...)", with the communication time so far; or that
+  // rank 0 rates alone, and since when.
   std::string name() const override;
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
             std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override;
+  struct Exchange;
 
  private:
   struct ViewSlot {
     const uchar* data = nullptr;
     int64_t sequence = -2;
   };
+  void giveUp(std::unique_ptr<Exchange> x, const char* what);
+
   std::unique_ptr<RatingBackend> local_;
   std::vector<std::string> ranks_;  // "host: backend" of each rank
   std::vector<ViewSlot> sent_;      // what each view slot of the workers holds
   int nextSlot_ = 0;
   std::vector<double> speed_;       // particles a ms each rank rated at, smoothed (0: not yet)
+  double timeoutS_;
   double commMs_ = 0;
   double bytes_ = 0;
   int ratings_ = 0;
+  std::vector<std::unique_ptr<Exchange>> abandoned_;  // exchanges MPI may still touch
+  std::string abandonedNote_;                         // who stopped answering, and when
 };
 
 // Ranks 1..N-1: rates what rank 0 sends with `local` until it says stop (or ends).
 void serveRatings(RatingBackend& local);
 
 // Rank 0: tells the other ranks to stop (once; also when no rating was ever asked for).
-void stopRatingRanks();
+// Ranks that do not take it within `timeoutS` are ended by MPI_Abort at exit.
+void stopRatingRanks(double timeoutS);
 
 }  // namespace handtrack

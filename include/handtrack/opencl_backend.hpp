@@ -43,6 +43,9 @@ OpenClDeviceInfo chooseOpenClDevice(const std::string& spec);
 // Tunables of the kernels; they reach the kernels as -D defines.
 struct OpenClOptions {
   std::string device;     // see chooseOpenClDevice
+  // With `device` empty: the device (deviceRotation mod the devices) instead of the first,
+  // so that MPI ranks sharing a machine share out its devices (their local rank).
+  int deviceRotation = 0;
   std::string kernelDir;  // load kernels/*.cl from here instead of the embedded copies
   int workGroupSize = 0;  // rate_rows work-group size; 0: 8 on CPUs, 64 elsewhere
   int bandRows = 0;       // rows rated per work-item; 0: whole views on CPUs, 8 elsewhere

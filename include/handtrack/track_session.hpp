@@ -31,6 +31,7 @@ struct TrackOptions {
   std::string overlayPath;         // overlay video (.mp4 / .avi) or PNG folder
   bool show = false;               // live overlay window, when a display exists
   bool timings = false;            // print where the time went, stage by stage
+  double mpiTimeoutS = 10;         // under mpirun: the wait for a rank's ratings
   // When the program started (its command line was being read), for the first estimate's
   // delay counted from there; unset: from when runTracking began.
   std::chrono::steady_clock::time_point programStart{};
