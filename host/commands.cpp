@@ -215,6 +215,9 @@ void printTrackSummary(const TrackSummary& s, const TrackerConfig& c, bool print
                "%d particles on %s: %.2f frames/s; latency p50 %.1f ms, p95 %.1f ms, p99 %.1f ms\n",
                s.frames, s.skipped, s.invalid, c.filter.particles, s.backendName.c_str(), s.fps(),
                s.latencyPercentile(50), s.latencyPercentile(95), s.latencyPercentile(99));
+  if (s.mpiCommunicationMs > 0 && s.frames > 0)
+    std::fprintf(stderr, "handtrack track: MPI communication %.2f ms and %.0f kB a frame\n",
+                 s.mpiCommunicationMs / s.frames, s.mpiCommunicationBytes / s.frames / 1000.0);
   if (s.firstValidMs >= 0)
     std::fprintf(stderr,
                  "handtrack track: first valid estimate %.0f ms after the first frame was read, %.0f ms "

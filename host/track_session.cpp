@@ -306,6 +306,12 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   // A warm start says at the end which device rated (or why none could).
   if (auto* warm = dynamic_cast<WarmStartBackend*>(backend.get())) warm->waitForDevice();
   summary.backendName = backend ? backend->name() : "none (no frame was read)";
+#ifdef HANDTRACK_HAVE_MPI
+  if (const auto* mpi = dynamic_cast<const MpiRatingBackend*>(backend.get())) {
+    summary.mpiCommunicationMs = mpi->communicationMs();
+    summary.mpiCommunicationBytes = mpi->communicationBytes();
+  }
+#endif
   summary.handScale = model.geometry().scale * (tracker ? tracker->handSize() : 1.0);
   summary.handSizeSettled = tracker && tracker->handSizeSettled();
   times.frames = summary.frames;

@@ -45,6 +45,9 @@ class MpiRatingBackend final : public RatingBackend {
   std::string name() const override;
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
             std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override;
+  // Communication so far (rank 0: sending, receiving, waiting beyond its own share).
+  double communicationMs() const { return commMs_; }
+  double communicationBytes() const { return bytes_; }
   struct Exchange;
 
  private:

@@ -47,6 +47,8 @@ struct TrackSummary {
   double seconds = 0;      // wall time of the loop
   std::vector<double> latencyMs;  // per frame: read to estimate written
   std::string backendName;
+  double mpiCommunicationMs = 0;     // under mpirun: rank 0's communication in all
+  double mpiCommunicationBytes = 0;
   StageTimings timings;           // where the time went, stage by stage
   double setupMs = 0;             // backend (device, kernels) and outputs made ready
   double firstValidMs = -1;       // first frame read to the first valid estimate written
