@@ -4,7 +4,7 @@
 # scripts/run-fuzz.sh builds and runs them on fuzz/corpus/.
 set(HANDTRACK_FUZZ_TARGETS
   calibration stereo_calib_pair hand_model tracker_config robot_hand json_lines
-  sequence_frame udp_target)
+  sequence_frame udp_target calibration_image)
 add_library(handtrack_fuzz_targets STATIC fuzz_targets.cpp)
 target_link_libraries(handtrack_fuzz_targets PUBLIC handtrack_core)
 foreach(name ${HANDTRACK_FUZZ_TARGETS})

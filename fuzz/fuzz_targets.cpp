@@ -13,6 +13,7 @@
 #include "handtrack/output_sinks.hpp"
 #include "handtrack/robot_hand.hpp"
 #include "handtrack/sequence_io.hpp"
+#include "handtrack/stereo_calibration.hpp"
 #include "handtrack/stereo_camera.hpp"
 #include "handtrack/stereo_source.hpp"
 #include "handtrack/tracker_config.hpp"
@@ -90,6 +91,15 @@ void sequenceFrame(const std::string& in) {
   cues.extract(frame.left, out);
 }
 
+// The input as an image of `handtrack calibrate`: decoded, then searched for a 9x6 board
+// when it is of a camera's size (the search on a huge image would only be slow).
+void calibrationImage(const std::string& in) {
+  std::string why;
+  const cv::Mat m = decodeBoardImage(std::vector<unsigned char>(in.begin(), in.end()), why);
+  if (m.empty() || m.total() > 640 * 480) return;
+  (void)findBoard(m, cv::Size(9, 6), true);
+}
+
 }  // namespace
 
 const std::vector<Target>& targets() {
@@ -98,6 +108,7 @@ const std::vector<Target>& targets() {
       {"hand_model", handModel},      {"tracker_config", trackerConfig},
       {"robot_hand", robotHand},      {"json_lines", jsonLines},
       {"sequence_frame", sequenceFrame}, {"udp_target", udpTarget},
+      {"calibration_image", calibrationImage},
   };
   return all;
 }

@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <optional>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -53,45 +52,6 @@ std::vector<std::string> listImages(const std::string& spec, const char* option)
   return files;
 }
 
-// A still image, or empty with `why` set. The format is told by the first bytes, so a file
-// OpenCV would hand to a decoder that aborts on bad input (found by fuzzing) is refused.
-cv::Mat readStill(const std::string& path, std::string& why) {
-  std::ifstream in(path, std::ios::binary);
-  const std::vector<unsigned char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (!in.good() && !in.eof()) {
-    why = "cannot be read";
-    return {};
-  }
-  auto starts = [&b](std::initializer_list<int> sig) {
-    return b.size() >= sig.size() && std::equal(sig.begin(), sig.end(), b.begin());
-  };
-  const bool known = starts({0x89, 'P', 'N', 'G'}) || starts({0xFF, 0xD8, 0xFF}) || starts({'B', 'M'}) ||
-                     starts({'I', 'I', 42, 0}) || starts({'M', 'M', 0, 42}) ||
-                     (b.size() > 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6');
-  if (!known) {
-    why = b.empty() ? "is empty" : "is not a PNG, JPEG, BMP, TIFF or PNM image";
-    return {};
-  }
-  // libjpeg decodes a truncated file without complaint, the missing rows grey: a JPEG
-  // must end with its end-of-image marker (trailing bytes after it are allowed).
-  if (starts({0xFF, 0xD8, 0xFF})) {
-    const size_t from = b.size() > 1024 ? b.size() - 1024 : 0;
-    bool end = false;
-    for (size_t i = from; i + 1 < b.size() && !end; ++i) end = b[i] == 0xFF && b[i + 1] == 0xD9;
-    if (!end) {
-      why = "is truncated (a JPEG without its end marker)";
-      return {};
-    }
-  }
-  cv::Mat m;
-  try {
-    m = cv::imdecode(b, cv::IMREAD_COLOR);
-  } catch (const cv::Exception&) {
-  }
-  if (m.empty()) why = "is corrupt or truncated (OpenCV cannot decode it)";
-  return m;
-}
-
 std::string boardText(cv::Size s) { return std::to_string(s.width) + "x" + std::to_string(s.height); }
 
 // Where the board was not found: "the left view", "the right view", "either view".
@@ -119,7 +79,7 @@ std::vector<BoardPair> pairsFromFiles(const std::string& leftSpec, const std::st
   for (size_t i = 0; i < l.size(); ++i) {
     const std::string name = fs::path(l[i]).filename().string() + " + " + fs::path(r[i]).filename().string();
     std::string whyL, whyR;
-    const cv::Mat a = readStill(l[i], whyL), b = readStill(r[i], whyR);
+    const cv::Mat a = readBoardImage(l[i], whyL), b = readBoardImage(r[i], whyR);
     if (a.empty() || b.empty()) {
       std::fprintf(stderr, "handtrack calibrate: warning: %s %s; pair %s skipped\n",
                    (a.empty() ? l[i] : r[i]).c_str(), (a.empty() ? whyL : whyR).c_str(), name.c_str());

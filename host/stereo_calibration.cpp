@@ -2,12 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <limits>
+#include <optional>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <regex>
 
 #include "handtrack/errors.hpp"
+#include "handtrack/stereo_source.hpp"
 
 namespace handtrack {
 
@@ -25,6 +30,56 @@ cv::Size parseBoardSize(const std::string& text) {
     throw Error("--board " + text + ": a square board is ambiguous (rotated 90° it looks the same); use one "
                 "with different numbers of columns and rows");
   return s;
+}
+
+cv::Mat decodeBoardImage(const std::vector<unsigned char>& b, std::string& why) {
+  auto starts = [&b](std::initializer_list<int> sig) {
+    return b.size() >= sig.size() && std::equal(sig.begin(), sig.end(), b.begin());
+  };
+  const bool jpeg = starts({0xFF, 0xD8, 0xFF});
+  if (!jpeg && !starts({0x89, 'P', 'N', 'G'}) && !starts({'B', 'M'})) {
+    why = b.empty() ? "is empty" : "is not a PNG, JPEG or BMP image";
+    return {};
+  }
+  // The size its header states, before OpenCV allocates it.
+  const std::optional<cv::Size> stated = statedImageSize(b);
+  if (!stated) {
+    why = "is truncated or corrupt (no image size in its header)";
+    return {};
+  }
+  if (!plausibleImageSize(*stated)) {
+    why = "states an image of " + std::to_string(stated->width) + "x" + std::to_string(stated->height) +
+          " pixels (corrupt, or larger than any camera's)";
+    return {};
+  }
+  // libjpeg decodes a truncated file without complaint, the missing rows grey: a JPEG
+  // must end with its end-of-image marker (trailing bytes after it are allowed).
+  if (jpeg) {
+    bool end = false;
+    for (size_t i = b.size() > 1024 ? b.size() - 1024 : 0; i + 1 < b.size() && !end; ++i)
+      end = b[i] == 0xFF && b[i + 1] == 0xD9;
+    if (!end) {
+      why = "is truncated (a JPEG without its end marker)";
+      return {};
+    }
+  }
+  cv::Mat m;
+  try {
+    m = cv::imdecode(b, cv::IMREAD_COLOR);
+  } catch (const cv::Exception&) {
+  }
+  if (m.empty()) why = "is corrupt or truncated (OpenCV cannot decode it)";
+  return m;
+}
+
+cv::Mat readBoardImage(const std::string& path, std::string& why) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    why = "cannot be opened";
+    return {};
+  }
+  const std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return decodeBoardImage(bytes, why);
 }
 
 std::vector<cv::Point2f> findBoard(const cv::Mat& image, cv::Size innerCorners, bool fast) {

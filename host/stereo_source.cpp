@@ -26,12 +26,62 @@ cv::Mat readImage(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (bytes.size() < 8 || !std::equal(kPng, kPng + 8, bytes.begin())) return {};
+  const std::vector<unsigned char> header(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(std::min<size_t>(bytes.size(), 64)));
+  const std::optional<cv::Size> stated = statedImageSize(header);
+  if (!stated || !plausibleImageSize(*stated)) return {};
   try {
     return cv::imdecode(bytes, cv::IMREAD_COLOR);
   } catch (const cv::Exception&) {
     return {};
   }
 }
+
+}  // namespace
+
+std::optional<cv::Size> statedImageSize(const std::vector<unsigned char>& b) {
+  auto be16 = [&b](size_t i) { return b[i] << 8 | b[i + 1]; };
+  auto be32 = [&b](size_t i) { return static_cast<long long>(b[i]) << 24 | b[i + 1] << 16 | b[i + 2] << 8 | b[i + 3]; };
+  auto le32 = [&b](size_t i) {
+    return static_cast<int32_t>(static_cast<uint32_t>(b[i]) | static_cast<uint32_t>(b[i + 1]) << 8 |
+                                static_cast<uint32_t>(b[i + 2]) << 16 | static_cast<uint32_t>(b[i + 3]) << 24);
+  };
+  auto size = [](long long w, long long h) -> std::optional<cv::Size> {
+    if (w <= 0 || h <= 0 || w > INT32_MAX || h > INT32_MAX) return std::nullopt;
+    return cv::Size(static_cast<int>(w), static_cast<int>(h));
+  };
+  static const unsigned char kPng[] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (b.size() >= 24 && std::equal(kPng, kPng + 8, b.begin()) && std::equal(b.begin() + 12, b.begin() + 16, "IHDR"))
+    return size(be32(16), be32(20));
+  if (b.size() >= 26 && b[0] == 'B' && b[1] == 'M') {
+    const long long h = le32(22);  // negative: rows stored top-down
+    return size(le32(18), h < 0 ? -h : h);
+  }
+  if (b.size() >= 4 && b[0] == 0xFF && b[1] == 0xD8) {
+    // Markers up to the first start-of-frame (SOF0-15, not DHT C4, JPG C8, DAC CC).
+    for (size_t i = 2; i + 9 < b.size();) {
+      if (b[i] != 0xFF) return std::nullopt;
+      const int m = b[i + 1];
+      if (m == 0xFF) {
+        ++i;
+        continue;
+      }
+      if (m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC) return size(be16(i + 7), be16(i + 5));
+      if (m == 0xD8 || (m >= 0xD0 && m <= 0xD7) || m == 0x01) {
+        i += 2;
+        continue;
+      }
+      i += 2 + static_cast<size_t>(be16(i + 2));
+    }
+  }
+  return std::nullopt;
+}
+
+bool plausibleImageSize(cv::Size s) {
+  return s.width > 0 && s.height > 0 && s.width <= kMaxImageSide && s.height <= kMaxImageSide &&
+         static_cast<long long>(s.width) * s.height <= kMaxImagePixels;
+}
+
+namespace {
 
 class SequenceDirSource final : public StereoSource {
  public:

@@ -16,11 +16,11 @@ CI=0
 if [ "${1:-}" = "--ci" ]; then CI=1; shift; SECONDS_EACH=600; else SECONDS_EACH=${1:-25}; shift || true; fi
 declare -A CI_RUNS=([calibration]=40000 [stereo_calib_pair]=30000 [hand_model]=100000
                     [tracker_config]=100000 [robot_hand]=100000 [json_lines]=30000
-                    [sequence_frame]=30000 [udp_target]=200000)
+                    [sequence_frame]=30000 [udp_target]=200000 [calibration_image]=30000)
 
 TARGETS=("$@")
 [ ${#TARGETS[@]} -gt 0 ] || TARGETS=(calibration stereo_calib_pair hand_model tracker_config
-                                    robot_hand json_lines sequence_frame udp_target)
+                                    robot_hand json_lines sequence_frame udp_target calibration_image)
 scripts/sanitize-build.sh "${TARGETS[@]/#/fuzz_}"
 
 mkdir -p build-sanitize/fuzzing/crashes build-sanitize/fuzzing/logs

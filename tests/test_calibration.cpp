@@ -146,7 +146,7 @@ TEST(Calibrate, BadInputIsNamedWithANonZeroExit) {
   CliRun r = runCli(calibrateArgs(tmp.path(), "9x6", tmp.path("c.yml")), tmp);
   EXPECT_EQ(r.exitCode, 1);
   EXPECT_NE(r.err.find("left03.jpg is truncated"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("right04.jpg is not a PNG, JPEG"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("right04.jpg is not a PNG, JPEG or BMP"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("only 3 of 5 pairs usable"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(tmp.path("c.yml")) && fs::file_size(tmp.path("c.yml")) > 0);
 
@@ -326,4 +326,33 @@ TEST(Record, SequenceWriterRefusesAnEmptyImage) {
   EXPECT_EQ(w.written(), 1);
   EXPECT_EQ(countSequenceFrames(tmp.path("s")), 1);
   EXPECT_FALSE(fs::exists(tmp.path("s/calib.yml")));
+}
+
+TEST(Calibrate, ImageSizeIsReadFromTheHeaderBeforeDecoding) {
+  const cv::Mat img(37, 53, CV_8UC3, cv::Scalar(10, 20, 30));
+  for (const char* ext : {".png", ".jpg", ".bmp"}) {
+    std::vector<unsigned char> bytes;
+    ASSERT_TRUE(cv::imencode(ext, img, bytes)) << ext;
+    const auto s = statedImageSize(bytes);
+    ASSERT_TRUE(s.has_value()) << ext;
+    EXPECT_EQ(*s, cv::Size(53, 37)) << ext;
+    std::string why;
+    EXPECT_EQ(decodeBoardImage(bytes, why).size(), cv::Size(53, 37)) << ext << ": " << why;
+    // Cut inside the header: no size, nothing decoded.
+    const std::vector<unsigned char> cut(bytes.begin(), bytes.begin() + 12);
+    EXPECT_FALSE(statedImageSize(cut).has_value()) << ext;
+    EXPECT_TRUE(decodeBoardImage(cut, why).empty()) << ext;
+  }
+  // A BMP header stating 30000 x 30000 pixels (found by fuzzing: OpenCV allocated 2.4 GB
+  // for it): refused from the header.
+  std::vector<unsigned char> bmp;
+  ASSERT_TRUE(cv::imencode(".bmp", img, bmp));
+  for (int k = 0; k < 2; ++k)
+    for (int byte = 0; byte < 4; ++byte) bmp[18 + 4 * k + byte] = static_cast<unsigned char>((30000 >> (8 * byte)) & 0xff);
+  EXPECT_EQ(*statedImageSize(bmp), cv::Size(30000, 30000));
+  std::string why;
+  EXPECT_TRUE(decodeBoardImage(bmp, why).empty());
+  EXPECT_NE(why.find("states an image of 30000x30000 pixels"), std::string::npos) << why;
+  EXPECT_FALSE(plausibleImageSize({30000, 30000}));
+  EXPECT_TRUE(plausibleImageSize({1920, 1080}));
 }

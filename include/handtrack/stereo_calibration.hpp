@@ -21,6 +21,12 @@ struct Chessboard {
 // "9x6" → 9 columns, 6 rows of inner corners. Throws handtrack::Error on anything else.
 cv::Size parseBoardSize(const std::string& text);
 
+// A still image of a board (PNG, JPEG or BMP, told by its first bytes, so that none of
+// OpenCV's other decoders, some of which abort on bad input, is reached; its stated size
+// checked before it is allocated), in BGR; empty with `why` saying what is wrong.
+cv::Mat decodeBoardImage(const std::vector<unsigned char>& bytes, std::string& why);
+cv::Mat readBoardImage(const std::string& path, std::string& why);
+
 // The board's inner corners in `image` (colour or grey), refined to subpixel, in OpenCV's
 // row-major order; empty when the whole board is not found. `fast` skips images without a
 // board quickly (live video), at some cost on hard views.

@@ -3,6 +3,8 @@
 // not fatal, until too many come in a row.
 #pragma once
 #include <memory>
+#include <optional>
+#include <vector>
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 #include <string>
@@ -28,6 +30,15 @@ class StereoSource {
   // Why the last read() gave kSkipped, naming the camera or file at fault ("" if unknown).
   virtual std::string problem() const { return {}; }
 };
+
+// The width and height a PNG, JPEG or BMP file's header states, read before decoding so
+// that a file claiming a huge image is refused instead of allocated (OpenCV would try);
+// nullopt when the bytes are none of those or the header is cut short.
+std::optional<cv::Size> statedImageSize(const std::vector<unsigned char>& bytes);
+// The largest image a frame or a calibration image may be (either side, and in all).
+inline constexpr int kMaxImageSide = 16384;
+inline constexpr long long kMaxImagePixels = 64LL << 20;
+bool plausibleImageSize(cv::Size s);
 
 std::unique_ptr<StereoSource> openSequenceDir(const std::string& dir);
 // Two videos, or two image patterns such as "left/%06d.png" (cv::VideoCapture syntax).
