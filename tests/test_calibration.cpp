@@ -356,3 +356,31 @@ TEST(Calibrate, ImageSizeIsReadFromTheHeaderBeforeDecoding) {
   EXPECT_FALSE(plausibleImageSize({30000, 30000}));
   EXPECT_TRUE(plausibleImageSize({1920, 1080}));
 }
+
+TEST(Record, CtrlCLeavesAWholeSequence) {
+  TempDir tmp("handtrack_record_sigint");
+  const std::string src = tmp.path("src"), rec = tmp.path("rec");
+  renderSequence(src, 60, 2);
+  // SIGINT while recording (or just after the end, on a fast machine): exit 0, and the
+  // folder holds whole pairs, one timestamp line each.
+  const std::string cmd = "'" + std::string(HANDTRACK_BINARY) + "' record --sequence '" + src + "' --out '" + rec +
+                          "' 2>'" + tmp.path("err.txt") + "' & p=$!; sleep 0.6; kill -INT $p; wait $p";
+  const int status = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << readFile(tmp.path("err.txt"));
+  const int frames = countSequenceFrames(rec);
+  EXPECT_GT(frames, 0);
+  int right = 0;
+  while (fs::exists(framePath(rec, kRight, right))) ++right;
+  EXPECT_EQ(right, frames);
+  std::ifstream times(rec + "/timestamps.csv");
+  int lines = -1;  // the header
+  for (std::string line; std::getline(times, line);) ++lines;
+  EXPECT_EQ(lines, frames);
+  const std::string err = readFile(tmp.path("err.txt"));
+  EXPECT_NE(err.find(std::to_string(frames) + " stereo frames written"), std::string::npos) << err;
+  for (const auto& e : fs::directory_iterator(rec + "/left")) EXPECT_EQ(e.path().extension(), ".png") << e.path();
+  if (frames < 60) {
+    EXPECT_NE(err.find("stopped by SIGINT"), std::string::npos) << err;
+  }
+}
