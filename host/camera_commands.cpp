@@ -184,6 +184,12 @@ void printCalibration(const StereoCalibration& c, const Chessboard& board, size_
   for (const PairFit& p : worstPairs(c, 3))
     std::printf("    %s: RMS %.3f / %.3f px (left / right), epipolar %.3f px\n", p.name.c_str(), p.rmsLeftPx,
                 p.rmsRightPx, p.epipolarPx);
+  // The world frame is the left camera's (DESIGN.md); cameras given the other way round
+  // still calibrate, with the "right" one to the left.
+  if (c.camera.T()[0] > 0)
+    std::printf("  warning: the camera given as right sits to the left of the one given as left (T x = %+.1f "
+                "mm): swap --left and --right (or the camera indices) and calibrate again\n",
+                c.camera.T()[0]);
   if (std::max(c.rmsLeftPx, c.rmsRightPx) > 1.0 || c.epipolarPx > 1.0)
     std::printf("  over 1 px: re-take the worst pairs (board flat, sharp, still, and filling more of the view)\n");
   std::printf("  written to %s\n", out.c_str());

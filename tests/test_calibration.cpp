@@ -111,6 +111,7 @@ TEST(Calibrate, SamplePairsGiveWhatOpenCvsStereoCalibWrote) {
   EXPECT_NE(r.out.find("13 pairs used of 13"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("rectified epipolar error"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("worst pairs"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("warning"), std::string::npos) << r.out;
 
   const StereoCamera cam = StereoCamera::load(out);
   const Reference ref = stereoCalibReference();
@@ -175,6 +176,17 @@ TEST(Calibrate, BadInputIsNamedWithANonZeroExit) {
   r = runCli(calibrateArgs(kImages, "9x6", "/nonexistent/dir/c.yml"), tmp);
   EXPECT_EQ(r.exitCode, 1);
   EXPECT_NE(r.err.find("/nonexistent/dir/c.yml: cannot open for writing"), std::string::npos) << r.err;
+}
+
+TEST(Calibrate, CamerasGivenTheWrongWayRoundAreSaid) {
+  TempDir tmp("handtrack_calibrate_swapped");
+  copyPairs(tmp, 1, 9);
+  const CliRun r = runCli("calibrate --left '" + tmp.path() + "/right*.jpg' --right '" + tmp.path() +
+                              "/left*.jpg' --board 9x6 --square-size 25 --out '" + tmp.path("c.yml") + "'",
+                          tmp);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("the camera given as right sits to the left"), std::string::npos) << r.out;
+  EXPECT_GT(StereoCamera::load(tmp.path("c.yml")).T()[0], 0);
 }
 
 TEST(Calibrate, BoardSizes) {
