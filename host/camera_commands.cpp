@@ -255,15 +255,88 @@ void addCalibrateCommand(CLI::App& app) {
   });
 }
 
+namespace {
+
+struct RecordOptions {
+  InputOptions input;
+  std::string out, calib;
+  int frames = 0;
+  bool show = false;
+};
+
+struct RecordResult {
+  std::vector<int> dropped;  // the input's frame numbers not written
+  double seconds = 0;        // from the first frame read to the end
+  int stoppedBy = 0;         // the signal that stopped it, or 0
+};
+
+// Why a frame that was read is not written ("" when it is fine): the views' sizes differ,
+// or differ from the calibration's (or the first frame's).
+std::string sizeProblem(const StereoFrame& f, cv::Size expected) {
+  if (f.left.size() == f.right.size() && (expected.empty() || f.left.size() == expected)) return {};
+  return "image size " + std::to_string(f.left.cols) + "x" + std::to_string(f.left.rows) + " / " +
+         std::to_string(f.right.cols) + "x" + std::to_string(f.right.rows) + ", expected " +
+         std::to_string(expected.width) + "x" + std::to_string(expected.height);
+}
+
+RecordResult recordFrames(StereoSource& source, SequenceWriter& writer, cv::Size size, const RecordOptions& o) {
+  std::unique_ptr<LiveWindow> window;
+  if (o.show) window = std::make_unique<LiveWindow>("handtrack record");
+  const StopSignals stop;
+  RecordResult r;
+  Clock::time_point start{};
+  int badRun = 0;
+  StereoFrame f;
+  while ((o.frames == 0 || writer.written() < o.frames) && stop.received() == 0) {
+    ReadStatus st;
+    try {
+      st = source.read(f);
+    } catch (const Error& e) {  // a camera that stopped: say what was kept
+      throw Error(std::string(e.what()) + "; stopping. " + std::to_string(writer.written()) + " frames are in " + o.out);
+    }
+    if (start == Clock::time_point{}) start = Clock::now();
+    if (st == ReadStatus::kEnd) break;
+    const std::string why = st == ReadStatus::kSkipped ? source.problem() : sizeProblem(f, size);
+    if (st == ReadStatus::kSkipped || !why.empty()) {
+      r.dropped.push_back(f.index);
+      std::fprintf(stderr, "handtrack record: warning: frame %d of %s dropped (%s)\n", f.index,
+                   source.describe().c_str(), why.empty() ? "unreadable" : why.c_str());
+      if (++badRun >= kMaxUnreadableInARow)
+        throw Error(source.describe() + ": " + std::to_string(badRun) + " failed frames in a row; giving up. " +
+                    std::to_string(writer.written()) + " frames are in " + o.out);
+      continue;
+    }
+    badRun = 0;
+    if (size.empty()) size = f.left.size();
+    writer.write(f.left, f.right, f.index, std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+    if (window) {
+      cv::Mat both;
+      cv::hconcat(f.left, f.right, both);
+      if (!window->show(both)) break;
+    }
+  }
+  if (start != Clock::time_point{}) r.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  r.stoppedBy = stop.received();
+  return r;
+}
+
+void printRecordSummary(const RecordResult& r, const SequenceWriter& w, bool calibrated) {
+  if (r.stoppedBy != 0) std::fprintf(stderr, "handtrack record: stopped by %s\n", StopSignals::name(r.stoppedBy).c_str());
+  std::string list;
+  for (size_t i = 0; i < r.dropped.size() && i < 10; ++i)
+    list += (i ? ", " : r.dropped.size() == 1 ? ": frame " : ": frames ") + std::to_string(r.dropped[i]);
+  if (r.dropped.size() > 10) list += ", ...";
+  std::fprintf(stderr, "handtrack record: %d stereo frames written to %s (%zu dropped%s) in %.1f s, %.1f frames/s%s\n",
+               w.written(), w.dir().c_str(), r.dropped.size(), list.c_str(), r.seconds,
+               r.seconds > 0 ? w.written() / r.seconds : 0.0,
+               calibrated ? "; calib.yml written" : "; no calibration (give --calib to add one)");
+}
+
+}  // namespace
+
 void addRecordCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("record", "save what the cameras see as a stereo sequence folder");
-  struct Options {
-    InputOptions input;
-    std::string out, calib;
-    int frames = 0;
-    bool show = false;
-  };
-  auto o = std::make_shared<Options>();
+  auto o = std::make_shared<RecordOptions>();
   addInputOptions(cmd, o->input);
   cmd->add_option("--out", o->out, "sequence folder to write (left/, right/, timestamps.csv, calib.yml)")->required();
   cmd->add_option("--calib", o->calib, "calibration to copy into the folder (default: a --sequence's own)");
@@ -278,59 +351,8 @@ void addRecordCommand(CLI::App& app) {
     if (!calibPath.empty()) camera = StereoCamera::load(calibPath);
     const auto source = readAhead(openInput(o->input), liveTimeoutMs(o->input));
     SequenceWriter writer(o->out, camera ? &*camera : nullptr);
-    std::unique_ptr<LiveWindow> window;
-    if (o->show) window = std::make_unique<LiveWindow>("handtrack record");
-    const StopSignals stop;
-    std::vector<int> dropped;
-    cv::Size size = camera ? camera->imageSize() : cv::Size();
-    Clock::time_point start{};
-    int badRun = 0;
-    StereoFrame f;
-    while ((o->frames == 0 || writer.written() < o->frames) && stop.received() == 0) {
-      ReadStatus st;
-      try {
-        st = source->read(f);
-      } catch (const Error& e) {
-        throw Error(std::string(e.what()) + "; stopping. " + std::to_string(writer.written()) + " frames are in " +
-                    o->out);
-      }
-      if (start == Clock::time_point{}) start = Clock::now();
-      if (st == ReadStatus::kEnd) break;
-      std::string why = source->problem();
-      if (st == ReadStatus::kFrame && (f.left.size() != f.right.size() || (!size.empty() && f.left.size() != size)))
-        why = "image size " + std::to_string(f.left.cols) + "x" + std::to_string(f.left.rows) + " / " +
-              std::to_string(f.right.cols) + "x" + std::to_string(f.right.rows) + ", expected " +
-              std::to_string(size.width) + "x" + std::to_string(size.height);
-      if (st == ReadStatus::kSkipped || !why.empty()) {
-        dropped.push_back(f.index);
-        std::fprintf(stderr, "handtrack record: warning: frame %d of %s dropped (%s)\n", f.index,
-                     source->describe().c_str(), why.empty() ? "unreadable" : why.c_str());
-        if (++badRun >= kMaxUnreadableInARow)
-          throw Error(source->describe() + ": " + std::to_string(badRun) + " failed frames in a row; giving up. " +
-                      std::to_string(writer.written()) + " frames are in " + o->out);
-        continue;
-      }
-      badRun = 0;
-      if (size.empty()) size = f.left.size();
-      const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-      writer.write(f.left, f.right, f.index, ms);
-      if (window) {
-        cv::Mat both;
-        cv::hconcat(f.left, f.right, both);
-        if (!window->show(both)) break;
-      }
-    }
-    const double s = start == Clock::time_point{} ? 0
-                         : std::chrono::duration<double>(Clock::now() - start).count();
-    if (stop.received() != 0)
-      std::fprintf(stderr, "handtrack record: stopped by %s\n", StopSignals::name(stop.received()).c_str());
-    std::string list;
-    for (size_t i = 0; i < dropped.size() && i < 10; ++i)
-      list += (i ? ", " : dropped.size() == 1 ? ": frame " : ": frames ") + std::to_string(dropped[i]);
-    if (dropped.size() > 10) list += ", ...";
-    std::fprintf(stderr, "handtrack record: %d stereo frames written to %s (%zu dropped%s) in %.1f s, %.1f frames/s%s\n",
-                 writer.written(), o->out.c_str(), dropped.size(), list.c_str(), s, s > 0 ? writer.written() / s : 0.0,
-                 camera ? "; calib.yml written" : "; no calibration (give --calib to add one)");
+    const RecordResult r = recordFrames(*source, writer, camera ? camera->imageSize() : cv::Size(), *o);
+    printRecordSummary(r, writer, camera.has_value());
   });
 }
 
