@@ -163,6 +163,9 @@ void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
   cmd->add_option("--udp", o.track.udpTarget, "also stream one JSON datagram per frame to HOST:PORT");
   cmd->add_option("--overlay", o.track.overlayPath, "overlay of the model on both views: FILE.mp4 / FILE.avi, or a folder for PNGs");
   cmd->add_flag("--show", o.track.show, "show the overlay live (when a display exists)");
+  cmd->add_option("--record", o.track.recordDir,
+                  "also save the frames read as a sequence folder (left/, right/, calib.yml, timestamps.csv), "
+                  "to track again later or to attach to a bug report");
   cmd->add_flag("--timings", o.track.timings, "print where the run's time went, stage by stage");
   cmd->add_option("--mpi-timeout", o.track.mpiTimeoutS,
                   "under mpirun: seconds rank 0 waits for a rank's ratings before rating alone")
@@ -215,6 +218,8 @@ void printTrackSummary(const TrackSummary& s, const TrackerConfig& c, bool print
                "%d particles on %s: %.2f frames/s; latency p50 %.1f ms, p95 %.1f ms, p99 %.1f ms\n",
                s.frames, s.skipped, s.invalid, c.filter.particles, s.backendName.c_str(), s.fps(),
                s.latencyPercentile(50), s.latencyPercentile(95), s.latencyPercentile(99));
+  if (!s.recordedTo.empty())
+    std::fprintf(stderr, "handtrack track: %d frames recorded to %s\n", s.recorded, s.recordedTo.c_str());
   if (s.mpiCommunicationMs > 0 && s.frames > 0)
     std::fprintf(stderr, "handtrack track: MPI communication %.2f ms and %.0f kB a frame\n",
                  s.mpiCommunicationMs / s.frames, s.mpiCommunicationBytes / s.frames / 1000.0);

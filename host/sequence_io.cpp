@@ -5,6 +5,7 @@
 #include <cstring>
 #include <fcntl.h>
 #include <unistd.h>
+#include <algorithm>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 
@@ -182,6 +183,60 @@ void SequenceWriter::write(const cv::Mat& left, const cv::Mat& right, int source
   times_ << line << std::flush;
   if (!times_) throw Error(dir_ + "/timestamps.csv: write failed");
   ++written_;
+}
+
+SequenceRecorder::SequenceRecorder(const std::string& dir, const StereoCamera* camera, size_t maxQueued)
+    : writer_(dir, camera), maxQueued_(std::max<size_t>(maxQueued, 1)), thread_([this] { run(); }) {}
+
+SequenceRecorder::~SequenceRecorder() {
+  try {
+    finish();
+  } catch (const std::exception&) {
+  }
+}
+
+void SequenceRecorder::rethrow() {
+  if (error_) std::rethrow_exception(error_);
+}
+
+void SequenceRecorder::push(const cv::Mat& left, const cv::Mat& right, int sourceFrame, double timeMs) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait(lock, [this] { return queue_.size() < maxQueued_ || error_; });
+  rethrow();
+  queue_.push_back({left.clone(), right.clone(), sourceFrame, timeMs});
+  changed_.notify_all();
+}
+
+int SequenceRecorder::finish() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closing_ = true;
+    changed_.notify_all();
+  }
+  if (thread_.joinable()) thread_.join();
+  std::lock_guard<std::mutex> lock(mutex_);
+  rethrow();
+  return writer_.written();
+}
+
+void SequenceRecorder::run() {
+  for (;;) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [this] { return !queue_.empty() || closing_; });
+    if (queue_.empty() || error_) return;
+    Item item = std::move(queue_.front());
+    queue_.pop_front();
+    changed_.notify_all();
+    lock.unlock();
+    try {
+      writer_.write(item.left, item.right, item.sourceFrame, item.timeMs);
+    } catch (...) {
+      std::lock_guard<std::mutex> relock(mutex_);
+      error_ = std::current_exception();
+      changed_.notify_all();
+      return;
+    }
+  }
 }
 
 int countSequenceFrames(const std::string& dir) {

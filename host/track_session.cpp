@@ -89,15 +89,17 @@ struct Outputs {
   std::unique_ptr<OneEuroVectorFilter> smoother;
   std::unique_ptr<OverlayWriter> overlay;
   std::unique_ptr<LiveWindow> window;
+  std::unique_ptr<SequenceRecorder> recorder;
 };
 
 // viewSize: each camera's image size; the overlay (both views side by side) is opened at
 // twice its width, so an unwritable overlay is refused before the first frame.
-Outputs makeOutputs(const TrackOptions& o, const TrackerConfig& c, cv::Size viewSize,
+Outputs makeOutputs(const TrackOptions& o, const TrackerConfig& c, const StereoCamera& camera,
                     int stateDim) {
+  const cv::Size viewSize = camera.imageSize();
   const RobotHand gifu =
       RobotHand::fromYaml(std::string(embedded::gifu_hand3_yml), "<embedded gifu_hand3.yml>");
-  Outputs out{gifu, gifu, false, {}, nullptr, nullptr, nullptr};
+  Outputs out{gifu, gifu, false, {}, nullptr, nullptr, nullptr, nullptr};
   if (!o.robotFile.empty()) {
     out.robot = RobotHand::load(o.robotFile);
     out.otherRobot = true;
@@ -110,6 +112,8 @@ Outputs makeOutputs(const TrackOptions& o, const TrackerConfig& c, cv::Size view
   if (!o.overlayPath.empty())
     out.overlay = std::make_unique<OverlayWriter>(o.overlayPath, o.fps, cv::Size(2 * viewSize.width, viewSize.height));
   if (o.show) out.window = std::make_unique<LiveWindow>("handtrack");
+  // Made now, so a folder that already holds a sequence is refused before the first frame.
+  if (!o.recordDir.empty()) out.recorder = std::make_unique<SequenceRecorder>(o.recordDir, &camera);
   return out;
 }
 
@@ -169,7 +173,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   // images made (each library call's first binding waits for it).
   std::unique_ptr<RatingBackend> backend;
   if (o.backend != "auto") backend = distributed(makeBackend(o.backend, model, config.rating, opencl), o.mpiTimeoutS);
-  Outputs outputs = makeOutputs(o, config, camera.imageSize(), model.stateDim());
+  Outputs outputs = makeOutputs(o, config, camera, model.stateDim());
   JsonLinesWriter out(o.outPath);
   TrackSummary summary;
   std::unique_ptr<Tracker> tracker;
@@ -216,6 +220,8 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     }
     badRun = 0;
     checkFrame(frame, camera);
+    // What was read is saved as read, before anything is made of it.
+    if (outputs.recorder) outputs.recorder->push(frame.left, frame.right, frame.index, msSince(firstRead));
     if (!cues[0]) {
       // The skin colour model may be learnt from the first frame.
       if (!o.skinSample.empty()) config.cues.skin = learnSkinThresholds(frame.left, parseRect(o.skinSample));
@@ -312,6 +318,10 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     summary.mpiCommunicationBytes = mpi->communicationBytes();
   }
 #endif
+  if (outputs.recorder) {
+    summary.recorded = outputs.recorder->finish();
+    summary.recordedTo = outputs.recorder->dir();
+  }
   summary.handScale = model.geometry().scale * (tracker ? tracker->handSize() : 1.0);
   summary.handSizeSettled = tracker && tracker->handSizeSettled();
   times.frames = summary.frames;

@@ -396,3 +396,28 @@ TEST(Record, CtrlCLeavesAWholeSequence) {
     EXPECT_NE(err.find("stopped by SIGINT"), std::string::npos) << err;
   }
 }
+
+TEST(Record, TrackRecordsWhatItReadsAndThatTracksTheSame) {
+  TempDir tmp("handtrack_track_record");
+  const std::string src = tmp.path("src"), rec = tmp.path("rec");
+  renderSequence(src, 8, 3);
+  std::ofstream(tmp.path("quick.yml")) << "%YAML:1.0\n---\nfilter:\n  particles: 80\ninit:\n  iterations: 3\n";
+  const std::string base = "track --config '" + tmp.path("quick.yml") + "' --backend cpu --no-progress ";
+  CliRun r = runCli(base + "--sequence '" + src + "' --record '" + rec + "' --out '" + tmp.path("a.jsonl") + "'", tmp);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("8 frames recorded to " + rec), std::string::npos) << r.err;
+  EXPECT_EQ(countSequenceFrames(rec), 8);
+  EXPECT_TRUE(fs::exists(rec + "/calib.yml"));
+  r = runCli(base + "--sequence '" + rec + "' --out '" + tmp.path("b.jsonl") + "'", tmp);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto a = readJsonLines(tmp.path("a.jsonl")), b = readJsonLines(tmp.path("b.jsonl"));
+  ASSERT_EQ(a.size(), 8u);
+  ASSERT_EQ(b.size(), a.size());
+  for (size_t i = 0; i < a.size(); ++i)
+    for (int k = 0; k < kStateDim; ++k) EXPECT_EQ(a[i].state[k], b[i].state[k]) << "frame " << i << " dof " << k;
+  // A folder that holds a sequence already is refused before the first frame.
+  r = runCli(base + "--sequence '" + src + "' --record '" + rec + "' --out '" + tmp.path("c.jsonl") + "'", tmp);
+  EXPECT_EQ(r.exitCode, 1);
+  EXPECT_NE(r.err.find("already holds a sequence"), std::string::npos) << r.err;
+  EXPECT_TRUE(!fs::exists(tmp.path("c.jsonl")) || fs::file_size(tmp.path("c.jsonl")) == 0);
+}

@@ -1,7 +1,12 @@
 // Reading and writing what DESIGN.md fixes on disk: stereo sequence folders and the JSON
 // Lines of ground truth and tracking output (same keys, so one evaluator reads both).
 #pragma once
+#include <condition_variable>
+#include <deque>
+#include <exception>
 #include <fstream>
+#include <mutex>
+#include <thread>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <string>
@@ -77,6 +82,41 @@ class SequenceWriter {
   std::string dir_;
   std::ofstream times_;
   int written_ = 0;
+};
+
+// A SequenceWriter on a thread of its own (`track --record`), so that encoding the PNGs
+// does not hold up tracking: frames queue, at most `maxQueued` (then push() waits: a
+// recording loses no frame), and finish() writes the rest. A write error is raised by the
+// next push() or by finish().
+class SequenceRecorder {
+ public:
+  SequenceRecorder(const std::string& dir, const StereoCamera* camera, size_t maxQueued = 30);
+  ~SequenceRecorder();  // finishes; errors then are dropped (finish() reports them)
+  SequenceRecorder(const SequenceRecorder&) = delete;
+  SequenceRecorder& operator=(const SequenceRecorder&) = delete;
+  // Queues copies of the two images.
+  void push(const cv::Mat& left, const cv::Mat& right, int sourceFrame, double timeMs);
+  // Waits until every queued frame is written; returns how many were written in all.
+  int finish();
+  const std::string& dir() const { return writer_.dir(); }
+
+ private:
+  struct Item {
+    cv::Mat left, right;
+    int sourceFrame;
+    double timeMs;
+  };
+  void run();
+  void rethrow();
+
+  SequenceWriter writer_;
+  size_t maxQueued_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<Item> queue_;
+  bool closing_ = false;
+  std::exception_ptr error_;
+  std::thread thread_;
 };
 
 // DIR/left/000123.png and DIR/right/000123.png.

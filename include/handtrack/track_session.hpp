@@ -29,6 +29,7 @@ struct TrackOptions {
   std::string csvPath;             // also write a CSV file
   std::string udpTarget;           // also stream to HOST:PORT
   std::string overlayPath;         // overlay video (.mp4 / .avi) or PNG folder
+  std::string recordDir;           // also save the frames read as a sequence folder
   bool show = false;               // live overlay window, when a display exists
   bool timings = false;            // print where the time went, stage by stage
   double mpiTimeoutS = 10;         // under mpirun: the wait for a rank's ratings
@@ -47,6 +48,8 @@ struct TrackSummary {
   double seconds = 0;      // wall time of the loop
   std::vector<double> latencyMs;  // per frame: read to estimate written
   std::string backendName;
+  int recorded = 0;                  // frames saved by recordDir
+  std::string recordedTo;            // recordDir, when one was given
   double mpiCommunicationMs = 0;     // under mpirun: rank 0's communication in all
   double mpiCommunicationBytes = 0;
   StageTimings timings;           // where the time went, stage by stage
