@@ -28,7 +28,7 @@ constexpr int kMaxUnreadableInARow = 30;
 bool hasImageExtension(const fs::path& p) {
   std::string e = p.extension().string();
   std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  for (const char* x : {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".pgm", ".pnm"})
+  for (const char* x : {".png", ".jpg", ".jpeg", ".bmp"})
     if (e == x) return true;
   return false;
 }
@@ -116,6 +116,22 @@ struct LiveOptions {
   std::string saveDir;  // the pairs taken, as leftNN.png / rightNN.png
 };
 
+// Keeps a pair taken from video (and its two images, with --save-pairs).
+void takePair(const StereoFrame& f, const std::vector<cv::Point2f>& l, const std::vector<cv::Point2f>& r,
+              const LiveOptions& o, std::vector<BoardPair>& pairs) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%02d", static_cast<int>(pairs.size()) + 1);
+  pairs.push_back({"frame " + std::to_string(f.index) + " (pair " + name + ")", l, r});
+  if (!o.saveDir.empty()) {
+    for (const auto& [view, image] : {std::pair{"left", &f.left}, std::pair{"right", &f.right}}) {
+      const std::string path = (fs::path(o.saveDir) / (view + std::string(name) + ".png")).string();
+      if (!cv::imwrite(path, *image)) throw Error("--save-pairs " + path + ": cannot write");
+    }
+  }
+  std::fprintf(stderr, "handtrack calibrate: pair %d of %d taken (frame %d)\n", static_cast<int>(pairs.size()),
+               o.wanted, f.index);
+}
+
 // Frames from a camera pair or a recorded sequence: a pair is taken whenever the board has
 // held still in both views (StillBoardPicker), or on the space key.
 std::vector<BoardPair> pairsFromVideo(StereoSource& source, cv::Size board, const LiveOptions& o,
@@ -144,24 +160,16 @@ std::vector<BoardPair> pairsFromVideo(StereoSource& source, cv::Size board, cons
     checkSize(imageSize, f.right, source.describe() + " frame " + std::to_string(f.index) + " (right)");
     const std::vector<cv::Point2f> l = findBoard(f.left, board, true), r = findBoard(f.right, board, true);
     bool take = picker.offer(l, r);
+    int key = -1;
     if (window) {
-      const int key = window->showAndKey(calibrationView(f, board, l, r, static_cast<int>(pairs.size()), o.wanted));
-      if (key == 27 || key == 'q') break;
+      key = window->showAndKey(calibrationView(f, board, l, r, static_cast<int>(pairs.size()), o.wanted));
       if (key == ' ' && !take && !l.empty() && !r.empty()) {
         picker.taken(l, r);
         take = true;
       }
     }
-    if (!take) continue;
-    char name[32];
-    std::snprintf(name, sizeof(name), "%02d", static_cast<int>(pairs.size()) + 1);
-    pairs.push_back({"frame " + std::to_string(f.index) + " (pair " + name + ")", l, r});
-    if (!o.saveDir.empty()) {
-      cv::imwrite((fs::path(o.saveDir) / ("left" + std::string(name) + ".png")).string(), f.left);
-      cv::imwrite((fs::path(o.saveDir) / ("right" + std::string(name) + ".png")).string(), f.right);
-    }
-    std::fprintf(stderr, "handtrack calibrate: pair %d of %d taken (frame %d)\n", static_cast<int>(pairs.size()),
-                 o.wanted, f.index);
+    if (take) takePair(f, l, r, o, pairs);
+    if (key == 27 || key == 'q') break;
   }
   return pairs;
 }
@@ -245,6 +253,10 @@ void addCalibrateCommand(CLI::App& app) {
     if (pairs.empty())
       throw Error("no pair shows a " + boardText(board.innerCorners) +
                   " board in both views (--board counts inner corners, where four squares meet: columns x rows)");
+    if (static_cast<int>(pairs.size()) < kMinCalibrationPairs && o->left.empty())
+      throw Error("only " + std::to_string(pairs.size()) + " pair" + (pairs.size() == 1 ? "" : "s") +
+                  " taken before the input ended or was stopped: at least " + std::to_string(kMinCalibrationPairs) +
+                  " are needed, better 10-20 with the board held still at different angles and distances");
     if (static_cast<int>(pairs.size()) < kMinCalibrationPairs)
       throw Error("only " + std::to_string(pairs.size()) + " of " + std::to_string(offered) + " pairs usable" +
                   " (the board found in both views): at least " + std::to_string(kMinCalibrationPairs) +
@@ -274,9 +286,10 @@ struct RecordResult {
 // or differ from the calibration's (or the first frame's).
 std::string sizeProblem(const StereoFrame& f, cv::Size expected) {
   if (f.left.size() == f.right.size() && (expected.empty() || f.left.size() == expected)) return {};
-  return "image size " + std::to_string(f.left.cols) + "x" + std::to_string(f.left.rows) + " / " +
-         std::to_string(f.right.cols) + "x" + std::to_string(f.right.rows) + ", expected " +
-         std::to_string(expected.width) + "x" + std::to_string(expected.height);
+  const std::string sizes = "image size " + std::to_string(f.left.cols) + "x" + std::to_string(f.left.rows) +
+                            " / " + std::to_string(f.right.cols) + "x" + std::to_string(f.right.rows);
+  if (expected.empty()) return sizes + ": left and right differ";
+  return sizes + ", expected " + std::to_string(expected.width) + "x" + std::to_string(expected.height);
 }
 
 RecordResult recordFrames(StereoSource& source, SequenceWriter& writer, cv::Size size, const RecordOptions& o) {

@@ -9,11 +9,9 @@
 #include "handtrack/mpi_rating.hpp"
 #endif
 
-int main(int argc, char** argv) {
-#ifdef HANDTRACK_HAVE_MPI
-  // Under mpirun every rank runs this program with the same arguments (mpi_rating.hpp).
-  const handtrack::MpiEnvironment mpi(argc, argv);
-#endif
+namespace {
+
+int run(int argc, char** argv) {
   CLI::App app{"handtrack: markerless 3D hand tracking from a calibrated stereo camera"};
   app.require_subcommand(1);
   handtrack::cli::addSynthCommand(app);
@@ -40,4 +38,16 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+#ifdef HANDTRACK_HAVE_MPI
+  // Under mpirun every rank runs this program with the same arguments (mpi_rating.hpp).
+  handtrack::MpiEnvironment mpi(argc, argv);
+  return mpi.finish(run(argc, argv));
+#else
+  return run(argc, argv);
+#endif
 }

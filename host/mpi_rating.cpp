@@ -98,7 +98,7 @@ std::string rankName(const RatingBackend& local) {
   return std::string(host, static_cast<size_t>(len)) + ": " + local.name();
 }
 
-constexpr int kTagHello = 11, kTagRatings = 12;
+constexpr int kTagHello = 11, kTagRatings = 12, kTagStopped = 13;
 
 // A worker's answer to kHello: its name, to rank 0.
 void sendName(const RatingBackend& local) {
@@ -284,11 +284,15 @@ MpiEnvironment::MpiEnvironment(int& argc, char**& argv) {
   check(MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided), "initialisation");
 }
 
-MpiEnvironment::~MpiEnvironment() {
-  if (!mpiRunning()) return;
-  // A rank given up on would hold MPI_Finalize for good; everything is written by now.
-  if (ranksAbandoned()) MPI_Abort(MPI_COMM_WORLD, 0);
+MpiEnvironment::~MpiEnvironment() { finish(1); }
+
+int MpiEnvironment::finish(int code) {
+  if (!mpiRunning()) return code;
+  // A rank given up on would hold MPI_Finalize for good; everything is written by now, and
+  // the exit status is what the program's own would have been.
+  if (ranksAbandoned()) MPI_Abort(MPI_COMM_WORLD, code);
   MPI_Finalize();
+  return code;
 }
 
 int mpiRank() {
@@ -382,14 +386,18 @@ MpiRatingBackend::MpiRatingBackend(std::unique_ptr<RatingBackend> local, double 
   auto x = std::make_unique<Exchange>();
   postAnswers(*x, std::vector<size_t>(ranks_.size(), kNameChars / 4), kTagHello);
   // The workers built their backends meanwhile; a cold kernel cache can take a minute.
-  const Link link{true, after(std::max(timeoutS_, 60.0)), &x->keep};
+  const double waitS = std::max(timeoutS_, 60.0);
+  const Link link{true, after(waitS), &x->keep};
   try {
     std::array<int64_t, 4> h{kHello, 0, 0, 0};
     bcast(h.data(), 4, MPI_INT64_T, link, "greeting the ranks");
     awaitAnswers(*x, link.deadline);
   } catch (const Silent&) {
-    giveUp(std::move(x), "did not answer the greeting");
+    giveUp(std::move(x), "did not answer the greeting", waitS);
     return;
+  } catch (...) {
+    keepAfterError(std::move(x));
+    throw;
   }
   for (size_t r = 1; r < ranks_.size(); ++r) {
     const char* c = reinterpret_cast<const char*>(x->answers[r].data());
@@ -402,10 +410,18 @@ MpiRatingBackend::~MpiRatingBackend() {
   for (auto& x : abandoned_) static_cast<void>(x.release());
 }
 
-void MpiRatingBackend::giveUp(std::unique_ptr<Exchange> x, const char* what) {
+void MpiRatingBackend::keepAfterError(std::unique_ptr<Exchange> x) {
+  // Requests of this exchange may still be pending: its buffers must outlive them, and
+  // MPI_Finalize would wait for them, so the end is MPI_Abort.
+  abandoned_.push_back(std::move(x));
+  ranksAbandoned() = true;
+}
+
+void MpiRatingBackend::giveUp(std::unique_ptr<Exchange> x, const char* what, double waitedS) {
   const std::string who = silentRanks(*x, ranks_);
-  abandonedNote_ = who + " " + what + " within " + std::to_string(static_cast<int>(timeoutS_)) + " s at rating " +
-                   std::to_string(ratings_ + 1);
+  char waited[32];
+  std::snprintf(waited, sizeof waited, "%.3g s", waitedS);
+  abandonedNote_ = who + " " + what + " within " + waited + (ratings_ > 0 ? " at rating " + std::to_string(ratings_ + 1) : "");
   std::fprintf(stderr,
                "\nhandtrack: warning: MPI %s; rating on rank 0 alone from now on (the estimates do not depend on "
                "the split; the run ends with MPI_Abort, which ends the other ranks)\n",
@@ -467,6 +483,7 @@ void MpiRatingBackend::rate(const std::vector<HandState>& particles, const std::
   for (int c : x->counts) answerWords.push_back(2 + static_cast<size_t>(c) * w);
   postAnswers(*x, answerWords, kTagRatings);
   double ms0 = 0;
+  const char* stage = "did not take the request";
   try {
     std::array<int64_t, 4> h{kRate, static_cast<int64_t>(particles.size()), static_cast<int64_t>(views.size()),
                              sizes.empty() ? 0 : 1};
@@ -509,13 +526,18 @@ void MpiRatingBackend::rate(const std::vector<HandState>& particles, const std::
     const auto tr = Clock::now();
     local_->rate(part, views, rated, partSizes);
     ms0 = std::chrono::duration<double, std::milli>(Clock::now() - tr).count();
-    awaitAnswers(*x, link.deadline);
+    // The wait for the answers starts now: rank 0 made no MPI progress while it rated.
+    stage = "did not answer";
+    awaitAnswers(*x, after(timeoutS_));
     out.resize(particles.size());
     std::copy(rated.begin(), rated.end(), out.begin());
   } catch (const Silent&) {
-    giveUp(std::move(x), "did not answer");
+    giveUp(std::move(x), stage, timeoutS_);
     local_->rate(particles, views, out, sizes);
     return;
+  } catch (...) {
+    keepAfterError(std::move(x));
+    throw;
   }
   for (size_t r = 1; r < x->answers.size(); ++r)
     unpackRatings(x->answers[r].data() + 2, static_cast<size_t>(x->counts[r]), views.size(),
@@ -542,7 +564,12 @@ void serveRatings(RatingBackend& local) {
   for (;;) {
     std::array<int64_t, 4> h{};
     bcast(h.data(), 4, MPI_INT64_T, link, "waiting for rank 0");
-    if (h[0] == kStop) return;
+    if (h[0] == kStop) {
+      // Said back, so that rank 0 knows every rank will reach MPI_Finalize.
+      uint32_t done = 1;
+      check(MPI_Send(&done, 1, MPI_UINT32_T, 0, kTagStopped, MPI_COMM_WORLD), "saying this rank stopped");
+      return;
+    }
     if (h[0] == kHello) {
       sendName(local);
       continue;
@@ -563,16 +590,18 @@ void serveRatings(RatingBackend& local) {
 
 void stopRatingRanks(double timeoutS) {
   if (mpiSize() <= 1 || mpiRank() != 0 || ranksAbandoned()) return;
-  // Kept past a timeout: MPI may still read it.
-  auto* keep = new std::vector<std::vector<unsigned char>>();
-  const Link link{true, after(timeoutS), keep};
+  // Kept past a timeout: MPI may still touch it.
+  auto* x = new Exchange();
+  postAnswers(*x, std::vector<size_t>(static_cast<size_t>(mpiSize()), 1), kTagStopped);
+  const Link link{true, after(timeoutS), &x->keep};
   try {
     std::array<int64_t, 4> h{kStop, 0, 0, 0};
     bcast(h.data(), 4, MPI_INT64_T, link, "telling the ranks to stop");
-    delete keep;
+    awaitAnswers(*x, link.deadline);
+    delete x;
   } catch (const Silent&) {
-    std::fprintf(stderr, "handtrack: warning: MPI: the ranks did not take the stop within %.0f s; ending them\n",
-                 timeoutS);
+    std::fprintf(stderr, "handtrack: warning: MPI %s did not take the stop within %.3g s; ending them\n",
+                 silentRanks(*x, {}).c_str(), timeoutS);
     ranksAbandoned() = true;
   }
 }

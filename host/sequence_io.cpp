@@ -176,7 +176,11 @@ void SequenceWriter::write(const cv::Mat& left, const cv::Mat& right, int source
     }
     std::error_code ec;
     if (ok) std::filesystem::rename(tmp, paths[v], ec);
-    if (!ok || ec) throw Error(paths[v] + ": cannot write" + (ec ? " (" + ec.message() + ")" : ""));
+    if (!ok || ec) {
+      std::error_code ignored;
+      std::filesystem::remove(tmp, ignored);
+      throw Error(paths[v] + ": cannot write" + (ec ? " (" + ec.message() + ")" : ""));
+    }
   }
   char line[96];
   std::snprintf(line, sizeof(line), "%d,%d,%.3f\n", written_, sourceFrame, timeMs);

@@ -53,7 +53,10 @@ std::optional<cv::Size> statedImageSize(const std::vector<unsigned char>& b) {
   if (b.size() >= 24 && std::equal(kPng, kPng + 8, b.begin()) && std::equal(b.begin() + 12, b.begin() + 16, "IHDR"))
     return size(be32(16), be32(20));
   if (b.size() >= 26 && b[0] == 'B' && b[1] == 'M') {
-    const long long h = le32(22);  // negative: rows stored top-down
+    // OS/2's 12-byte header holds 16-bit sizes; the others 32-bit, a negative height meaning
+    // rows stored top-down.
+    if (le32(14) == 12) return size(b[18] | b[19] << 8, b[20] | b[21] << 8);
+    const long long h = le32(22);
     return size(le32(18), h < 0 ? -h : h);
   }
   if (b.size() >= 4 && b[0] == 0xFF && b[1] == 0xD8) {

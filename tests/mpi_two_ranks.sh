@@ -53,10 +53,14 @@ rank1() {
     tr '\0' '\n' < "/proc/$p/environ" 2>/dev/null | grep -qx 'OMPI_COMM_WORLD_RANK=1' && echo "$p"
   done
 }
-# Starts a 2-rank run into OUT in the background and waits for its third line.
+# A longer clip for the faults, so that the fault comes well before the end.
+"$bin" synth --out "$dir/long" --frames 40 --seed 2 --background clutter --noise 3 2>/dev/null
+"$bin" track --sequence "$dir/long" --backend cpu --particles 600 --out "$dir/long.jsonl" --no-progress 2>/dev/null
+# Starts a 2-rank run into OUT in the background (bounded: a hang fails the test) and waits
+# for its third line.
 start_run() {
   ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" \
-    "$mpiexec" "${flags[@]}" -np 2 "$bin" track --sequence "$dir/seq" --backend cpu --particles 600 \
+    timeout 120 "$mpiexec" "${flags[@]}" -np 2 "$bin" track --sequence "$dir/long" --backend cpu --particles 600 \
       --out "$1" --no-progress --mpi-timeout 2 2>"$1.log" &
   run_pid=$!
   for _ in $(seq 1 300); do
@@ -67,21 +71,31 @@ start_run() {
 }
 # A rank that stops answering (SIGSTOP): rank 0 names it, rates alone, writes every frame
 # with the one-process estimates, and the run exits 0.
+# The pid of rank 1 of the run writing OUT, or a failure.
+rank1_or_fail() {
+  local p
+  p=$(rank1 "$1")
+  [ -n "$p" ] || { echo "FAIL: no rank 1 found (the run ended before the fault?)"; cat "$1.log"; exit 1; }
+  echo "$p"
+}
 start_run "$dir/stalled.jsonl"
-kill -STOP $(rank1 "$dir/stalled.jsonl")
+pid=$(rank1_or_fail "$dir/stalled.jsonl")
+kill -STOP "$pid"
 rc=0; wait "$run_pid" || rc=$?
 [ "$rc" -eq 0 ] || { echo "FAIL: the stalled run exited $rc"; cat "$dir/stalled.jsonl.log"; exit 1; }
-grep -q "MPI rank 1 (.*) did not answer within 2 s" "$dir/stalled.jsonl.log" ||
+grep -Eq "MPI rank 1 \(.*\) did not (answer|take the request) within 2 s" "$dir/stalled.jsonl.log" ||
   { echo "FAIL: the silent rank is not named:"; cat "$dir/stalled.jsonl.log"; exit 1; }
-cmp "$dir/one.jsonl" "$dir/stalled.jsonl" || { echo "FAIL: rating alone changed the estimates"; exit 1; }
+cmp "$dir/long.jsonl" "$dir/stalled.jsonl" || { echo "FAIL: rating alone changed the estimates"; exit 1; }
 # A rank that dies (SIGKILL): mpirun names it and ends the run; the lines written are whole
 # and are the one-process run's first lines.
 start_run "$dir/killed.jsonl"
-kill -KILL $(rank1 "$dir/killed.jsonl")
+pid=$(rank1_or_fail "$dir/killed.jsonl")
+kill -KILL "$pid"
 rc=0; wait "$run_pid" || rc=$?
 [ "$rc" -ne 0 ] || { echo "FAIL: a killed rank gave exit 0"; exit 1; }
+[ "$rc" -ne 124 ] || { echo "FAIL: the run with a killed rank hung"; cat "$dir/killed.jsonl.log"; exit 1; }
 grep -q "rank 1 .*exited on signal 9" "$dir/killed.jsonl.log" || { echo "FAIL: the dead rank is not named:"; cat "$dir/killed.jsonl.log"; exit 1; }
 n=$(wc -l < "$dir/killed.jsonl")
-head -n "$n" "$dir/one.jsonl" | cmp - "$dir/killed.jsonl" || { echo "FAIL: the lines written before the kill are not whole"; exit 1; }
+head -n "$n" "$dir/long.jsonl" | cmp - "$dir/killed.jsonl" || { echo "FAIL: the lines written before the kill are not whole"; exit 1; }
 echo "ok: two ranks give one process's estimates; shares follow the ranks' speeds; a silent rank is named and" \
   "rank 0 finishes alone ($(wc -l < "$dir/stalled.jsonl") frames); a dead rank ends the run with $n whole lines"

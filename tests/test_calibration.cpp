@@ -365,6 +365,9 @@ TEST(Calibrate, ImageSizeIsReadFromTheHeaderBeforeDecoding) {
   std::string why;
   EXPECT_TRUE(decodeBoardImage(bmp, why).empty());
   EXPECT_NE(why.find("states an image of 30000x30000 pixels"), std::string::npos) << why;
+  // OS/2's 12-byte header: 16-bit sizes.
+  std::vector<unsigned char> os2 = {'B', 'M', 0, 0, 0, 0, 0, 0, 0, 0, 26, 0, 0, 0, 12, 0, 0, 0, 44, 1, 200, 0, 1, 0, 24, 0};
+  EXPECT_EQ(*statedImageSize(os2), cv::Size(300, 200));
   EXPECT_FALSE(plausibleImageSize({30000, 30000}));
   EXPECT_TRUE(plausibleImageSize({1920, 1080}));
 }
@@ -373,10 +376,12 @@ TEST(Record, CtrlCLeavesAWholeSequence) {
   TempDir tmp("handtrack_record_sigint");
   const std::string src = tmp.path("src"), rec = tmp.path("rec");
   renderSequence(src, 60, 2);
-  // SIGINT while recording (or just after the end, on a fast machine): exit 0, and the
-  // folder holds whole pairs, one timestamp line each.
+  // SIGINT once the third frame is written (its handler is installed by then; a shell's
+  // background job would ignore one sent sooner), or just after the end on a fast machine:
+  // exit 0, and the folder holds whole pairs, one timestamp line each.
   const std::string cmd = "'" + std::string(HANDTRACK_BINARY) + "' record --sequence '" + src + "' --out '" + rec +
-                          "' 2>'" + tmp.path("err.txt") + "' & p=$!; sleep 0.6; kill -INT $p; wait $p";
+                          "' 2>'" + tmp.path("err.txt") + "' & p=$!; i=0; while [ ! -e '" + framePath(rec, kLeft, 2) +
+                          "' ] && [ $i -lt 200 ]; do sleep 0.02; i=$((i+1)); done; kill -INT $p; wait $p";
   const int status = std::system(cmd.c_str());
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 0) << readFile(tmp.path("err.txt"));

@@ -19,7 +19,10 @@ namespace handtrack {
 class MpiEnvironment {
  public:
   MpiEnvironment(int& argc, char**& argv);
-  ~MpiEnvironment();
+  ~MpiEnvironment();  // finish(1) unless finished
+  // Ends MPI and returns `code`; when a rank was given up on, ends every rank with
+  // MPI_Abort(code) instead (MPI_Finalize would wait for it), and does not return.
+  int finish(int code);
   MpiEnvironment(const MpiEnvironment&) = delete;
   MpiEnvironment& operator=(const MpiEnvironment&) = delete;
 };
@@ -35,7 +38,7 @@ int mpiLocalRank();
 // to each rank's measured speed (evenly until every rank has been timed). A rank that does
 // not answer within `timeoutS` is named on stderr, and rank 0 rates everything alone from
 // then on (the estimates do not depend on the split); the process then ends with MPI_Abort
-// (exit status 0) instead of waiting for that rank in MPI_Finalize.
+// (with the program's exit status) instead of waiting for that rank in MPI_Finalize.
 class MpiRatingBackend final : public RatingBackend {
  public:
   MpiRatingBackend(std::unique_ptr<RatingBackend> local, double timeoutS);
@@ -55,7 +58,8 @@ class MpiRatingBackend final : public RatingBackend {
     const uchar* data = nullptr;
     int64_t sequence = -2;
   };
-  void giveUp(std::unique_ptr<Exchange> x, const char* what);
+  void giveUp(std::unique_ptr<Exchange> x, const char* what, double waitedS);
+  void keepAfterError(std::unique_ptr<Exchange> x);
 
   std::unique_ptr<RatingBackend> local_;
   std::vector<std::string> ranks_;  // "host: backend" of each rank
