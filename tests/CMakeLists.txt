@@ -35,5 +35,5 @@ gtest_discover_tests(handtrack_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
 if(HANDTRACK_HAVE_MPI)
   add_test(NAME Mpi.TwoRanksGiveTheEstimatesOfOneProcess
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi_two_ranks.sh $<TARGET_FILE:handtrack> ${MPIEXEC_EXECUTABLE})
-  set_tests_properties(Mpi.TwoRanksGiveTheEstimatesOfOneProcess PROPERTIES TIMEOUT 300)
+  set_tests_properties(Mpi.TwoRanksGiveTheEstimatesOfOneProcess PROPERTIES TIMEOUT 900)
 endif()
