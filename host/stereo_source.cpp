@@ -22,12 +22,12 @@ namespace {
 // cv::imread picks its decoder by the bytes, not the name, and some of OpenCV's decoders
 // abort the process on bad input (GDCM's DICOM reader asserts: found by fuzzing).
 cv::Mat readImage(const std::string& path) {
-  static const char kPng[] = "\x89PNG\r\n\x1a\n";
+  static const unsigned char kPng[] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   std::ifstream in(path, std::ios::binary);
-  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (bytes.size() < 8 || !std::equal(kPng, kPng + 8, bytes.begin())) return {};
-  const std::vector<unsigned char> header(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(std::min<size_t>(bytes.size(), 64)));
-  const std::optional<cv::Size> stated = statedImageSize(header);
+  // The size its header states, checked before OpenCV allocates it.
+  const std::optional<cv::Size> stated = statedImageSize(bytes);
   if (!stated || !plausibleImageSize(*stated)) return {};
   try {
     return cv::imdecode(bytes, cv::IMREAD_COLOR);

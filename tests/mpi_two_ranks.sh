@@ -60,12 +60,12 @@ cp "$dir/seq/calib.yml" "$dir/long/"
 for k in $(seq 0 35); do
   for v in left right; do cp "$dir/seq/$v/$(printf %06d $((k % 12))).png" "$dir/long/$v/$(printf %06d "$k").png"; done
 done
-"$bin" track --sequence "$dir/long" --backend cpu --particles 300 --out "$dir/long.jsonl" --no-progress 2>/dev/null
+"$bin" track --sequence "$dir/long" --backend cpu --particles 600 --out "$dir/long.jsonl" --no-progress 2>/dev/null
 # Starts a 2-rank run into OUT in the background (bounded: a hang fails the test) and waits
 # for its third line.
 start_run() {
   ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" \
-    timeout 300 "$mpiexec" "${flags[@]}" -np 2 "$bin" track --sequence "$dir/long" --backend cpu --particles 300 \
+    timeout 300 "$mpiexec" "${flags[@]}" -np 2 "$bin" track --sequence "$dir/long" --backend cpu --particles 600 \
       --out "$1" --no-progress --mpi-timeout 2 2>"$1.log" &
   run_pid=$!
   for _ in $(seq 1 300); do
