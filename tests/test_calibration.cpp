@@ -23,10 +23,13 @@
 #include "handtrack/stereo_camera.hpp"
 #include "handtrack/stereo_source.hpp"
 #include "handtrack/synthetic_sequence.hpp"
+#include "cli_run.hpp"
 #include "temp_dir.hpp"
 
 using namespace handtrack;
 namespace fs = std::filesystem;
+using handtrack::testing::CliRun;
+using handtrack::testing::readFile;
 using handtrack::testing::TempDir;
 
 namespace {
@@ -34,23 +37,7 @@ namespace {
 const std::string kSamples = std::string(HANDTRACK_TEST_DATA_DIR) + "/opencv_stereo_calib";
 const std::string kImages = kSamples + "/images";
 
-std::string readFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-struct CliRun {
-  int exitCode = -1;
-  std::string out, err;
-};
-
-CliRun runCli(const std::string& args, const TempDir& tmp) {
-  const std::string o = tmp.path("stdout.txt"), e = tmp.path("stderr.txt");
-  const int status = std::system(("'" + std::string(HANDTRACK_BINARY) + "' " + args + " >'" + o + "' 2>'" + e + "'").c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, readFile(o), readFile(e)};
-}
+CliRun runCli(const std::string& args, const TempDir& tmp) { return handtrack::testing::runCli(args, tmp.path()); }
 
 // What OpenCV 4.6's stereo_calib wrote for the sample pairs (T in squares).
 struct Reference {

@@ -2,6 +2,7 @@
 // checked against the model, the camera and the motion scripts.
 #include <gtest/gtest.h>
 
+#include "cli_run.hpp"
 #include "temp_dir.hpp"
 #include <sys/wait.h>
 
@@ -31,29 +32,10 @@ namespace {
 
 using TempDir = handtrack::testing::TempDir;
 
-std::string readFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using handtrack::testing::CliRun;
+using handtrack::testing::readFile;
 
-struct RunResult {
-  int exitCode = -1;
-  std::string err;
-};
-
-// Runs `handtrack ARGS` with stderr captured to a file in `tmp`.
-RunResult runHandtrack(const std::string& args, const TempDir& tmp) {
-  const std::string errFile = tmp.path("stderr.txt");
-  const std::string cmd = std::string("'") + HANDTRACK_BINARY + "' " + args + " >'" +
-                          tmp.path("stdout.txt") + "' 2>'" + errFile + "'";
-  const int status = std::system(cmd.c_str());
-  RunResult r;
-  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.err = readFile(errFile);
-  return r;
-}
+CliRun runHandtrack(const std::string& args, const TempDir& tmp) { return handtrack::testing::runCli(args, tmp.path()); }
 
 std::string framePng(const std::string& dir, int view, int frame) { return framePath(dir, view, frame); }
 std::string depthPng(const std::string& dir, int view, int frame) {
@@ -82,7 +64,7 @@ TEST(Synthetic, TransitionsSequenceOnDisk) {
   TempDir tmp;
   const std::string dir = tmp.path("seq");
   const auto t0 = std::chrono::steady_clock::now();
-  const RunResult run =
+  const CliRun run =
       runHandtrack("synth --out '" + dir + "' --frames 300 --motion transitions --seed 1 --depth", tmp);
   ASSERT_EQ(run.exitCode, 0) << run.err;
   std::cout << "[          ] synth of 300 frames took "
@@ -228,7 +210,7 @@ TEST(Synthetic, SameSeedSameImagesOtherSeedOtherImages) {
   TempDir tmp;
   const std::string opts = " --frames 3 --background clutter --noise 2 --motion sweep";
   for (const auto& [name, seed] : {std::pair{"a", 5}, std::pair{"b", 5}, std::pair{"c", 6}}) {
-    const RunResult r = runHandtrack("synth --out '" + tmp.path(name) + "' --seed " +
+    const CliRun r = runHandtrack("synth --out '" + tmp.path(name) + "' --seed " +
                                          std::to_string(seed) + opts,
                                      tmp);
     ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -285,7 +267,7 @@ TEST(Synthetic, SweepMovesEveryDof) {
 
   // The program writes exactly this motion.
   TempDir tmp;
-  const RunResult r =
+  const CliRun r =
       runHandtrack("synth --out '" + tmp.path("s") + "' --frames 6 --motion sweep --seed 1", tmp);
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const std::vector<FrameRecord> truth = readJsonLines(tmp.path("s") + "/truth.jsonl");
@@ -319,7 +301,7 @@ TEST(Synthetic, BadOptionsFailNamingTheOption) {
   };
   for (const Case& c : cases) {
     const std::string out = tmp.path("bad");
-    const RunResult r = runHandtrack("synth --out '" + out + "' " + c.args, tmp);
+    const CliRun r = runHandtrack("synth --out '" + out + "' " + c.args, tmp);
     EXPECT_NE(r.exitCode, 0) << c.args;
     EXPECT_NE(r.err.find(c.mustName), std::string::npos)
         << c.args << ": stderr does not name " << c.mustName << ":\n" << r.err;
@@ -336,7 +318,7 @@ TEST(Synthetic, BadOptionsFailNamingTheOption) {
     fs::remove_all(out, ec);
   }
   // Without --out.
-  const RunResult r = runHandtrack("synth --frames 2", tmp);
+  const CliRun r = runHandtrack("synth --frames 2", tmp);
   EXPECT_NE(r.exitCode, 0);
   EXPECT_NE(r.err.find("--out"), std::string::npos) << r.err;
 }
@@ -348,7 +330,7 @@ TEST(Synthetic, BadOptionsFailNamingTheOption) {
 TEST(Synthetic, AbsentFramesAndTheDistractor) {
   TempDir tmp;
   const std::string dir = tmp.path("seq");
-  const RunResult r = runHandtrack("synth --out '" + dir + "' --frames 6 --absent 2-3 --distractor", tmp);
+  const CliRun r = runHandtrack("synth --out '" + dir + "' --frames 6 --absent 2-3 --distractor", tmp);
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto truth = readJsonLines(dir + "/truth.jsonl");
   ASSERT_EQ(truth.size(), 6u);

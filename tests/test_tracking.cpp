@@ -36,6 +36,7 @@
 #include "handtrack/stereo_depth_check.hpp"
 #include "handtrack/synthetic_sequence.hpp"
 #include "handtrack/tracker.hpp"
+#include "cli_run.hpp"
 
 using namespace handtrack;
 namespace fs = std::filesystem;
@@ -113,12 +114,7 @@ TrackerConfig smallConfig(int particles) {
   return c;
 }
 
-std::string readFile(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using handtrack::testing::readFile;
 
 fs::path tempDir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / ("handtrack_tracking_" + name);
@@ -129,10 +125,9 @@ fs::path tempDir(const std::string& name) {
 
 // Runs the program; returns its exit status, with stderr in `err`.
 int run(const std::string& args, std::string& err, const fs::path& dir) {
-  const std::string errFile = (dir / "stderr.txt").string();
-  const int rc = std::system((std::string(HANDTRACK_BINARY) + " " + args + " 2> " + errFile).c_str());
-  err = readFile(errFile);
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  const handtrack::testing::CliRun r = handtrack::testing::runCli(args, dir.string());
+  err = r.err;
+  return r.exitCode;
 }
 
 // A config that makes the program's own runs quick: few particles, short initialisation.
