@@ -106,10 +106,13 @@ cues:
   morphology_radius: 1
   edge_mask_dilation: 2
   # Cut the skin and edge images this far (mm) past the last estimate's palm, across the
-  # hand's axis, so a bare forearm cannot pull the model along it (wrist_cut.hpp). 0: off,
-  # the default: the cut follows the estimate and can lock in a slide toward the fingers
-  # (perf/RESULTS.md: 15 mm helps a forearm in view, costs a sleeved hand about as much).
-  wrist_cut_mm: 0
+  # hand's axis, so a bare forearm cannot pull the model along it (wrist_cut.hpp): 0 is off.
+  # Only where the skin goes on past the line for wrist_cut_min_forearm_mm (a bare forearm;
+  # a sleeve stops it): cutting always also cut off the real palm of an estimate slid toward
+  # the fingers and held it there. 15 / 60: a bare forearm in the sweep in clutter costs
+  # 1.26x the sleeved error instead of 1.50x; sleeved sequences unchanged (perf/RESULTS.md).
+  wrist_cut_mm: 15
+  wrist_cut_min_forearm_mm: 60
   wrist_cut_min_foreshortening: 0.6
 size:
   # Fit the user's hand size (`track --fit-hand`): each particle carries a size factor, the

@@ -14,6 +14,9 @@ namespace {
 // what sat there may have become a hand), and at most this many places are remembered.
 constexpr int64_t kRefusedFrames = 150;
 constexpr size_t kMaxRefused = 8;
+// Half the width of the band that looks for a forearm past the wrist cut: a forearm is
+// 45-65 mm across, so half its width lies within it wherever the arm is.
+constexpr double kForearmHalfWidthMm = 20.0;
 
 // DOF k at share q in [0, 1] of its range.
 double atShare(const JointLimits& lim, int k, double q) { return lim.lo[k] + q * (lim.hi[k] - lim.lo[k]); }
@@ -350,11 +353,18 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     // then not even the estimate's segments are made).
     if (config_.wristCut.marginMm > 0) {
       const Segments segs = model_.segments(lastEstimate_, size_);
-      if (const auto line = wristLine(left.view, segs, config_.wristCut)) {
+      // Only where a forearm goes on past the line (WristCutParams::minForearmMm).
+      const auto cutHere = [&](const ViewCues& v) -> std::optional<WristLine> {
+        const auto line = wristLine(v.view, segs, config_.wristCut);
+        const double need = config_.wristCut.minForearmMm;
+        if (line && need > 0 && skinRunBeyondMm(v, *line, kForearmHalfWidthMm) < need) return std::nullopt;
+        return line;
+      };
+      if (const auto line = cutHere(left)) {
         cutLeft_ = cutAtWrist(left, *line);
         rated[0] = &cutLeft_;
       }
-      if (const auto line = wristLine(right.view, segs, config_.wristCut)) {
+      if (const auto line = cutHere(right)) {
         cutRight_ = cutAtWrist(right, *line);
         rated[1] = &cutRight_;
       }

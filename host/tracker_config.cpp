@@ -137,6 +137,10 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
     if (!(w.marginMm >= 0)) throwFileError(p.source, k, "must be 0 (no cut) or a distance in mm");
   };
   s["cues.wrist_cut_min_foreshortening"] = [&](auto& n, auto& k) { w.minForeshortening = p.fraction(n, k); };
+  s["cues.wrist_cut_min_forearm_mm"] = [&](auto& n, auto& k) {
+    w.minForearmMm = p.number(n, k);
+    if (!(w.minForearmMm >= 0)) throwFileError(p.source, k, "must be 0 (always cut) or a length in mm");
+  };
   SizeParams& z = c.size;
   s["size.fit"] = [&](auto& n, auto& k) { z.fit = p.integer(n, k, 0) != 0; };
   s["size.sigma"] = [&](auto& n, auto& k) { z.sigma = p.fraction(n, k); };

@@ -34,7 +34,36 @@ std::optional<WristLine> wristLine(const PinholeView& view, const Segments& segs
     reach = std::max(reach, (Eigen::Vector2d(c.ax, c.ay) - base).dot(n) + c.ra);
   }
   const Eigen::Vector2d at = base + n * (reach + view.fx * p.marginMm / depth);
-  return WristLine{at.x(), at.y(), n.x(), n.y()};
+  return WristLine{at.x(), at.y(), n.x(), n.y(), view.fx / depth};
+}
+
+double skinRunBeyondMm(const ViewCues& v, const WristLine& line, double halfWidthMm) {
+  if (!(line.pxPerMm > 0)) return 0.0;
+  constexpr int kSamples = 4;  // either side of the centre
+  const Eigen::Vector2d n(line.nx, line.ny), across(-line.ny, line.nx);
+  const double half = halfWidthMm * line.pxPerMm, stepPx = 1.0;
+  Eigen::Vector2d centre(line.x, line.y);
+  double run = 0.0;
+  for (;;) {
+    centre += n * stepPx;
+    int skin = 0, inside = 0;
+    double offset = 0.0;
+    for (int j = -kSamples; j <= kSamples; ++j) {
+      const double o = half * j / kSamples;
+      const Eigen::Vector2d q = centre + across * o;
+      const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
+      if (x < 0 || y < 0 || x >= v.skin.cols || y >= v.skin.rows) continue;
+      ++inside;
+      if (v.skin(y, x)) {
+        ++skin;
+        offset += o;
+      }
+    }
+    if (inside <= kSamples || 2 * skin < 2 * kSamples + 1) break;  // off the image, or no arm
+    centre += across * (offset / skin);
+    run += stepPx;
+  }
+  return run / line.pxPerMm;
 }
 
 ViewCues cutAtWrist(const ViewCues& in, const WristLine& line) {

@@ -707,6 +707,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"cues.edge_mask_dilation", [](const TrackerConfig& c) { return double(c.cues.edgeMaskDilation); }},
       {"cues.wrist_cut_mm", [](const TrackerConfig& c) { return c.wristCut.marginMm; }},
       {"cues.wrist_cut_min_foreshortening", [](const TrackerConfig& c) { return c.wristCut.minForeshortening; }},
+      {"cues.wrist_cut_min_forearm_mm", [](const TrackerConfig& c) { return c.wristCut.minForearmMm; }},
   };
 }
 
@@ -953,6 +954,7 @@ TEST(TrackerConfig, ErrorsNameTheSourceAndTheKey) {
               {"finger_jump_fraction", "hand_jump_fraction", "above 1"});
   expectError("cues:\n  wrist_cut_mm: -5\n", {"cues.wrist_cut_mm"});
   expectError("cues:\n  wrist_cut_min_foreshortening: 1.5\n", {"cues.wrist_cut_min_foreshortening"});
+  expectError("cues:\n  wrist_cut_min_forearm_mm: -1\n", {"cues.wrist_cut_min_forearm_mm"});
   expectError("filter: [\n", {});
 }
 

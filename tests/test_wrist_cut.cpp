@@ -85,7 +85,7 @@ TEST(WristCut, NoCutWhenOffOrSeenEndOn) {
   const HandState upright = posture(model, 1, transitionsPose());
   const PinholeView view = defaultSyntheticCamera().pinholeView(kLeft, {320, 240});
   WristCutParams off;
-  EXPECT_EQ(off.marginMm, 0) << "off by default";
+  off.marginMm = 0;
   EXPECT_FALSE(wristLine(view, model.segments(upright), off).has_value());
   WristCutParams on;
   on.marginMm = 15;
@@ -94,6 +94,42 @@ TEST(WristCut, NoCutWhenOffOrSeenEndOn) {
   HandState tipped = upright;
   tipped[kRx] = 1.3;
   EXPECT_FALSE(wristLine(view, model.segments(tipped), on).has_value());
+}
+
+// The cut is made only where skin goes on past the line (a bare forearm), not at a sleeve.
+TEST(WristCut, LooksForAForearmPastTheLine) {
+  const HandModel model = HandModel::defaultModel();
+  const Scene s = render(posture(model, 1, transitionsPose()));
+  WristCutParams p;
+  p.marginMm = 15;
+  const auto line = wristLine(s.withArm.view, s.segs, p);
+  ASSERT_TRUE(line.has_value());
+  EXPECT_GT(line->pxPerMm, 0.0);
+  const double arm = skinRunBeyondMm(s.withArm, *line, 20.0);
+  EXPECT_GE(arm, defaultTrackerConfig().wristCut.minForearmMm) << "the forearm runs on past the cut";
+  EXPECT_LT(skinRunBeyondMm(s.handOnly, *line, 20.0), 5.0) << "a sleeved wrist has nothing past it";
+}
+
+// A bent wrist is followed, and the run ends where the arm does or at the image's edge.
+TEST(WristCut, ForearmRunFollowsABendAndStopsAtItsEnd) {
+  ViewCues v;
+  v.skin = cv::Mat1b::zeros(240, 300);
+  const WristLine line{100.0, 40.0, 0.0, 1.0, 2.0};  // 2 px a mm, the arm below y = 40
+  // An arm 24 px wide (12 mm), leaving at 30 degrees to the axis, 120 px (60 mm) long.
+  const double slope = std::tan(30.0 * 3.14159265 / 180.0);
+  for (int y = 40; y < 160; ++y) {
+    const int cx = static_cast<int>(std::lround(100 + slope * (y - 40)));
+    for (int x = cx - 12; x <= cx + 12; ++x) v.skin(y, x) = 1;
+  }
+  EXPECT_NEAR(skinRunBeyondMm(v, line, 6.0), 60.0, 3.0);
+  // The same arm to the image's bottom edge: the run ends there.
+  for (int y = 160; y < 240; ++y) {
+    const int cx = static_cast<int>(std::lround(100 + slope * (y - 40)));
+    for (int x = std::max(0, cx - 12); x <= std::min(299, cx + 12); ++x) v.skin(y, x) = 1;
+  }
+  EXPECT_NEAR(skinRunBeyondMm(v, line, 6.0), 100.0, 3.0);
+  // No scale, no run.
+  EXPECT_EQ(skinRunBeyondMm(v, WristLine{100.0, 40.0, 0.0, 1.0, 0.0}, 6.0), 0.0);
 }
 
 TEST(WristCut, ForearmAddsSkinNotTruth) {
