@@ -53,8 +53,10 @@ struct Clip {
 
 // Frames whose index lies in [absentFirst, absentLast) are rendered without the hand, their
 // truth valid: false.
+// forearm: a bare forearm joined to the wrist (synth --forearm), not in the truth.
 Clip renderClip(const HandModel& model, const std::vector<MotionFrame>& motion, size_t first,
-                size_t count, const RenderOptions& ro, size_t absentFirst = 0, size_t absentLast = 0) {
+                size_t count, const RenderOptions& ro, size_t absentFirst = 0, size_t absentLast = 0,
+                bool forearm = false) {
   const StereoCamera cam = defaultSyntheticCamera();
   const Renderer renderer(cam, ro);
   const TrackerConfig config = defaultTrackerConfig();
@@ -67,7 +69,9 @@ Clip renderClip(const HandModel& model, const std::vector<MotionFrame>& motion, 
     const bool absent = i >= absentFirst && i < absentLast;
     for (int k = 0; k < 2; ++k) {
       const int n = static_cast<int>(i);
-      const cv::Mat frame = (absent ? renderer.renderWithoutHand(k, n) : renderer.render(segs, k, n)).colour;
+      std::vector<Segment> extra;
+      if (forearm) extra.push_back(forearmSegment(model.keypoints(motion[i].state), Forearm{}, 1.0, n));
+      const cv::Mat frame = (absent ? renderer.renderWithoutHand(k, n) : renderer.render(segs, k, n, extra)).colour;
       ex[k].extract(frame, w[static_cast<size_t>(k)], search);
       ex[k].extract(frame, v[static_cast<size_t>(k)]);
     }
@@ -376,6 +380,28 @@ TEST(Tracking, SameSeedSameEstimatesOtherSeedOther) {
   const auto other = track(model, c, clip);
   for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].state, b[i].state) << i;
   EXPECT_NE(a.back().state, other.back().state);
+}
+
+// The wrist cut is made where a forearm goes on past the wrist, and only there: with the
+// forearm run asked for out of reach, tracking is what it is without the cut.
+TEST(Tracking, WristCutOnlyWhereAForearmGoesOn) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  const Clip arm = renderClip(model, motion, 0, 6, RenderOptions{}, 0, 0, true);
+  TrackerConfig c = smallConfig(300);
+  c.init.iterations = 5;
+  ASSERT_GT(c.wristCut.marginMm, 0) << "the cut is on by default";
+  const auto cut = track(model, c, arm);
+  TrackerConfig off = c, unreachable = c;
+  off.wristCut.marginMm = 0;
+  unreachable.wristCut.minForearmMm = 5000;
+  const auto plain = track(model, off, arm), held = track(model, unreachable, arm);
+  bool differs = false;
+  for (size_t i = 0; i < plain.size(); ++i) {
+    EXPECT_EQ(held[i].state, plain[i].state) << i;
+    differs |= cut[i].state != plain[i].state;
+  }
+  EXPECT_TRUE(differs) << "the forearm should have been cut";
 }
 
 // Factored resampling and interleaved views (IV.E, IV.F) still track, if less precisely: the
