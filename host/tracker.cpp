@@ -349,8 +349,8 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
   } else {
     const HandState before = lastEstimate_;
     LapClock clock;
-    // The forearm cut off at the last estimate's wrist (wrist_cut.hpp; off by default, and
-    // then not even the estimate's segments are made).
+    // The forearm cut off at the last estimate's wrist (wrist_cut.hpp; with the cut off, not
+    // even the estimate's segments are made).
     if (config_.wristCut.marginMm > 0) {
       const Segments segs = model_.segments(lastEstimate_, size_);
       // Only where a forearm goes on past the line (WristCutParams::minForearmMm).

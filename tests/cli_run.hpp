@@ -7,6 +7,8 @@
 #include <sstream>
 #include <string>
 
+#include "temp_dir.hpp"
+
 namespace handtrack::testing {
 
 inline std::string readFile(const std::string& path) {
@@ -28,5 +30,6 @@ inline CliRun runCli(const std::string& args, const std::string& dir) {
   const int status = std::system(("'" + std::string(HANDTRACK_BINARY) + "' " + args + " >'" + o + "' 2>'" + e + "'").c_str());
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, readFile(o), readFile(e)};
 }
+inline CliRun runCli(const std::string& args, const TempDir& dir) { return runCli(args, dir.path()); }
 
 }  // namespace handtrack::testing

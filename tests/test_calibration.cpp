@@ -30,14 +30,13 @@ using namespace handtrack;
 namespace fs = std::filesystem;
 using handtrack::testing::CliRun;
 using handtrack::testing::readFile;
+using handtrack::testing::runCli;
 using handtrack::testing::TempDir;
 
 namespace {
 
 const std::string kSamples = std::string(HANDTRACK_TEST_DATA_DIR) + "/opencv_stereo_calib";
 const std::string kImages = kSamples + "/images";
-
-CliRun runCli(const std::string& args, const TempDir& tmp) { return handtrack::testing::runCli(args, tmp.path()); }
 
 // What OpenCV 4.6's stereo_calib wrote for the sample pairs (T in squares).
 struct Reference {

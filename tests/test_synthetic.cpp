@@ -4,7 +4,6 @@
 
 #include "cli_run.hpp"
 #include "temp_dir.hpp"
-#include <sys/wait.h>
 
 #include <chrono>
 #include <cmath>
@@ -34,8 +33,7 @@ using TempDir = handtrack::testing::TempDir;
 
 using handtrack::testing::CliRun;
 using handtrack::testing::readFile;
-
-CliRun runHandtrack(const std::string& args, const TempDir& tmp) { return handtrack::testing::runCli(args, tmp.path()); }
+using handtrack::testing::runCli;
 
 std::string framePng(const std::string& dir, int view, int frame) { return framePath(dir, view, frame); }
 std::string depthPng(const std::string& dir, int view, int frame) {
@@ -65,7 +63,7 @@ TEST(Synthetic, TransitionsSequenceOnDisk) {
   const std::string dir = tmp.path("seq");
   const auto t0 = std::chrono::steady_clock::now();
   const CliRun run =
-      runHandtrack("synth --out '" + dir + "' --frames 300 --motion transitions --seed 1 --depth", tmp);
+      runCli("synth --out '" + dir + "' --frames 300 --motion transitions --seed 1 --depth", tmp);
   ASSERT_EQ(run.exitCode, 0) << run.err;
   std::cout << "[          ] synth of 300 frames took "
             << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()
@@ -210,7 +208,7 @@ TEST(Synthetic, SameSeedSameImagesOtherSeedOtherImages) {
   TempDir tmp;
   const std::string opts = " --frames 3 --background clutter --noise 2 --motion sweep";
   for (const auto& [name, seed] : {std::pair{"a", 5}, std::pair{"b", 5}, std::pair{"c", 6}}) {
-    const CliRun r = runHandtrack("synth --out '" + tmp.path(name) + "' --seed " +
+    const CliRun r = runCli("synth --out '" + tmp.path(name) + "' --seed " +
                                          std::to_string(seed) + opts,
                                      tmp);
     ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -268,7 +266,7 @@ TEST(Synthetic, SweepMovesEveryDof) {
   // The program writes exactly this motion.
   TempDir tmp;
   const CliRun r =
-      runHandtrack("synth --out '" + tmp.path("s") + "' --frames 6 --motion sweep --seed 1", tmp);
+      runCli("synth --out '" + tmp.path("s") + "' --frames 6 --motion sweep --seed 1", tmp);
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const std::vector<FrameRecord> truth = readJsonLines(tmp.path("s") + "/truth.jsonl");
   ASSERT_EQ(truth.size(), 6u);
@@ -301,7 +299,7 @@ TEST(Synthetic, BadOptionsFailNamingTheOption) {
   };
   for (const Case& c : cases) {
     const std::string out = tmp.path("bad");
-    const CliRun r = runHandtrack("synth --out '" + out + "' " + c.args, tmp);
+    const CliRun r = runCli("synth --out '" + out + "' " + c.args, tmp);
     EXPECT_NE(r.exitCode, 0) << c.args;
     EXPECT_NE(r.err.find(c.mustName), std::string::npos)
         << c.args << ": stderr does not name " << c.mustName << ":\n" << r.err;
@@ -318,7 +316,7 @@ TEST(Synthetic, BadOptionsFailNamingTheOption) {
     fs::remove_all(out, ec);
   }
   // Without --out.
-  const CliRun r = runHandtrack("synth --frames 2", tmp);
+  const CliRun r = runCli("synth --frames 2", tmp);
   EXPECT_NE(r.exitCode, 0);
   EXPECT_NE(r.err.find("--out"), std::string::npos) << r.err;
 }
@@ -330,7 +328,7 @@ TEST(Synthetic, BadOptionsFailNamingTheOption) {
 TEST(Synthetic, AbsentFramesAndTheDistractor) {
   TempDir tmp;
   const std::string dir = tmp.path("seq");
-  const CliRun r = runHandtrack("synth --out '" + dir + "' --frames 6 --absent 2-3 --distractor", tmp);
+  const CliRun r = runCli("synth --out '" + dir + "' --frames 6 --absent 2-3 --distractor", tmp);
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto truth = readJsonLines(dir + "/truth.jsonl");
   ASSERT_EQ(truth.size(), 6u);
@@ -358,7 +356,7 @@ TEST(Synthetic, AbsentFramesAndTheDistractor) {
   }
   // Without --distractor the same place shows the background.
   const std::string plain = tmp.path("plain");
-  ASSERT_EQ(runHandtrack("synth --out '" + plain + "' --frames 1", tmp).exitCode, 0);
+  ASSERT_EQ(runCli("synth --out '" + plain + "' --frames 1", tmp).exitCode, 0);
   const cv::Point2d c = cam.project(kLeft, {face.centre})[0];
   EXPECT_NE(cv::imread(framePng(plain, kLeft, 0)).at<cv::Vec3b>(cv::Point(c)),
             cv::imread(framePng(dir, kLeft, 0)).at<cv::Vec3b>(cv::Point(c)));
