@@ -19,6 +19,7 @@ StageTimings& StageTimings::operator+=(const StageTimings& o) {
   frames += o.frames;
   initialisations += o.initialisations;
   iterations += o.iterations;
+  extraIterations += o.extraIterations;
   processingPixels += o.processingPixels;
   return *this;
 }
@@ -32,8 +33,8 @@ std::string formatStageTimings(const StageTimings& t, double wallSeconds) {
   const double frames = t.frames > 0 ? t.frames : 1;
   std::string s;
   char line[160];
-  std::snprintf(line, sizeof line, "stage timings over %d frames (%d filter iterations):\n",
-                t.frames, t.iterations);
+  std::snprintf(line, sizeof line, "stage timings over %d frames (%d filter iterations, %d of them extra):\n",
+                t.frames, t.iterations, t.extraIterations);
   s += line;
   std::snprintf(line, sizeof line, "  %-18s %10s %12s %7s\n", "stage", "total ms", "ms / frame", "share");
   s += line;

@@ -344,6 +344,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     ++timings_.initialisations;
     tracking_ = true;
     lowQualityRun_ = 0;
+    recentMix_ = -1.0;
     r.initialised = true;
     hasMotion_ = false;
   } else {
@@ -374,6 +375,13 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     timings_.diffuseMs += clock.lap();
     for (int k = 0; k < config_.filter.iterationsPerFrame; ++k)
       lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler_);
+    // One more where this frame's best fit fell behind the recent frames'.
+    const double drop = config_.filter.extraIterationDrop;
+    if (drop > 0 && recentMix_ >= 0 && lastQuality_.bestMix < recentMix_ - drop) {
+      lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler_);
+      ++timings_.extraIterations;
+    }
+    recentMix_ = recentMix_ < 0 ? lastQuality_.bestMix : 0.8 * recentMix_ + 0.2 * lastQuality_.bestMix;
     previousEstimate_ = before;
     hasMotion_ = true;
   }

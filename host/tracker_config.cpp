@@ -73,6 +73,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["filter.finger_jump_fraction"] = [&](auto& n, auto& k) { f.fingerJumpFraction = p.fraction(n, k); };
   s["filter.hand_jump_fraction"] = [&](auto& n, auto& k) { f.handJumpFraction = p.fraction(n, k); };
   s["filter.velocity_fraction"] = [&](auto& n, auto& k) { f.velocityFraction = p.fraction(n, k); };
+  s["filter.extra_iteration_drop"] = [&](auto& n, auto& k) { f.extraIterationDrop = p.fraction(n, k); };
   s["filter.iterations_per_frame"] = [&](auto& n, auto& k) { f.iterationsPerFrame = p.integer(n, k, 1); };
   s["filter.second_view_share"] = [&](auto& n, auto& k) { f.secondViewShare = p.fraction(n, k); };
   s["filter.interleave_views"] = [&](auto& n, auto& k) { f.interleaveViews = p.integer(n, k, 0) != 0; };

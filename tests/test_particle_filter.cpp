@@ -668,6 +668,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.thumb_move_share", [](const TrackerConfig& c) { return c.filter.thumbMoveShare; }},
       {"init.thumb_from", [](const TrackerConfig& c) { return c.init.thumbFrom; }},
       {"filter.iterations_per_frame", [](const TrackerConfig& c) { return double(c.filter.iterationsPerFrame); }},
+      {"filter.extra_iteration_drop", [](const TrackerConfig& c) { return c.filter.extraIterationDrop; }},
       {"filter.finger_jump_fraction", [](const TrackerConfig& c) { return c.filter.fingerJumpFraction; }},
       {"filter.hand_jump_fraction", [](const TrackerConfig& c) { return c.filter.handJumpFraction; }},
       {"filter.velocity_fraction", [](const TrackerConfig& c) { return c.filter.velocityFraction; }},
@@ -948,6 +949,7 @@ TEST(TrackerConfig, ErrorsNameTheSourceAndTheKey) {
   expectError("filter:\n  sigma: [1, 2, 3]\n", {"filter.sigma", "14 or 17"});
   expectError("filter:\n  thumb_return: 2\n", {"filter.thumb_return"});
   expectError("filter:\n  thumb_move_share: -0.1\n", {"filter.thumb_move_share"});
+  expectError("filter:\n  extra_iteration_drop: 2\n", {"filter.extra_iteration_drop"});
   expectError("hand:\n  thumb: loose\n", {"hand.thumb", "'tracked' or 'fixed'"});
   expectError("rating:\n  row_step: 3\n", {"rating.row_step", "1, 2 or 4"});
   expectError("filter:\n  finger_jump_fraction: 0.6\n  hand_jump_fraction: 0.5\n",

@@ -482,6 +482,44 @@ TEST(Tracking, HandJumpsCatchASuddenFist) {
   EXPECT_LT(with, 0.8 * without);
 }
 
+// A frame whose best fit falls behind the recent frames' gets a second iteration: the frame
+// a held hand jumps 25 mm sideways does, the held frames mostly do not; asked for a drop no
+// frame can show (the cue mix lies in [0, 1]), tracking is exactly one iteration a frame's.
+TEST(Tracking, ExtraIterationWhereAFrameFallsBehind) {
+  const HandModel model = HandModel::defaultModel();
+  const HandState open = posture(model, 1, transitionsPose());
+  std::vector<MotionFrame> motion;
+  for (int i = 0; i < 12; ++i) {
+    HandState s = open;
+    if (i >= 8) s[kTx] += 25.0;
+    motion.push_back({s, "hold", 1, 1});
+  }
+  const Clip clip = renderClip(model, motion, 0, motion.size(), RenderOptions{});
+  TrackerConfig c = oneIterationConfig();
+  c.filter.extraIterationDrop = 0.01;
+  ParallelCpuBackend backend(model, c.rating);
+  Tracker tracker(model, c, backend);
+  std::vector<int> extraAt;
+  for (size_t i = 0; i < clip.cues.size(); ++i) {
+    const int before = tracker.timings().extraIterations;
+    const auto& cues = tracker.tracking() ? clip.cues[i] : clip.searchCues[i];
+    tracker.track(cues[0], cues[1]);
+    if (tracker.timings().extraIterations > before) extraAt.push_back(static_cast<int>(i));
+  }
+  std::string at;
+  for (const int i : extraAt) at += " " + std::to_string(i);
+  std::printf("extra iterations on frames%s\n", at.c_str());
+  const auto jump = std::count(extraAt.begin(), extraAt.end(), 8);
+  const auto held = std::count_if(extraAt.begin(), extraAt.end(), [](int i) { return i < 8; });
+  EXPECT_EQ(jump, 1) << "the jump should fall behind";
+  EXPECT_LE(held, 2) << "a held hand should mostly not";
+  TrackerConfig never = c, off = c;
+  never.filter.extraIterationDrop = 1.0;
+  off.filter.extraIterationDrop = 0.0;
+  const auto a = track(model, never, clip), b = track(model, off, clip);
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].state, b[i].state) << i;
+}
+
 // Rates with the C++ backend and keeps a copy of every batch it was given.
 class RecordingBackend : public RatingBackend {
  public:

@@ -20,6 +20,7 @@ struct StageTimings {
   int frames = 0;
   int initialisations = 0;
   int iterations = 0;       // particle-filter iterations (ratings of the whole set)
+  int extraIterations = 0;  // of them, second iterations on frames that fell behind
   double processingPixels = 0;  // summed over frames: the pixel budget's choice of image size
 
   // Adds another part of the pipeline's timings (the tracker's to the session's).

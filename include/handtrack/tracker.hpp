@@ -100,6 +100,8 @@ class Tracker {
   int settleCount_ = 0;
   double settleSum_ = 0.0;
   int lowQualityRun_ = 0;
+  // Exponential average of the tracked frames' best cue mix (-1: none since the hand was found).
+  double recentMix_ = -1.0;
   // Where the detector last found the hand, and the places refused since for lack of edges
   // (each with the frame it expires at): the detector passes over them.
   Eigen::Vector3d lastFound_ = Eigen::Vector3d::Zero();

@@ -22,6 +22,10 @@ struct FilterParams {
   double thumbMoveShare = 1.0;  // share of particles whose thumb moves in an iteration while tracking
   double thumbReturn = 0.1;   // share of its way back to rest the tracked thumb goes per iteration
   int iterationsPerFrame = 1;
+  // A second iteration on a frame whose best cue mix fell more than this below the recent
+  // frames' (their exponential average): the search catches up where one iteration fell
+  // behind (a turn, a posture change) at no cost on the other frames. 0: never.
+  double extraIterationDrop = 0.0;
   // Share of the finger-exploring particles that redraw one finger's flexion uniformly over
   // its range: diffusion alone follows a fast closing or opening of the hand only slowly.
   double fingerJumpFraction = 0.0;
