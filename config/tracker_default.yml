@@ -122,10 +122,11 @@ size:
   # Fit the user's hand size (`track --fit-hand`): each particle carries a size factor, the
   # hand model scaled about the wrist, diffused and resampled with the global pose; frozen
   # after settle_frames valid frames, so a fist, whose finger lengths are hidden, cannot
-  # shrink it. Off (the model's size, as in the paper) by default: a hand of the model's
-  # size came out up to 0.3 mm worse with it and one closing right after being found much
-  # worse; a hand 15 % smaller or larger 4-5 mm instead of 23-34 mm (perf/RESULTS.md). Fit
-  # once with the hand open in view, --save-hand the result and track with --hand.
+  # shrink it. Off (the model's size, as in the paper) by default: a bare forearm in view
+  # and the real STB frame still grow the model (a hand closing right after being found
+  # did too); a hand 15 % smaller or larger is tracked at 7-11 mm instead of 19-33 mm
+  # (perf/RESULTS.md). Fit once with a sleeve on and the hand open in view, --save-hand the
+  # result and track with --hand.
   fit: 0
   sigma: 0.02
   initial_spread: 0.08
