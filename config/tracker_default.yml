@@ -30,8 +30,9 @@ filter:
   # opening of the hand a frame or two sooner, at about a third of the frame rate.
   iterations_per_frame: 1
   # A second iteration on a frame whose best cue mix falls this far below the recent frames'
-  # (their exponential average): 0.01 gave 0.4-2 mm on the tracked thumb's sweeps for 15-20 %
-  # of the frame rate (perf/RESULTS.md), which the two-core budget cannot spare. 0: never.
+  # (their exponential average): 0.01 was 0.4-2 mm better on six of eight synthetic
+  # sequences for 9-20 % of the frame rate (perf/RESULTS.md), which the two-core budget
+  # cannot spare. 0: never.
   extra_iteration_drop: 0.
   finger_jump_fraction: 0.1
   # Share of them that redraw all four flexions together (a whole hand closing or opening).

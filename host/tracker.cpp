@@ -18,6 +18,10 @@ constexpr size_t kMaxRefused = 8;
 // 45-65 mm across, so half its width lies within it wherever the arm is.
 constexpr double kForearmHalfWidthMm = 20.0;
 
+// Weight of a frame in the recent frames' average cue mix (filter.extra_iteration_drop): a
+// few frames' memory, so a slow change of the cues is not taken for falling behind.
+constexpr double kRecentMixWeight = 0.2;
+
 // DOF k at share q in [0, 1] of its range.
 double atShare(const JointLimits& lim, int k, double q) { return lim.lo[k] + q * (lim.hi[k] - lim.lo[k]); }
 
@@ -381,7 +385,8 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
       lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler_);
       ++timings_.extraIterations;
     }
-    recentMix_ = recentMix_ < 0 ? lastQuality_.bestMix : 0.8 * recentMix_ + 0.2 * lastQuality_.bestMix;
+    recentMix_ = recentMix_ < 0 ? lastQuality_.bestMix
+                                : (1.0 - kRecentMixWeight) * recentMix_ + kRecentMixWeight * lastQuality_.bestMix;
     previousEstimate_ = before;
     hasMotion_ = true;
   }
