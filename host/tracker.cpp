@@ -377,12 +377,14 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     }
     predict();
     timings_.diffuseMs += clock.lap();
-    for (int k = 0; k < config_.filter.iterationsPerFrame; ++k)
+    const auto step = [&] {
       lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler_);
+    };
+    for (int k = 0; k < config_.filter.iterationsPerFrame; ++k) step();
     // One more where this frame's best fit fell behind the recent frames'.
     const double drop = config_.filter.extraIterationDrop;
     if (drop > 0 && recentMix_ >= 0 && lastQuality_.bestMix < recentMix_ - drop) {
-      lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler_);
+      step();
       ++timings_.extraIterations;
     }
     recentMix_ = recentMix_ < 0 ? lastQuality_.bestMix

@@ -90,6 +90,13 @@ Clip renderClip(const HandModel& model, const std::vector<MotionFrame>& motion, 
   return c;
 }
 
+// Frame i of the clip, given to the tracker at the size `handtrack track` would give it: the
+// search scale while it looks for the hand, the processing size while it tracks.
+TrackResult trackFrame(Tracker& tracker, const Clip& clip, size_t i) {
+  const auto& cues = tracker.tracking() ? clip.cues[i] : clip.searchCues[i];
+  return tracker.track(cues[0], cues[1]);
+}
+
 // reasons, if given, gets each frame's TrackResult::reason.
 std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& config, const Clip& clip,
                                std::vector<std::string>* reasons = nullptr) {
@@ -97,8 +104,7 @@ std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& conf
   Tracker tracker(model, config, backend);
   std::vector<FrameRecord> out;
   for (size_t i = 0; i < clip.cues.size(); ++i) {
-    const auto& cues = tracker.tracking() ? clip.cues[i] : clip.searchCues[i];
-    const TrackResult r = tracker.track(cues[0], cues[1]);
+    const TrackResult r = trackFrame(tracker, clip, i);
     if (reasons) reasons->push_back(r.reason);
     FrameRecord e;
     e.frame = static_cast<int>(i);
@@ -502,8 +508,7 @@ TEST(Tracking, ExtraIterationWhereAFrameFallsBehind) {
   std::vector<int> extraAt;
   for (size_t i = 0; i < clip.cues.size(); ++i) {
     const int before = tracker.timings().extraIterations;
-    const auto& cues = tracker.tracking() ? clip.cues[i] : clip.searchCues[i];
-    tracker.track(cues[0], cues[1]);
+    trackFrame(tracker, clip, i);
     if (tracker.timings().extraIterations > before) extraAt.push_back(static_cast<int>(i));
   }
   std::string at;
@@ -575,10 +580,7 @@ TEST(Tracking, SecondViewCascadeRatesTheBestByTheFirstViewInTheOther) {
   c.init.secondViewShare = 0.25;
   PairRecorder backend(model, c.rating);
   Tracker tracker(model, c, backend);
-  for (size_t i = 0; i < clip.cues.size(); ++i) {
-    const auto& cues = tracker.tracking() ? clip.cues[i] : clip.searchCues[i];
-    tracker.track(cues[0], cues[1]);
-  }
+  for (size_t i = 0; i < clip.cues.size(); ++i) trackFrame(tracker, clip, i);
   ASSERT_EQ(backend.calls.size(), 2u * 5u);  // 3 initialising iterations, then one a frame
   for (size_t it = 0; it < 5; ++it) {
     const auto& [all, rated] = backend.calls[2 * it];
