@@ -58,6 +58,7 @@ add_library(handtrack_core STATIC
   host/stereo_camera.cpp
   host/stereo_calibration.cpp
   host/stereo_depth_check.cpp
+  host/size_check.cpp
   host/round_cone.cpp
   host/z_buffer.cpp
   host/row_masks.cpp

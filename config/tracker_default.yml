@@ -75,6 +75,17 @@ init:
   # two views' disparities) is invalid but the hand not lost: a model larger or smaller than
   # the user's hand fits each view at the wrong depth (track --fit-hand fits the size).
   max_depth_gap_mm: 20.
+  # A model larger than the hand curls its fingers and stands a little behind the skin, with
+  # part of it off the skin; a smaller one stands in front, and the skin goes on past its
+  # outline. Each sign alone also comes from a ragged mask or a moving finger; both together,
+  # as the median of the last size_check_frames frames, withhold the frame (invalid, not
+  # lost). On the synthetic sequences of perf/RESULTS.md: frames over 25 mm called valid
+  # 13.8 % -> 0.3 %, frames under 15 mm withheld 0.5 %. 0 frames: off.
+  size_check_frames: 3
+  min_on_skin: 0.87
+  far_gap_mm: 5.
+  max_skin_beyond: 0.25
+  near_gap_mm: 8.
 rating:
   lambda: 150.
   weight_edge: 0.35

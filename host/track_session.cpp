@@ -59,7 +59,9 @@ nlohmann::json qualityJson(const FrameQuality& q) {
   return {{"ess", q.ess},           {"best_pi", q.bestPi},     {"mean_pi", q.meanPi},
           {"best_mix", q.bestMix},  {"area", q.bestArea},      {"edge", q.bestEdge},
           {"depth_gap_mm", std::isnan(q.depthGapMm) ? nlohmann::json(nullptr) : nlohmann::json(q.depthGapMm)},
-          {"collision", q.bestCollision}};
+          {"collision", q.bestCollision},
+          {"on_skin", std::isnan(q.onSkin) ? nlohmann::json(nullptr) : nlohmann::json(q.onSkin)},
+          {"skin_beyond", std::isnan(q.skinBeyond) ? nlohmann::json(nullptr) : nlohmann::json(q.skinBeyond)}};
 }
 
 // A terminal gets one line updated in place; a log file a line every 30 frames.

@@ -36,7 +36,8 @@ Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBack
       // While the pose is still uncertain, searching fingers at the mean pose is futile:
       // the first iterations after (re)initialisation resample whole states.
       initResampler_(ResamplingMode::kFactored, 0.5),
-      rng_(config.filter.seed) {}
+      rng_(config.filter.seed),
+      checker_(model_, config.rating) {}
 
 void Tracker::initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right) {
   const HandState start = initialState(model_, d, config_.init.palmCentreDepthMm);
@@ -267,6 +268,24 @@ void Tracker::predict() {
   }
 }
 
+void Tracker::sampleSize(const ViewCues& left, const ViewCues& right, TrackResult& r) {
+  const SizeCheckParams& p = config_.init.sizeCheck;
+  if (p.frames <= 0 || std::isnan(r.quality.depthGapMm)) return;
+  // Rated on the host: two poses are not worth a device launch (on PoCL one costs more than
+  // the two rated here), and every backend's sums are the reference's.
+  std::vector<CueSums> atSize, grown;
+  for (const ViewCues* v : {&left, &right}) {
+    atSize.push_back(checker_.rateView(model_.segments(lastEstimate_, size_), *v, checkBuffer_));
+    grown.push_back(checker_.rateView(model_.segments(lastEstimate_, size_ * kShellGrowth), *v, checkBuffer_));
+  }
+  const SizeSample s = sizeSample(atSize, grown, r.quality.depthGapMm);
+  r.quality.onSkin = s.onSkin;
+  r.quality.skinBeyond = s.skinBeyond;
+  sizeSamples_.push_back(s);
+  const size_t keep = static_cast<size_t>(p.frames);
+  if (sizeSamples_.size() > keep) sizeSamples_.erase(sizeSamples_.begin(), sizeSamples_.end() - static_cast<std::ptrdiff_t>(keep));
+}
+
 // Whether this frame's estimate explains the images (r.valid, r.reason), and whether the
 // hand is lost: a poor cue mix or an outline on no edges counts towards the loss; a depth gap
 // between the estimate and the stereo skin withholds the frame only.
@@ -292,9 +311,10 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
                     r.quality.bestEdge, config_.init.minEdge);
     r.reason = text;
   }
-  // The size fit counts the frame before the depth check: an unfitted size is what opens
-  // a depth gap, and the fit is what closes it.
+  // The size fit counts the frame before the depth and size checks: an unfitted size is what
+  // opens a depth gap, and the fit is what closes it.
   settleSize(r.valid);
+  sampleSize(left, right, r);
   const double gap = r.quality.depthGapMm;
   if (r.valid && config_.init.maxDepthGapMm > 0 && std::fabs(gap) > config_.init.maxDepthGapMm) {
     // Not a loss: the hand is there, the model is not its size (or not at its depth).
@@ -305,6 +325,12 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
                   "init.max_depth_gap_mm %.0f (a hand of another size? track --fit-hand)",
                   std::fabs(gap), gap > 0 ? "farther" : "nearer", config_.init.maxDepthGapMm);
     r.reason = text;
+  }
+  if (r.valid) {
+    if (auto why = sizeMismatch(sizeSamples_, config_.init.sizeCheck)) {
+      r.valid = false;  // not a loss either: the hand is there, the model is not its size
+      r.reason = std::move(*why);
+    }
   }
   if (lowQualityRun_ >= config_.init.lossFrames) {
     // Lost: say so for this frame, and search afresh from the next, passing over the blob
@@ -349,6 +375,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     tracking_ = true;
     lowQualityRun_ = 0;
     recentMix_ = -1.0;
+    sizeSamples_.clear();
     r.initialised = true;
     hasMotion_ = false;
   } else {

@@ -1,5 +1,6 @@
 #include "handtrack/tracker_config.hpp"
 
+#include <cmath>
 #include <functional>
 #include <map>
 #include <opencv2/core.hpp>
@@ -31,6 +32,11 @@ struct Parser {
   double positive(const cv::FileNode& n, const std::string& key) const {
     const double v = number(n, key);
     if (!(v > 0)) throwFileError(source, key, "must be positive");
+    return v;
+  }
+  double nonNegative(const cv::FileNode& n, const std::string& key) const {
+    const double v = number(n, key);
+    if (!(v >= 0 && std::isfinite(v))) throwFileError(source, key, "must be a finite number, 0 or more");
     return v;
   }
   double fraction(const cv::FileNode& n, const std::string& key) const {
@@ -88,6 +94,12 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["init.loss_quality"] = [&](auto& n, auto& k) { i.lossQuality = p.fraction(n, k); };
   s["init.min_edge"] = [&](auto& n, auto& k) { i.minEdge = p.fraction(n, k); };
   s["init.max_depth_gap_mm"] = [&](auto& n, auto& k) { i.maxDepthGapMm = p.number(n, k); };
+  SizeCheckParams& sc = i.sizeCheck;
+  s["init.size_check_frames"] = [&](auto& n, auto& k) { sc.frames = p.integer(n, k, 0); };
+  s["init.min_on_skin"] = [&](auto& n, auto& k) { sc.minOnSkin = p.fraction(n, k); };
+  s["init.far_gap_mm"] = [&](auto& n, auto& k) { sc.farGapMm = p.nonNegative(n, k); };
+  s["init.max_skin_beyond"] = [&](auto& n, auto& k) { sc.maxSkinBeyond = p.fraction(n, k); };
+  s["init.near_gap_mm"] = [&](auto& n, auto& k) { sc.nearGapMm = p.nonNegative(n, k); };
   s["init.loss_frames"] = [&](auto& n, auto& k) { i.lossFrames = p.integer(n, k, 1); };
   RatingParams& r = c.rating;
   s["rating.lambda"] = [&](auto& n, auto& k) { r.lambda = static_cast<float>(p.positive(n, k)); };

@@ -684,6 +684,11 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"init.min_edge", [](const TrackerConfig& c) { return c.init.minEdge; }},
       {"init.max_depth_gap_mm", [](const TrackerConfig& c) { return c.init.maxDepthGapMm; }},
       {"init.loss_frames", [](const TrackerConfig& c) { return double(c.init.lossFrames); }},
+      {"init.size_check_frames", [](const TrackerConfig& c) { return double(c.init.sizeCheck.frames); }},
+      {"init.min_on_skin", [](const TrackerConfig& c) { return c.init.sizeCheck.minOnSkin; }},
+      {"init.far_gap_mm", [](const TrackerConfig& c) { return c.init.sizeCheck.farGapMm; }},
+      {"init.max_skin_beyond", [](const TrackerConfig& c) { return c.init.sizeCheck.maxSkinBeyond; }},
+      {"init.near_gap_mm", [](const TrackerConfig& c) { return c.init.sizeCheck.nearGapMm; }},
       {"rating.lambda", [](const TrackerConfig& c) { return double(c.rating.lambda); }},
       {"rating.weight_edge", [](const TrackerConfig& c) { return double(c.rating.weightEdge); }},
       {"rating.weight_area", [](const TrackerConfig& c) { return double(c.rating.weightArea); }},
@@ -957,6 +962,11 @@ TEST(TrackerConfig, ErrorsNameTheSourceAndTheKey) {
   expectError("cues:\n  wrist_cut_mm: -5\n", {"cues.wrist_cut_mm"});
   expectError("cues:\n  wrist_cut_min_foreshortening: 1.5\n", {"cues.wrist_cut_min_foreshortening"});
   expectError("cues:\n  wrist_cut_min_forearm_mm: -1\n", {"cues.wrist_cut_min_forearm_mm"});
+  expectError("init:\n  size_check_frames: -1\n", {"init.size_check_frames"});
+  expectError("init:\n  min_on_skin: 1.2\n", {"init.min_on_skin"});
+  expectError("init:\n  far_gap_mm: -5\n", {"init.far_gap_mm", "0 or more"});
+  expectError("init:\n  near_gap_mm: .nan\n", {"init.near_gap_mm"});
+  expectError("init:\n  max_skin_beyond: 2\n", {"init.max_skin_beyond"});
   expectError("filter: [\n", {});
 }
 

@@ -33,6 +33,7 @@
 #include "handtrack/parallel_backend.hpp"
 #include "handtrack/pixel_budget.hpp"
 #include "handtrack/sequence_io.hpp"
+#include "handtrack/size_check.hpp"
 #include "handtrack/stereo_depth_check.hpp"
 #include "handtrack/synthetic_sequence.hpp"
 #include "handtrack/tracker.hpp"
@@ -118,6 +119,15 @@ std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& conf
   return out;
 }
 
+// The first frame of `transitions` on the plain background with sensor noise (skin-coloured
+// clutter next to the hand would shift the skin's centroid: up to 12 mm of depth gap at the
+// true pose on the clutter frames).
+Clip firstNoisyFrame(const HandModel& model) {
+  RenderOptions ro;
+  ro.noiseSigma = 3;
+  return renderClip(model, makeMotion("transitions", model, 300, 1), 0, 1, ro);
+}
+
 TrackerConfig smallConfig(int particles) {
   TrackerConfig c = defaultTrackerConfig();
   c.filter.particles = particles;
@@ -179,8 +189,9 @@ TEST(Tracking, ShortTransitionsSequenceStaysAccurate) {
 // (size.fit, frozen after 30 valid frames here) the tracker finds the size and tracks the
 // hand about as well as one of the model's size; without it the error is several times
 // larger. Measured at the time of writing (the first 40 frames of `transitions`: the open
-// hand held, then closing): fitted 0.832 and 1.128, keypoints over frames 20-39 4.4 and
-// 5.2 mm with the fit, 34.8 and 22.8 mm without.
+// hand held, then closing): fitted 0.848 and 1.164, keypoints over frames 20-39 5.4 and
+// 7.0 mm with the fit, 21.0 and 26.7 mm without (every frame counted: the depth and size
+// checks withhold most of them).
 TEST(Tracking, FitsTheSizeOfASmallerAndALargerHand) {
   const HandModel model = HandModel::defaultModel();
   const auto motion = makeMotion("transitions", model, 300, 1);
@@ -193,6 +204,8 @@ TEST(Tracking, FitsTheSizeOfASmallerAndALargerHand) {
     c.size.settleFrames = 30;
     const auto fitted = track(model, c, clip);
     c.size.fit = false;
+    c.init.maxDepthGapMm = 0;  // every frame of the unfitted run counts, valid or not
+    c.init.sizeCheck.frames = 0;
     const auto fixed = track(model, c, clip);
     const std::vector<FrameRecord> truthTail(clip.truth.begin() + 20, clip.truth.end());
     const double withFit = evaluate(truthTail, {fitted.begin() + 20, fitted.end()}, EvalOptions{}).keypoints.all.mean;
@@ -315,10 +328,7 @@ TEST(Tracking, HandAwayWithAFaceInViewIsNotCalledValid) {
 // in disparity, and the gap says by how much.
 TEST(StereoDepthCheck, TheTruePoseHasNoGapAShiftedOneItsShift) {
   const HandModel model = HandModel::defaultModel();
-  const auto motion = makeMotion("transitions", model, 300, 1);
-  RenderOptions ro;  // plain: skin-coloured clutter next to the hand shifts the skin's
-  ro.noiseSigma = 3;  // centroid (up to 12 mm of gap at the true pose on the clutter frames)
-  const Clip clip = renderClip(model, motion, 0, 1, ro);
+  const Clip clip = firstNoisyFrame(model);
   const auto& cues = clip.cues[0];
   const HandState truth = clip.truth[0].state;
   const auto at = stereoDepthGap(model.segments(truth), cues[0], cues[1]);
@@ -358,6 +368,7 @@ TEST(Tracking, AHandOfAnotherSizeIsWithheldByTheStereoDepthCheck) {
   for (size_t i = 5; i < reasons.size(); ++i) withheld += reasons[i].rfind("stereo depth:", 0) == 0;
   for (const std::string& r : reasons) EXPECT_EQ(r.rfind("hand lost", 0), std::string::npos) << r;
   c.init.maxDepthGapMm = 0;
+  c.init.sizeCheck.frames = 0;
   const auto unchecked = track(model, c, clip);
   int wrongValid = 0;
   for (size_t i = 5; i < unchecked.size(); ++i) {
@@ -372,6 +383,110 @@ TEST(Tracking, AHandOfAnotherSizeIsWithheldByTheStereoDepthCheck) {
   EXPECT_GE(withheld, 8);
   // The filter is not changed by the check: the same estimates either way.
   for (size_t i = 0; i < checked.size(); ++i) EXPECT_EQ(checked[i].state, unchecked[i].state) << i;
+}
+
+// The size check's rule on hand-made samples: both signs together, over the median of the
+// recent frames, and neither alone.
+TEST(SizeCheck, BothSignsTogetherOverTheRecentFrames) {
+  const SizeCheckParams p;  // 3 frames, 0.87 on skin, 5 mm behind; 0.25 beyond, 8 mm in front
+  const auto why = [&](std::vector<SizeSample> v) { return sizeMismatch(v, p); };
+  const SizeSample fine{0.94, 0.03, -1.0};
+  EXPECT_FALSE(why({fine, fine, fine}));
+  EXPECT_FALSE(why({}));
+  const SizeSample larger{0.82, 0.05, -11.0};
+  ASSERT_TRUE(why({larger}));
+  EXPECT_EQ(why({larger})->rfind("model larger than the hand: 82.0 % of it on skin", 0), 0u) << *why({larger});
+  EXPECT_FALSE(why({SizeSample{0.82, 0.05, -3.0}})) << "off the skin but at its depth: a ragged mask";
+  EXPECT_FALSE(why({SizeSample{0.93, 0.05, -15.0}})) << "behind the skin but on it";
+  const SizeSample smaller{0.97, 0.45, 14.0};
+  ASSERT_TRUE(why({smaller}));
+  EXPECT_EQ(why({smaller})->rfind("model smaller than the hand", 0), 0u) << *why({smaller});
+  EXPECT_FALSE(why({SizeSample{0.97, 0.45, 3.0}})) << "skin beyond, at its depth: a finger in motion";
+  EXPECT_FALSE(why({SizeSample{0.97, 0.1, 15.0}}));
+  // The median of the last three: one odd frame among fine ones is not a size; two are.
+  EXPECT_FALSE(why({fine, fine, fine, larger, fine}));
+  EXPECT_TRUE(why({fine, fine, larger, fine, larger}));
+  EXPECT_FALSE(why({larger, larger, fine, fine, fine})) << "only the last three count";
+  SizeCheckParams off = p;
+  off.frames = 0;
+  EXPECT_FALSE(sizeMismatch({larger, larger, larger}, off));
+}
+
+// The evidence on a rendered frame: the true pose rated with the model of the hand's size,
+// 15 % larger and 15 % smaller. Larger: less of it on skin; smaller: the skin goes on past
+// its outline. Measured at the time of writing: on skin 0.97 / 0.72 / 1.00, skin beyond 0.01
+// / -0.00 / 1.00.
+TEST(SizeCheck, OutlineEvidenceOfALargerAndASmallerModel) {
+  const HandModel model = HandModel::defaultModel();
+  const Clip clip = firstNoisyFrame(model);
+  const HandState truth = clip.truth[0].state;
+  const ReferenceBackend rater(model, defaultTrackerConfig().rating);
+  ZBuffer zbuf;
+  const auto evidence = [&](double size) {
+    std::vector<CueSums> at, grown;
+    for (const ViewCues& v : clip.cues[0]) {
+      at.push_back(rater.rateView(model.segments(truth, size), v, zbuf));
+      grown.push_back(rater.rateView(model.segments(truth, size * kShellGrowth), v, zbuf));
+    }
+    return sizeSample(at, grown, 0.0);
+  };
+  const SizeSample right = evidence(1.0), larger = evidence(1.15), smaller = evidence(0.85);
+  std::printf("on skin %.2f / %.2f / %.2f, skin beyond %.2f / %.2f / %.2f (right size / 15 %% larger / smaller)\n",
+              right.onSkin, larger.onSkin, smaller.onSkin, right.skinBeyond, larger.skinBeyond,
+              smaller.skinBeyond);
+  const SizeCheckParams p;
+  EXPECT_GT(right.onSkin, p.minOnSkin);
+  EXPECT_LT(right.skinBeyond, p.maxSkinBeyond);
+  EXPECT_LT(larger.onSkin, p.minOnSkin);
+  EXPECT_GT(smaller.skinBeyond, p.maxSkinBeyond);
+}
+
+// Hands 15 % smaller (the sweep in clutter) and larger (transitions) than the model, the
+// size not fitted, tracked from the first frame for 25 frames: frames whose keypoints are
+// over 25 mm off say valid with the depth check alone, hardly any with the size check too,
+// which withholds most frames and says why. Measured at the time of writing: 0 of 11 and 1
+// of 2 such frames valid with it; it withheld all 25 and 19 frames.
+TEST(Tracking, AModelOfAnotherSizeIsNotCalledValid) {
+  const HandModel model = HandModel::defaultModel();
+  struct Case {
+    double scale;
+    const char* motion;
+    Background background;
+    double noise;
+    uint64_t seed;
+  };
+  int totalWrong = 0, totalWrongUnchecked = 0;
+  for (const Case k : {Case{0.85, "sweep", Background::kClutter, 3.0, 7}, Case{1.15, "transitions", Background::kPlain, 0.0, 1}}) {
+    const double scale = k.scale;
+    RenderOptions ro;
+    ro.background = k.background;
+    ro.noiseSigma = k.noise;
+    ro.seed = k.seed;
+    const Clip clip = renderClip(model.withScale(scale), makeMotion(k.motion, model, 300, k.seed), 0, 25, ro);
+    TrackerConfig c = defaultTrackerConfig();
+    std::vector<std::string> reasons;
+    const auto checked = track(model, c, clip, &reasons);
+    c.init.sizeCheck.frames = 0;
+    const auto unchecked = track(model, c, clip);
+    int wrongValid = 0, wrongValidUnchecked = 0, bySize = 0;
+    for (size_t i = 0; i < checked.size(); ++i) {
+      double sum = 0;
+      for (int k = 0; k < kNumKeypoints; ++k)
+        sum += (checked[i].keypoints[static_cast<size_t>(k)] - clip.truth[i].keypoints[static_cast<size_t>(k)]).norm();
+      const bool wrong = sum / kNumKeypoints > 25.0;
+      wrongValid += wrong && checked[i].valid;
+      wrongValidUnchecked += wrong && unchecked[i].valid;
+      bySize += reasons[i].rfind(scale < 1 ? "model larger" : "model smaller", 0) == 0;
+      EXPECT_EQ(checked[i].state, unchecked[i].state) << "the check changes no estimate";
+    }
+    std::printf("hand %.2f of the model: %d frames over 25 mm called valid with the size check, %d without; %d withheld by it\n",
+                scale, wrongValid, wrongValidUnchecked, bySize);
+    EXPECT_GT(bySize, 10);
+    totalWrong += wrongValid;
+    totalWrongUnchecked += wrongValidUnchecked;
+  }
+  EXPECT_LE(totalWrong, 1);
+  EXPECT_GE(totalWrongUnchecked, 5);
 }
 
 TEST(Tracking, SameSeedSameEstimatesOtherSeedOther) {

@@ -10,6 +10,7 @@
 #include "handtrack/particle_set.hpp"
 #include "handtrack/partitioned_resampler.hpp"
 #include "handtrack/rating_backend.hpp"
+#include "handtrack/size_check.hpp"
 #include "handtrack/stage_timings.hpp"
 #include "handtrack/tracker_config.hpp"
 
@@ -24,12 +25,17 @@ struct FrameQuality {
   // Depth of the skin under the estimate minus the estimate's own, from the two views'
   // disparities (stereo_depth_check.hpp); NaN where not measured.
   double depthGapMm = std::numeric_limits<double>::quiet_NaN();
+  // The estimate's outline against the skin (size_check.hpp): the share of it on skin, and
+  // the share of skin in the shell a slightly larger model adds; NaN where not measured.
+  double onSkin = std::numeric_limits<double>::quiet_NaN();
+  double skinBeyond = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct TrackResult {
   HandState estimate = HandState::Zero();
   // False while no hand is found, when the estimate does not explain this frame's images
-  // (its best cue mix below init.loss_quality), and when the hand is lost; `reason` says which.
+  // (its best cue mix below init.loss_quality, its edges too weak, its depth or size not the
+  // hand's), and when the hand is lost; `reason` says which.
   bool valid = false;
   std::string reason;
   bool initialised = false;    // the hand was (re)found in this frame
@@ -72,6 +78,9 @@ class Tracker {
   void diffuseSizes(double sigmaScale);
   // After a frame: counts a valid one towards settling the size, freezes it when due.
   void settleSize(bool valid);
+  // This frame's size evidence (size_check.hpp), from the estimate rated at its size and
+  // grown, added to the recent ones; the sample's two shares go into r.quality.
+  void sampleSize(const ViewCues& left, const ViewCues& right, TrackResult& r);
 
   HandModel model_;
   TrackerConfig config_;
@@ -82,6 +91,8 @@ class Tracker {
   ParticleSet set_;
   std::vector<Explore> explore_;
   std::vector<ParticleRating> ratings_, secondRatings_;
+  ReferenceBackend checker_;  // rates the estimate for the size check
+  ZBuffer checkBuffer_;
   // The second-view cascade's work: pairs to rate, first-view mixes, which particles were
   // rated in both views (empty: all were).
   std::vector<uint32_t> pairs_;
@@ -100,6 +111,7 @@ class Tracker {
   int settleCount_ = 0;
   double settleSum_ = 0.0;
   int lowQualityRun_ = 0;
+  std::vector<SizeSample> sizeSamples_;  // the recent frames' since the hand was found
   // Exponential average of the tracked frames' best cue mix (-1: none since the hand was found).
   double recentMix_ = -1.0;
   // Where the detector last found the hand, and the places refused since for lack of edges

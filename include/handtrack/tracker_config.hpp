@@ -8,6 +8,7 @@
 #include "handtrack/hand_model.hpp"
 #include "handtrack/partitioned_resampler.hpp"
 #include "handtrack/rating_backend.hpp"
+#include "handtrack/size_check.hpp"
 #include "handtrack/wrist_cut.hpp"
 
 namespace handtrack {
@@ -60,7 +61,10 @@ struct InitParams {
   // views' disparities (stereo_depth_check.hpp), is invalid though the hand is not lost: a
   // model larger or smaller than the hand matches each view by standing at the wrong depth.
   // 0 turns the check off.
-  double maxDepthGapMm = 20.0;               // ... for this many frames in a row: the hand is lost
+  double maxDepthGapMm = 20.0;
+  // A model larger or smaller than the hand by its outline and the depth gap together
+  // (size_check.hpp): invalid, not lost.
+  SizeCheckParams sizeCheck;
 };
 
 // The user's hand size, fitted while tracking (`track --fit-hand`): every particle carries a
