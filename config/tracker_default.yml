@@ -145,6 +145,15 @@ size:
   lo: 0.75
   hi: 1.35
   settle_frames: 60
+  # Without fit: after this many frames in a row withheld by the depth or size check as a
+  # model larger than the hand, the hand is found again with the fit on (once), the size
+  # kept below the model's. A model smaller than the hand is only withheld: a bare forearm
+  # looks like that, and a fit let grow follows it up the arm. 0: never.
+  # A --hand file with a fitted size, and --hand-scale, switch it off.
+  auto_fit_frames: 5
+  # While the size is fitted, a frame whose best cue mix fell this far behind the recent
+  # frames' gets a second iteration (as filter.extra_iteration_drop, for those frames only).
+  fitting_extra_iteration_drop: 0.01
 output:
   # One Euro filter (Casiez et al. 2012) on the robot joint angles, so jitter does not reach
   # the motors: 1 to switch it on. Lower min_cutoff_hz smooths more; higher beta lags less.

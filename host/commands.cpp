@@ -244,11 +244,17 @@ void addTrackCommand(CLI::App& app) {
     if (!o->hand.thumb.empty())
       config.hand.thumb = o->hand.thumb == "tracked" ? HandParams::Thumb::kTracked : HandParams::Thumb::kFixed;
     const HandModel model = withHandParams(loadHand(o->hand), config.hand);
-    // A hand whose size was fitted before keeps it unless a fit is asked for again;
-    // --hand-scale always fixes the size.
-    if (model.geometry().sizeFitted) config.size.fit = false;
+    // A hand whose size was fitted before keeps it unless a fit is asked for again (nor is
+    // it fitted again of itself); --hand-scale always fixes the size.
+    if (model.geometry().sizeFitted) {
+      config.size.fit = false;
+      config.size.autoFitFrames = 0;
+    }
     if (o->fitHand || !o->saveHand.empty()) config.size.fit = true;
-    if (o->hand.scale != 0) config.size.fit = false;
+    if (o->hand.scale != 0) {
+      config.size.fit = false;
+      config.size.autoFitFrames = 0;
+    }
 #ifdef HANDTRACK_HAVE_MPI
     // Ranks sharing a machine share out its OpenCL devices unless --device says which.
     if (mpiSize() > 1) o->track.opencl.deviceRotation = mpiLocalRank();

@@ -37,8 +37,8 @@ SizeSample sizeSample(const std::vector<CueSums>& atSize, const std::vector<CueS
   return s;
 }
 
-std::optional<std::string> sizeMismatch(const std::vector<SizeSample>& recent,
-                                        const SizeCheckParams& p) {
+std::optional<SizeMismatch> sizeMismatch(const std::vector<SizeSample>& recent,
+                                         const SizeCheckParams& p) {
   if (p.frames <= 0 || recent.empty()) return std::nullopt;
   const size_t n = std::min(recent.size(), static_cast<size_t>(p.frames));
   std::vector<double> on, beyond, gap;
@@ -54,7 +54,7 @@ std::optional<std::string> sizeMismatch(const std::vector<SizeSample>& recent,
                   "model larger than the hand: %.1f %% of it on skin (init.min_on_skin "
                   "%.1f %%), %.0f mm behind the skin (track --fit-hand)",
                   100 * o, 100 * p.minOnSkin, -g);
-    return std::string(text);
+    return SizeMismatch{true, text};
   }
   if (b > p.maxSkinBeyond && g > p.nearGapMm) {
     std::snprintf(text, sizeof text,
@@ -62,7 +62,7 @@ std::optional<std::string> sizeMismatch(const std::vector<SizeSample>& recent,
                   "the shell %.0f %% out, init.max_skin_beyond %.0f %%), %.0f mm in front "
                   "of the skin (track --fit-hand)",
                   100 * b, 100 * (kShellGrowth - 1), 100 * p.maxSkinBeyond, g);
-    return std::string(text);
+    return SizeMismatch{false, text};
   }
   return std::nullopt;
 }

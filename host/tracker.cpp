@@ -37,7 +37,9 @@ Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBack
       // the first iterations after (re)initialisation resample whole states.
       initResampler_(ResamplingMode::kFactored, 0.5),
       rng_(config.filter.seed),
-      checker_(model_, config.rating) {}
+      checker_(model_, config.rating),
+      fitting_(config.size.fit),
+      sizeHi_(config.size.hi) {}
 
 void Tracker::initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right) {
   const HandState start = initialState(model_, d, config_.init.palmCentreDepthMm);
@@ -45,13 +47,13 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& left, const Vie
   set_.states.assign(n, start);
   set_.weights.assign(n, 1.0 / static_cast<double>(n));
   set_.sizes.clear();
-  if (config_.size.fit) {
+  if (fitting_) {
     // A hand not seen before may be any size within the bounds; one seen before keeps its.
     set_.sizes.assign(n, size_);
     if (!sizeSettled_) {
       std::normal_distribution<double> g(0.0, config_.size.initialSpread);
       for (size_t i = 1; i < n; ++i)
-        set_.sizes[i] = std::clamp(size_ * (1.0 + g(rng_)), config_.size.lo, config_.size.hi);
+        set_.sizes[i] = std::clamp(size_ * (1.0 + g(rng_)), config_.size.lo, sizeHi_);
     }
   }
   explore_.assign(n, Explore::kAll);
@@ -238,12 +240,12 @@ void Tracker::diffuseSizes(double sigmaScale) {
   std::normal_distribution<double> g(0.0, config_.size.sigma * sigmaScale);
   for (size_t i = 0; i < set_.size(); ++i) {
     if (explore_[i] != Explore::kAll && explore_[i] != Explore::kPose) continue;  // sets 2, 3 hold the mean size
-    set_.sizes[i] = std::clamp(set_.sizes[i] * (1.0 + g(rng_)), config_.size.lo, config_.size.hi);
+    set_.sizes[i] = std::clamp(set_.sizes[i] * (1.0 + g(rng_)), config_.size.lo, sizeHi_);
   }
 }
 
 void Tracker::settleSize(bool valid) {
-  if (!config_.size.fit || sizeSettled_ || config_.size.settleFrames <= 0 || !valid) return;
+  if (!fitting_ || sizeSettled_ || config_.size.settleFrames <= 0 || !valid) return;
   // The mean over the second half of the valid frames: the first ones still move the size.
   const int frames = config_.size.settleFrames;
   ++settleCount_;
@@ -326,11 +328,25 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
                   std::fabs(gap), gap > 0 ? "farther" : "nearer", config_.init.maxDepthGapMm);
     r.reason = text;
   }
+  // Only a model larger than the hand starts the auto fit: a bare forearm past the wrist
+  // looks like a hand larger than the model, and a fit let grow follows it up the arm.
+  bool larger = !r.valid && !poor && gap < 0;  // withheld by the depth check, standing behind
   if (r.valid) {
-    if (auto why = sizeMismatch(sizeSamples_, config_.init.sizeCheck)) {
+    if (auto m = sizeMismatch(sizeSamples_, config_.init.sizeCheck)) {
       r.valid = false;  // not a loss either: the hand is there, the model is not its size
-      r.reason = std::move(*why);
+      r.reason = std::move(m->reason);
+      larger = m->modelLarger;
     }
+  }
+  largerRun_ = larger ? largerRun_ + 1 : 0;
+  if (!fitting_ && config_.size.autoFitFrames > 0 && largerRun_ >= config_.size.autoFitFrames) {
+    // The model is larger than this hand, frame after frame: find the hand again, fitting
+    // its size below the model's.
+    fitting_ = true;
+    sizeHi_ = std::max(size_, config_.size.lo);
+    tracking_ = false;
+    r.reason += "; fitting the hand's size from the next frame";
+    return;
   }
   if (lowQualityRun_ >= config_.init.lossFrames) {
     // Lost: say so for this frame, and search afresh from the next, passing over the blob
@@ -376,6 +392,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     lowQualityRun_ = 0;
     recentMix_ = -1.0;
     sizeSamples_.clear();
+    largerRun_ = 0;
     r.initialised = true;
     hasMotion_ = false;
   } else {
@@ -409,7 +426,8 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     };
     for (int k = 0; k < config_.filter.iterationsPerFrame; ++k) step();
     // One more where this frame's best fit fell behind the recent frames'.
-    const double drop = config_.filter.extraIterationDrop;
+    double drop = config_.filter.extraIterationDrop;
+    if (fitting_ && !sizeSettled_) drop = std::max(drop, config_.size.fittingExtraIterationDrop);
     if (drop > 0 && recentMix_ >= 0 && lastQuality_.bestMix < recentMix_ - drop) {
       step();
       ++timings_.extraIterations;

@@ -161,6 +161,8 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["size.lo"] = [&](auto& n, auto& k) { z.lo = p.positive(n, k); };
   s["size.hi"] = [&](auto& n, auto& k) { z.hi = p.positive(n, k); };
   s["size.settle_frames"] = [&](auto& n, auto& k) { z.settleFrames = p.integer(n, k, 0); };
+  s["size.auto_fit_frames"] = [&](auto& n, auto& k) { z.autoFitFrames = p.integer(n, k, 0); };
+  s["size.fitting_extra_iteration_drop"] = [&](auto& n, auto& k) { z.fittingExtraIterationDrop = p.fraction(n, k); };
   OutputParams& out = c.output;
   s["output.smoothing"] = [&](auto& n, auto& k) { out.smoothing = p.integer(n, k, 0) != 0; };
   s["output.min_cutoff_hz"] = [&](auto& n, auto& k) { out.minCutoffHz = p.positive(n, k); };

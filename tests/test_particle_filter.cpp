@@ -737,6 +737,8 @@ void addOutputKeys(std::map<std::string, std::function<double(const C&)>>& keys)
     keys["size.lo"] = [](const C& c) { return c.size.lo; };
     keys["size.hi"] = [](const C& c) { return c.size.hi; };
     keys["size.settle_frames"] = [](const C& c) { return double(c.size.settleFrames); };
+    keys["size.auto_fit_frames"] = [](const C& c) { return double(c.size.autoFitFrames); };
+    keys["size.fitting_extra_iteration_drop"] = [](const C& c) { return c.size.fittingExtraIterationDrop; };
   }
 }
 

@@ -150,10 +150,14 @@ int run(const std::string& args, std::string& err, const fs::path& dir) {
   return r.exitCode;
 }
 
-// A config that makes the program's own runs quick: few particles, short initialisation.
+// A config that makes the program's own runs quick: few particles, short initialisation. The
+// size check is off: 60 particles fit too roughly for its thresholds (a frame of the UDP
+// test was withheld under the sanitizers' build), and what these tests check is the
+// program's handling of its input and output.
 fs::path quickConfig(const fs::path& dir) {
   const fs::path p = dir / "quick.yml";
-  std::ofstream(p) << "%YAML:1.0\n---\nfilter:\n  particles: 60\n  iterations_per_frame: 1\ninit:\n  iterations: 2\n";
+  std::ofstream(p) << "%YAML:1.0\n---\nfilter:\n  particles: 60\n  iterations_per_frame: 1\ninit:\n"
+                      "  iterations: 2\n  size_check_frames: 0\nsize:\n  auto_fit_frames: 0\n";
   return p;
 }
 
@@ -189,7 +193,7 @@ TEST(Tracking, ShortTransitionsSequenceStaysAccurate) {
 // (size.fit, frozen after 30 valid frames here) the tracker finds the size and tracks the
 // hand about as well as one of the model's size; without it the error is several times
 // larger. Measured at the time of writing (the first 40 frames of `transitions`: the open
-// hand held, then closing): fitted 0.848 and 1.164, keypoints over frames 20-39 5.4 and
+// hand held, then closing): fitted 0.839 and 1.162, keypoints over frames 20-39 4.0 and
 // 7.0 mm with the fit, 21.0 and 26.7 mm without (every frame counted: the depth and size
 // checks withhold most of them).
 TEST(Tracking, FitsTheSizeOfASmallerAndALargerHand) {
@@ -363,6 +367,7 @@ TEST(Tracking, AHandOfAnotherSizeIsWithheldByTheStereoDepthCheck) {
   const Clip clip = renderClip(model.withScale(0.85), motion, 0, 25, ro);
   std::vector<std::string> reasons;
   TrackerConfig c = defaultTrackerConfig();
+  c.size.autoFitFrames = 0;  // the checks alone, not the fit they start
   const auto checked = track(model, c, clip, &reasons);
   int withheld = 0;
   for (size_t i = 5; i < reasons.size(); ++i) withheld += reasons[i].rfind("stereo depth:", 0) == 0;
@@ -389,7 +394,11 @@ TEST(Tracking, AHandOfAnotherSizeIsWithheldByTheStereoDepthCheck) {
 // recent frames, and neither alone.
 TEST(SizeCheck, BothSignsTogetherOverTheRecentFrames) {
   const SizeCheckParams p;  // 3 frames, 0.87 on skin, 5 mm behind; 0.25 beyond, 8 mm in front
-  const auto why = [&](std::vector<SizeSample> v) { return sizeMismatch(v, p); };
+  const auto why = [&](std::vector<SizeSample> v) -> std::optional<std::string> {
+    const auto m = sizeMismatch(v, p);
+    if (!m) return std::nullopt;
+    return m->reason;
+  };
   const SizeSample fine{0.94, 0.03, -1.0};
   EXPECT_FALSE(why({fine, fine, fine}));
   EXPECT_FALSE(why({}));
@@ -400,6 +409,8 @@ TEST(SizeCheck, BothSignsTogetherOverTheRecentFrames) {
   EXPECT_FALSE(why({SizeSample{0.93, 0.05, -15.0}})) << "behind the skin but on it";
   const SizeSample smaller{0.97, 0.45, 14.0};
   ASSERT_TRUE(why({smaller}));
+  EXPECT_TRUE(sizeMismatch({larger}, p)->modelLarger);
+  EXPECT_FALSE(sizeMismatch({smaller}, p)->modelLarger);
   EXPECT_EQ(why({smaller})->rfind("model smaller than the hand", 0), 0u) << *why({smaller});
   EXPECT_FALSE(why({SizeSample{0.97, 0.45, 3.0}})) << "skin beyond, at its depth: a finger in motion";
   EXPECT_FALSE(why({SizeSample{0.97, 0.1, 15.0}}));
@@ -464,6 +475,7 @@ TEST(Tracking, AModelOfAnotherSizeIsNotCalledValid) {
     ro.seed = k.seed;
     const Clip clip = renderClip(model.withScale(scale), makeMotion(k.motion, model, 300, k.seed), 0, 25, ro);
     TrackerConfig c = defaultTrackerConfig();
+    c.size.autoFitFrames = 0;  // the check alone, not the fit it starts
     std::vector<std::string> reasons;
     const auto checked = track(model, c, clip, &reasons);
     c.init.sizeCheck.frames = 0;
@@ -487,6 +499,40 @@ TEST(Tracking, AModelOfAnotherSizeIsNotCalledValid) {
   }
   EXPECT_LE(totalWrong, 1);
   EXPECT_GE(totalWrongUnchecked, 5);
+}
+
+// The same hand 15 % smaller than the model, nothing told to the tracker, the defaults: the
+// depth and size checks withhold the first frames, and after size.auto_fit_frames of them
+// the hand is found again with the size fit on; the fit settles near the hand's size and the
+// frames after it are valid and accurate. Measured at the time of writing (fit frozen after
+// 30 frames here, 60 by default): the fit began after frame 4, settled at 0.828, frames
+// 40-49 valid at 6.4 mm.
+TEST(Tracking, AModelOfAnotherSizeIsFittedOfItself) {
+  const HandModel model = HandModel::defaultModel();
+  RenderOptions ro;
+  ro.background = Background::kClutter;
+  ro.noiseSigma = 3.0;
+  ro.seed = 7;
+  const Clip clip = renderClip(model.withScale(0.85), makeMotion("sweep", model, 300, 7), 0, 50, ro);
+  TrackerConfig c = defaultTrackerConfig();
+  c.size.settleFrames = 30;
+  std::vector<std::string> reasons;
+  const auto est = track(model, c, clip, &reasons);
+  const auto began = std::find_if(reasons.begin(), reasons.end(), [](const std::string& r) {
+    return r.find("fitting the hand's size from the next frame") != std::string::npos;
+  });
+  ASSERT_NE(began, reasons.end()) << "the auto fit never began";
+  const double size = est.back().extra["size"].get<double>();
+  const std::vector<FrameRecord> truthTail(clip.truth.begin() + 40, clip.truth.end());
+  const EvalReport tail = evaluate(truthTail, {est.begin() + 40, est.end()}, EvalOptions{});
+  std::printf("auto fit began after frame %d, size %.3f (settled %d), frames 40-49: %d invalid, %.2f mm\n",
+              static_cast<int>(began - reasons.begin()), size,
+              est.back().extra["size_settled"].get<bool>() ? 1 : 0, tail.invalidFrames, tail.keypoints.all.mean);
+  EXPECT_LE(began - reasons.begin(), 10);
+  EXPECT_TRUE(est.back().extra["size_settled"].get<bool>());
+  EXPECT_NEAR(size, 0.85, 0.04 * 0.85);
+  EXPECT_LE(tail.invalidFrames, 1);
+  EXPECT_LT(tail.keypoints.all.mean, 12.0);
 }
 
 TEST(Tracking, SameSeedSameEstimatesOtherSeedOther) {

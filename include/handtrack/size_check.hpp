@@ -37,9 +37,14 @@ struct SizeSample {
 SizeSample sizeSample(const std::vector<CueSums>& atSize, const std::vector<CueSums>& grown,
                       double gapMm);
 
-// The reason the recent frames say the model is not the hand's size, over the medians of
-// the last p.frames samples; nullopt when they do not (or the check is off).
-std::optional<std::string> sizeMismatch(const std::vector<SizeSample>& recent,
-                                        const SizeCheckParams& p);
+struct SizeMismatch {
+  bool modelLarger = false;  // the model is larger than the hand (else smaller)
+  std::string reason;
+};
+
+// What the recent frames say of the model's size, over the medians of the last p.frames
+// samples; nullopt when they see no other size (or the check is off).
+std::optional<SizeMismatch> sizeMismatch(const std::vector<SizeSample>& recent,
+                                         const SizeCheckParams& p);
 
 }  // namespace handtrack

@@ -56,6 +56,8 @@ class Tracker {
   // whether it has settled (is frozen). Keypoints are model.keypoints(estimate(), handSize()).
   double handSize() const { return size_; }
   bool handSizeSettled() const { return sizeSettled_; }
+  // Whether the size is being (or has been) fitted: size.fit, or the auto fit has begun.
+  bool fittingSize() const { return fitting_; }
   // Time spent in detection, diffusion, rating, estimation and resampling so far.
   const StageTimings& timings() const { return timings_; }
 
@@ -106,6 +108,9 @@ class Tracker {
   HandState previousEstimate_ = HandState::Zero();  // the frame before's, for the motion
   bool hasMotion_ = false;  // both estimates are of this tracking run
   bool tracking_ = false;
+  bool fitting_ = false;  // the size is fitted (size.fit, or since the auto fit began)
+  int largerRun_ = 0;     // frames in a row withheld as a model larger than the hand
+  double sizeHi_ = 0;     // upper bound of the fitted size (size.hi; the model's in an auto fit)
   double size_ = 1.0;
   bool sizeSettled_ = false;
   int settleCount_ = 0;

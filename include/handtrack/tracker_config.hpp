@@ -79,6 +79,15 @@ struct SizeParams {
   double initialSpread = 0.08;  // relative spread of the sizes when a hand is first found
   double lo = 0.75, hi = 1.35;  // bounds of the factor
   int settleFrames = 60;      // valid frames after which the size is frozen (0: never)
+  // Without fit: after this many frames in a row withheld by the depth or size check as a
+  // model larger than the hand, the hand is found again with the fit on, the size bounded
+  // by the model's (a model smaller than the hand is only withheld: a bare forearm looks
+  // like that, and a fit let grow follows it up the arm). 0: never.
+  int autoFitFrames = 5;
+  // While the size is being fitted, a frame whose best cue mix fell this far behind the
+  // recent frames' gets a second iteration (FilterParams::extraIterationDrop, when that is
+  // not larger): the fit's extra dimension needs the search. 0: as the filter says.
+  double fittingExtraIterationDrop = 0.01;
 };
 
 // What reaches a robot: optional One Euro smoothing of its joint angles.
