@@ -664,6 +664,9 @@ TEST(Tracking, ExtraIterationWhereAFrameFallsBehind) {
   const Clip clip = renderClip(model, motion, 0, motion.size(), RenderOptions{});
   TrackerConfig c = oneIterationConfig();
   c.filter.extraIterationDrop = 0.01;
+  // No auto fit: its second iterations while fitting would part `never` from `off` below
+  // (the sanitizers' build, tracking a little differently, began one here).
+  c.size.autoFitFrames = 0;
   ParallelCpuBackend backend(model, c.rating);
   Tracker tracker(model, c, backend);
   std::vector<int> extraAt;
