@@ -246,15 +246,13 @@ void addTrackCommand(CLI::App& app) {
     const HandModel model = withHandParams(loadHand(o->hand), config.hand);
     // A hand whose size was fitted before keeps it unless a fit is asked for again (nor is
     // it fitted again of itself); --hand-scale always fixes the size.
-    if (model.geometry().sizeFitted) {
+    const auto keepSize = [&config] {
       config.size.fit = false;
       config.size.autoFitFrames = 0;
-    }
+    };
+    if (model.geometry().sizeFitted) keepSize();
     if (o->fitHand || !o->saveHand.empty()) config.size.fit = true;
-    if (o->hand.scale != 0) {
-      config.size.fit = false;
-      config.size.autoFitFrames = 0;
-    }
+    if (o->hand.scale != 0) keepSize();
 #ifdef HANDTRACK_HAVE_MPI
     // Ranks sharing a machine share out its OpenCL devices unless --device says which.
     if (mpiSize() > 1) o->track.opencl.deviceRotation = mpiLocalRank();

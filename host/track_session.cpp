@@ -55,13 +55,14 @@ void checkFrame(const StereoFrame& f, const StereoCamera& camera) {
                 std::to_string(camera.imageSize().height));
 }
 
+// A measurement that may be missing (NaN): null in JSON.
+nlohmann::json orNull(double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); }
+
 nlohmann::json qualityJson(const FrameQuality& q) {
   return {{"ess", q.ess},           {"best_pi", q.bestPi},     {"mean_pi", q.meanPi},
           {"best_mix", q.bestMix},  {"area", q.bestArea},      {"edge", q.bestEdge},
-          {"depth_gap_mm", std::isnan(q.depthGapMm) ? nlohmann::json(nullptr) : nlohmann::json(q.depthGapMm)},
-          {"collision", q.bestCollision},
-          {"on_skin", std::isnan(q.onSkin) ? nlohmann::json(nullptr) : nlohmann::json(q.onSkin)},
-          {"skin_beyond", std::isnan(q.skinBeyond) ? nlohmann::json(nullptr) : nlohmann::json(q.skinBeyond)}};
+          {"depth_gap_mm", orNull(q.depthGapMm)},  {"collision", q.bestCollision},
+          {"on_skin", orNull(q.onSkin)},           {"skin_beyond", orNull(q.skinBeyond)}};
 }
 
 // A terminal gets one line updated in place; a log file a line every 30 frames.

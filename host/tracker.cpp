@@ -275,10 +275,12 @@ void Tracker::sampleSize(const ViewCues& left, const ViewCues& right, TrackResul
   if (p.frames <= 0 || std::isnan(r.quality.depthGapMm)) return;
   // Rated on the host: two poses are not worth a device launch (on PoCL one costs more than
   // the two rated here), and every backend's sums are the reference's.
+  const Segments at = model_.segments(lastEstimate_, size_);
+  const Segments larger = model_.segments(lastEstimate_, size_ * kShellGrowth);
   std::vector<CueSums> atSize, grown;
   for (const ViewCues* v : {&left, &right}) {
-    atSize.push_back(checker_.rateView(model_.segments(lastEstimate_, size_), *v, checkBuffer_));
-    grown.push_back(checker_.rateView(model_.segments(lastEstimate_, size_ * kShellGrowth), *v, checkBuffer_));
+    atSize.push_back(checker_.rateView(at, *v, checkBuffer_));
+    grown.push_back(checker_.rateView(larger, *v, checkBuffer_));
   }
   const SizeSample s = sizeSample(atSize, grown, r.quality.depthGapMm);
   r.quality.onSkin = s.onSkin;
@@ -316,11 +318,16 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
   // The size fit counts the frame before the depth and size checks: an unfitted size is what
   // opens a depth gap, and the fit is what closes it.
   settleSize(r.valid);
+  // After settleSize: on the frame the size settles, the check sees the settled size.
   sampleSize(left, right, r);
   const double gap = r.quality.depthGapMm;
+  // Only a model larger than the hand starts the auto fit: a bare forearm past the wrist
+  // looks like a hand larger than the model, and a fit let grow follows it up the arm.
+  bool larger = false;
   if (r.valid && config_.init.maxDepthGapMm > 0 && std::fabs(gap) > config_.init.maxDepthGapMm) {
     // Not a loss: the hand is there, the model is not its size (or not at its depth).
     r.valid = false;
+    larger = gap < 0;  // standing behind the skin
     char text[200];
     std::snprintf(text, sizeof text,
                   "stereo depth: the skin under the estimate is %.0f mm %s than the model, over "
@@ -328,9 +335,6 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
                   std::fabs(gap), gap > 0 ? "farther" : "nearer", config_.init.maxDepthGapMm);
     r.reason = text;
   }
-  // Only a model larger than the hand starts the auto fit: a bare forearm past the wrist
-  // looks like a hand larger than the model, and a fit let grow follows it up the arm.
-  bool larger = !r.valid && !poor && gap < 0;  // withheld by the depth check, standing behind
   if (r.valid) {
     if (auto m = sizeMismatch(sizeSamples_, config_.init.sizeCheck)) {
       r.valid = false;  // not a loss either: the hand is there, the model is not its size

@@ -56,8 +56,6 @@ class Tracker {
   // whether it has settled (is frozen). Keypoints are model.keypoints(estimate(), handSize()).
   double handSize() const { return size_; }
   bool handSizeSettled() const { return sizeSettled_; }
-  // Whether the size is being (or has been) fitted: size.fit, or the auto fit has begun.
-  bool fittingSize() const { return fitting_; }
   // Time spent in detection, diffusion, rating, estimation and resampling so far.
   const StageTimings& timings() const { return timings_; }
 
