@@ -146,11 +146,15 @@ size:
   hi: 1.35
   settle_frames: 60
   # Without fit: after this many frames in a row withheld by the depth or size check as a
-  # model larger than the hand, the hand is found again with the fit on (once), the size
-  # kept below the model's. A model smaller than the hand is only withheld: a bare forearm
-  # looks like that, and a fit let grow follows it up the arm. 0: never.
+  # model larger (or smaller) than the hand, the hand is found again with the fit on (once),
+  # the size kept below (above) the model's. 0: never.
   # A --hand file with a fitted size, and --hand-scale, switch it off.
   auto_fit_frames: 5
+  # Whether a model smaller than the hand is grown so: only frames where neither view shows
+  # a bare forearm past the wrist count (the wrist cut's test, cues.wrist_cut_min_forearm_mm),
+  # because a forearm looks like a larger hand and a fit let grow follows it up the arm.
+  # With the wrist cut off, or made on every frame, such a model is only withheld.
+  auto_fit_larger: 1
   # While the size is fitted, a frame whose best cue mix fell this far behind the recent
   # frames' gets a second iteration (as filter.extra_iteration_drop, for those frames only).
   fitting_extra_iteration_drop: 0.01

@@ -39,6 +39,7 @@ Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBack
       rng_(config.filter.seed),
       checker_(model_, config.rating),
       fitting_(config.size.fit),
+      sizeLo_(config.size.lo),
       sizeHi_(config.size.hi) {}
 
 void Tracker::initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right) {
@@ -53,7 +54,7 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& left, const Vie
     if (!sizeSettled_) {
       std::normal_distribution<double> g(0.0, config_.size.initialSpread);
       for (size_t i = 1; i < n; ++i)
-        set_.sizes[i] = std::clamp(size_ * (1.0 + g(rng_)), config_.size.lo, sizeHi_);
+        set_.sizes[i] = std::clamp(size_ * (1.0 + g(rng_)), sizeLo_, sizeHi_);
     }
   }
   explore_.assign(n, Explore::kAll);
@@ -240,7 +241,7 @@ void Tracker::diffuseSizes(double sigmaScale) {
   std::normal_distribution<double> g(0.0, config_.size.sigma * sigmaScale);
   for (size_t i = 0; i < set_.size(); ++i) {
     if (explore_[i] != Explore::kAll && explore_[i] != Explore::kPose) continue;  // sets 2, 3 hold the mean size
-    set_.sizes[i] = std::clamp(set_.sizes[i] * (1.0 + g(rng_)), config_.size.lo, sizeHi_);
+    set_.sizes[i] = std::clamp(set_.sizes[i] * (1.0 + g(rng_)), sizeLo_, sizeHi_);
   }
 }
 
@@ -321,13 +322,12 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
   // After settleSize: on the frame the size settles, the check sees the settled size.
   sampleSize(left, right, r);
   const double gap = r.quality.depthGapMm;
-  // Only a model larger than the hand starts the auto fit: a bare forearm past the wrist
-  // looks like a hand larger than the model, and a fit let grow follows it up the arm.
-  bool larger = false;
+  bool larger = false, smaller = false;
   if (r.valid && config_.init.maxDepthGapMm > 0 && std::fabs(gap) > config_.init.maxDepthGapMm) {
     // Not a loss: the hand is there, the model is not its size (or not at its depth).
     r.valid = false;
     larger = gap < 0;  // standing behind the skin
+    smaller = gap > 0;
     char text[200];
     std::snprintf(text, sizeof text,
                   "stereo depth: the skin under the estimate is %.0f mm %s than the model, over "
@@ -340,14 +340,19 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
       r.valid = false;  // not a loss either: the hand is there, the model is not its size
       r.reason = std::move(m->reason);
       larger = m->modelLarger;
+      smaller = !m->modelLarger;
     }
   }
   largerRun_ = larger ? largerRun_ + 1 : 0;
-  if (!fitting_ && config_.size.autoFitFrames > 0 && largerRun_ >= config_.size.autoFitFrames) {
-    // The model is larger than this hand, frame after frame: find the hand again, fitting
-    // its size below the model's.
+  // A bare forearm looks like a hand larger than the model: such frames do not count.
+  smallerRun_ = smaller && !forearmSeen_ && config_.size.autoFitLarger ? smallerRun_ + 1 : 0;
+  const int due = config_.size.autoFitFrames;
+  if (!fitting_ && due > 0 && (largerRun_ >= due || smallerRun_ >= due)) {
+    // The model is not this hand's size, frame after frame: find the hand again, fitting its
+    // size on the side of the model's that the checks saw.
     fitting_ = true;
-    sizeHi_ = std::max(size_, config_.size.lo);
+    if (largerRun_ >= due) sizeHi_ = std::max(size_, config_.size.lo);
+    else sizeLo_ = std::min(size_, config_.size.hi);
     tracking_ = false;
     r.reason += "; fitting the hand's size from the next frame";
     return;
@@ -397,6 +402,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     recentMix_ = -1.0;
     sizeSamples_.clear();
     largerRun_ = 0;
+    smallerRun_ = 0;
     r.initialised = true;
     hasMotion_ = false;
   } else {
@@ -413,13 +419,16 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
         if (line && need > 0 && skinRunBeyondMm(v, *line, kForearmHalfWidthMm) < need) return std::nullopt;
         return line;
       };
+      forearmSeen_ = config_.wristCut.minForearmMm <= 0;  // cut on every frame: not told
       if (const auto line = cutHere(left)) {
         cutLeft_ = cutAtWrist(left, *line);
         rated[0] = &cutLeft_;
+        forearmSeen_ = true;
       }
       if (const auto line = cutHere(right)) {
         cutRight_ = cutAtWrist(right, *line);
         rated[1] = &cutRight_;
+        forearmSeen_ = true;
       }
       timings_.cuesMs += clock.lap();  // the cut is part of the cue images
     }

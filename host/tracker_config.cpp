@@ -162,6 +162,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["size.hi"] = [&](auto& n, auto& k) { z.hi = p.positive(n, k); };
   s["size.settle_frames"] = [&](auto& n, auto& k) { z.settleFrames = p.integer(n, k, 0); };
   s["size.auto_fit_frames"] = [&](auto& n, auto& k) { z.autoFitFrames = p.integer(n, k, 0); };
+  s["size.auto_fit_larger"] = [&](auto& n, auto& k) { z.autoFitLarger = p.integer(n, k, 0) != 0; };
   s["size.fitting_extra_iteration_drop"] = [&](auto& n, auto& k) { z.fittingExtraIterationDrop = p.fraction(n, k); };
   OutputParams& out = c.output;
   s["output.smoothing"] = [&](auto& n, auto& k) { out.smoothing = p.integer(n, k, 0) != 0; };

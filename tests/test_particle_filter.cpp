@@ -738,6 +738,7 @@ void addOutputKeys(std::map<std::string, std::function<double(const C&)>>& keys)
     keys["size.hi"] = [](const C& c) { return c.size.hi; };
     keys["size.settle_frames"] = [](const C& c) { return double(c.size.settleFrames); };
     keys["size.auto_fit_frames"] = [](const C& c) { return double(c.size.autoFitFrames); };
+    keys["size.auto_fit_larger"] = [](const C& c) { return c.size.autoFitLarger ? 1.0 : 0.0; };
     keys["size.fitting_extra_iteration_drop"] = [](const C& c) { return c.size.fittingExtraIterationDrop; };
   }
 }
@@ -848,8 +849,9 @@ TEST(TrackerConfig, EveryKeyOfTheFileReachesItsField) {
       double changed = 0;
       if (value.isInt()) {
         const int v = static_cast<int>(value);
-        // row_step 2 -> 1: 3 is not a valid step; size.fit is a switch (1 -> 0).
-        const int w = key == "size.fit" ? 1 - v : v > 1 ? v - 1 : v + 1;
+        // row_step 2 -> 1: 3 is not a valid step; the size switches flip (1 -> 0).
+        const bool sw = key == "size.fit" || key == "size.auto_fit_larger";
+        const int w = sw ? 1 - v : v > 1 ? v - 1 : v + 1;
         text << w;
         changed = w;
       } else {

@@ -501,38 +501,69 @@ TEST(Tracking, AModelOfAnotherSizeIsNotCalledValid) {
   EXPECT_GE(totalWrongUnchecked, 5);
 }
 
-// The same hand 15 % smaller than the model, nothing told to the tracker, the defaults: the
-// depth and size checks withhold the first frames, and after size.auto_fit_frames of them
-// the hand is found again with the size fit on; the fit settles near the hand's size and the
-// frames after it are valid and accurate. Measured at the time of writing (fit frozen after
-// 30 frames here, 60 by default): the fit began after frame 4, settled at 0.828, frames
-// 40-49 valid at 6.4 mm.
-TEST(Tracking, AModelOfAnotherSizeIsFittedOfItself) {
+// A hand 15 % smaller or larger than the model, nothing told to the tracker, the defaults:
+// the depth and size checks withhold the first frames, and after size.auto_fit_frames of
+// them the hand is found again with the size fit on (below the model's size or above it);
+// the fit settles near the hand's size and the frames after it are valid and accurate.
+// Measured at the time of writing (fit frozen after 30 frames here, 60 by default): 0.85
+// began after frame 4, settled at 0.828, frames 40-49 valid at 6.4 mm; 1.15 began after
+// frame 5, settled at 1.142, frames 40-49 valid at 6.2 mm.
+struct AutoFitRun {
+  int began = -1;  // the frame whose reason says the fit begins; -1: never
+  double size = 1.0;
+  bool settled = false;
+  int tailInvalid = 0;
+  double tailMm = 0;
+};
+
+AutoFitRun autoFitClip(double scale, bool forearm) {
   const HandModel model = HandModel::defaultModel();
   RenderOptions ro;
   ro.background = Background::kClutter;
   ro.noiseSigma = 3.0;
   ro.seed = 7;
-  const Clip clip = renderClip(model.withScale(0.85), makeMotion("sweep", model, 300, 7), 0, 50, ro);
+  const Clip clip =
+      renderClip(model.withScale(scale), makeMotion("sweep", model, 300, 7), 0, 50, ro, 0, 0, forearm);
   TrackerConfig c = defaultTrackerConfig();
   c.size.settleFrames = 30;
   std::vector<std::string> reasons;
   const auto est = track(model, c, clip, &reasons);
-  const auto began = std::find_if(reasons.begin(), reasons.end(), [](const std::string& r) {
-    return r.find("fitting the hand's size from the next frame") != std::string::npos;
-  });
-  ASSERT_NE(began, reasons.end()) << "the auto fit never began";
-  const double size = est.back().extra["size"].get<double>();
+  AutoFitRun run;
+  for (size_t i = 0; i < reasons.size() && run.began < 0; ++i)
+    if (reasons[i].find("fitting the hand's size from the next frame") != std::string::npos)
+      run.began = static_cast<int>(i);
+  run.size = est.back().extra["size"].get<double>();
+  run.settled = est.back().extra["size_settled"].get<bool>();
   const std::vector<FrameRecord> truthTail(clip.truth.begin() + 40, clip.truth.end());
   const EvalReport tail = evaluate(truthTail, {est.begin() + 40, est.end()}, EvalOptions{});
-  std::printf("auto fit began after frame %d, size %.3f (settled %d), frames 40-49: %d invalid, %.2f mm\n",
-              static_cast<int>(began - reasons.begin()), size,
-              est.back().extra["size_settled"].get<bool>() ? 1 : 0, tail.invalidFrames, tail.keypoints.all.mean);
-  EXPECT_LE(began - reasons.begin(), 10);
-  EXPECT_TRUE(est.back().extra["size_settled"].get<bool>());
-  EXPECT_NEAR(size, 0.85, 0.04 * 0.85);
-  EXPECT_LE(tail.invalidFrames, 1);
-  EXPECT_LT(tail.keypoints.all.mean, 12.0);
+  run.tailInvalid = tail.invalidFrames;
+  run.tailMm = tail.keypoints.all.mean;
+  std::printf("hand %.2f%s: auto fit began after frame %d, size %.3f (settled %d), frames 40-49: %d invalid, %.2f mm\n",
+              scale, forearm ? " with a bare forearm" : "", run.began, run.size, run.settled ? 1 : 0,
+              run.tailInvalid, run.tailMm);
+  return run;
+}
+
+TEST(Tracking, AModelOfAnotherSizeIsFittedOfItself) {
+  for (const double scale : {0.85, 1.15}) {
+    const AutoFitRun run = autoFitClip(scale, false);
+    ASSERT_GE(run.began, 0) << "the auto fit never began for a hand of " << scale;
+    EXPECT_LE(run.began, 10) << scale;
+    EXPECT_TRUE(run.settled) << scale;
+    EXPECT_NEAR(run.size, scale, 0.04 * scale);
+    EXPECT_LE(run.tailInvalid, 1) << scale;
+    EXPECT_LT(run.tailMm, 12.0) << scale;
+  }
+}
+
+// A bare forearm past the wrist looks like a hand larger than the model: where one is seen,
+// a model smaller than the hand is withheld, not grown (a fit let grow there follows the
+// arm). The same hand as above, whose fit begins without the forearm.
+TEST(Tracking, ABareForearmStartsNoFitThatGrowsTheModel) {
+  const AutoFitRun run = autoFitClip(1.15, true);
+  EXPECT_LT(run.began, 0) << "a fit began, grown to " << run.size;
+  EXPECT_EQ(run.size, 1.0);
+  EXPECT_EQ(run.tailInvalid, 10) << "a model smaller than the hand is withheld";
 }
 
 TEST(Tracking, SameSeedSameEstimatesOtherSeedOther) {

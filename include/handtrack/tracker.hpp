@@ -108,7 +108,10 @@ class Tracker {
   bool tracking_ = false;
   bool fitting_ = false;  // the size is fitted (size.fit, or since the auto fit began)
   int largerRun_ = 0;     // frames in a row withheld as a model larger than the hand
-  double sizeHi_ = 0;     // upper bound of the fitted size (size.hi; the model's in an auto fit)
+  int smallerRun_ = 0;    // ... as a model smaller than the hand, with no bare forearm seen
+  bool forearmSeen_ = true;  // this frame: a view may show a bare forearm past the wrist
+  // Bounds of the fitted size (size.lo, size.hi; in an auto fit one is the model's).
+  double sizeLo_ = 0, sizeHi_ = 0;
   double size_ = 1.0;
   bool sizeSettled_ = false;
   int settleCount_ = 0;

@@ -81,9 +81,14 @@ struct SizeParams {
   int settleFrames = 60;      // valid frames after which the size is frozen (0: never)
   // Without fit: after this many frames in a row withheld by the depth or size check as a
   // model larger than the hand, the hand is found again with the fit on, the size bounded
-  // by the model's (a model smaller than the hand is only withheld: a bare forearm looks
-  // like that, and a fit let grow follows it up the arm). 0: never.
+  // above by the model's. 0: never.
   int autoFitFrames = 5;
+  // The same for a model smaller than the hand (the size then bounded below by the model's),
+  // counting only frames on which neither view shows a bare forearm past the wrist (the
+  // wrist cut's test, cues.wrist_cut_min_forearm_mm): a forearm looks like a hand larger
+  // than the model, and a fit let grow there follows it up the arm. With the wrist cut off
+  // or made on every frame, nothing tells a forearm, and such a model is only withheld.
+  bool autoFitLarger = true;
   // While the size is being fitted, a frame whose best cue mix fell this far behind the
   // recent frames' gets a second iteration (FilterParams::extraIterationDrop, when that is
   // not larger): the fit's extra dimension needs the search. 0: as the filter says.
