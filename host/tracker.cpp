@@ -403,6 +403,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     sizeSamples_.clear();
     largerRun_ = 0;
     smallerRun_ = 0;
+    forearmSeen_ = true;  // the views of a frame the hand is found on are not looked at
     r.initialised = true;
     hasMotion_ = false;
   } else {
@@ -413,9 +414,11 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     if (config_.wristCut.marginMm > 0) {
       const Segments segs = model_.segments(lastEstimate_, size_);
       // Only where a forearm goes on past the line (WristCutParams::minForearmMm).
+      // A view without a wrist line (the hand seen end-on) cannot tell a forearm either.
       const auto cutHere = [&](const ViewCues& v) -> std::optional<WristLine> {
         const auto line = wristLine(v.view, segs, config_.wristCut);
         const double need = config_.wristCut.minForearmMm;
+        if (!line) forearmSeen_ = true;
         if (line && need > 0 && skinRunBeyondMm(v, *line, kForearmHalfWidthMm) < need) return std::nullopt;
         return line;
       };

@@ -98,11 +98,11 @@ TrackResult trackFrame(Tracker& tracker, const Clip& clip, size_t i) {
   return tracker.track(cues[0], cues[1]);
 }
 
-// reasons, if given, gets each frame's TrackResult::reason.
+// reasons, if given, gets each frame's TrackResult::reason; rater, if given, rates.
 std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& config, const Clip& clip,
-                               std::vector<std::string>* reasons = nullptr) {
+                               std::vector<std::string>* reasons = nullptr, RatingBackend* rater = nullptr) {
   ParallelCpuBackend backend(model, config.rating);
-  Tracker tracker(model, config, backend);
+  Tracker tracker(model, config, rater ? *rater : backend);
   std::vector<FrameRecord> out;
   for (size_t i = 0; i < clip.cues.size(); ++i) {
     const TrackResult r = trackFrame(tracker, clip, i);
@@ -507,10 +507,40 @@ TEST(Tracking, AModelOfAnotherSizeIsNotCalledValid) {
 // the fit settles near the hand's size and the frames after it are valid and accurate.
 // Measured at the time of writing (fit frozen after 30 frames here, 60 by default): 0.85
 // began after frame 4, settled at 0.828, frames 40-49 valid at 6.4 mm; 1.15 began after
-// frame 5, settled at 1.142, frames 40-49 valid at 6.2 mm.
+// frame 5, settled at 1.142, frames 40-49 valid at 6.2 mm (particles 1.000-1.350).
+// Rates with the C++ backend and keeps the smallest and largest size factor of the particles
+// it was given (none: the size was not fitted).
+class SizeRange : public RatingBackend {
+ public:
+  SizeRange(const HandModel& model, const RatingParams& p) : inner_(model, p) {}
+  std::string name() const override { return "size range"; }
+  void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+            std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override {
+    see(sizes);
+    inner_.rate(particles, views, out, sizes);
+  }
+  void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
+                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
+                 const std::vector<double>& sizes = {}) override {
+    see(sizes);
+    inner_.ratePairs(particles, views, pairs, out, sizes);
+  }
+  double lo = 1e9, hi = -1e9;
+
+ private:
+  void see(const std::vector<double>& sizes) {
+    for (const double s : sizes) {
+      lo = std::min(lo, s);
+      hi = std::max(hi, s);
+    }
+  }
+  ParallelCpuBackend inner_;
+};
+
 struct AutoFitRun {
   int began = -1;  // the frame whose reason says the fit begins; -1: never
   double size = 1.0;
+  double lo = 1e9, hi = -1e9;  // the particles' smallest and largest size factor
   bool settled = false;
   int tailInvalid = 0;
   double tailMm = 0;
@@ -527,8 +557,11 @@ AutoFitRun autoFitClip(double scale, bool forearm) {
   TrackerConfig c = defaultTrackerConfig();
   c.size.settleFrames = 30;
   std::vector<std::string> reasons;
-  const auto est = track(model, c, clip, &reasons);
+  SizeRange range(model, c.rating);
+  const auto est = track(model, c, clip, &reasons, &range);
   AutoFitRun run;
+  run.lo = range.lo;
+  run.hi = range.hi;
   for (size_t i = 0; i < reasons.size() && run.began < 0; ++i)
     if (reasons[i].find("fitting the hand's size from the next frame") != std::string::npos)
       run.began = static_cast<int>(i);
@@ -538,9 +571,9 @@ AutoFitRun autoFitClip(double scale, bool forearm) {
   const EvalReport tail = evaluate(truthTail, {est.begin() + 40, est.end()}, EvalOptions{});
   run.tailInvalid = tail.invalidFrames;
   run.tailMm = tail.keypoints.all.mean;
-  std::printf("hand %.2f%s: auto fit began after frame %d, size %.3f (settled %d), frames 40-49: %d invalid, %.2f mm\n",
+  std::printf("hand %.2f%s: auto fit began after frame %d, size %.3f (settled %d; particles %.3f-%.3f), frames 40-49: %d invalid, %.2f mm\n",
               scale, forearm ? " with a bare forearm" : "", run.began, run.size, run.settled ? 1 : 0,
-              run.tailInvalid, run.tailMm);
+              run.lo, run.hi, run.tailInvalid, run.tailMm);
   return run;
 }
 
@@ -553,6 +586,9 @@ TEST(Tracking, AModelOfAnotherSizeIsFittedOfItself) {
     EXPECT_NEAR(run.size, scale, 0.04 * scale);
     EXPECT_LE(run.tailInvalid, 1) << scale;
     EXPECT_LT(run.tailMm, 12.0) << scale;
+    // On the side of the model's size the checks saw, every particle.
+    if (scale < 1.0) EXPECT_LE(run.hi, 1.0);
+    else EXPECT_GE(run.lo, 1.0);
   }
 }
 

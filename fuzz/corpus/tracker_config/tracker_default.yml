@@ -1,18 +1,39 @@
 %YAML:1.0
 ---
 # handtrack tracker defaults. A --config file may set any subset of these keys.
+# A `hand:` section with `thumb: fixed` holds the thumb at rest (the paper's 14-DOF model) or
+# `thumb: tracked` tracks it, whatever the hand file's thumb.mode says (track --thumb too).
 filter:
   particles: 3000
   seed: 1
-  # Diffusion per iteration, state order of DESIGN.md (mm for t, rad for the rest).
-  sigma: [6., 6., 8., 0.06, 0.06, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06]
+  # Diffusion per iteration, state order of DESIGN.md (mm for t, rad for the rest): the
+  # paper's 14, then thumb CMC abduction, CMC flexion and MCP flexion.
+  sigma: [6., 6., 8., 0.06, 0.06, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06,
+          0.06, 0.06, 0.15]
   # partitioned (paper IV.E) or factored (plain resampling, for comparison)
   resampling: partitioned
   pose_fraction: 0.5
+  # The tracked thumb is searched with the fingers (set 2); thumb_share > 0 gives it a set of
+  # its own (that share of set 2, the fingers and thumb each drawn by weight with the rest at
+  # the mean): measured worse on the sweep (perf/RESULTS.md).
+  thumb_share: 0.
+  # Share of its way back to rest the tracked thumb's particles go each iteration before
+  # diffusion: in front of the palm the thumb barely changes the silhouette, and a free random
+  # walk there drifts until it explains the fingers' pixels (perf/RESULTS.md).
+  thumb_return: 0.1
+  # Share of the particles whose thumb moves (diffused, drawn toward rest) in an iteration
+  # while tracking; the others keep theirs. 0.6 was 0.6-0.9 mm better on the transitions and
+  # 0.3-0.6 mm worse on the sweep, whose thumb never rests (perf/RESULTS.md): 1 by default.
+  thumb_move_share: 1.
   # One iteration a frame is the real-time trade on two cores (perf/RESULTS.md); two
   # (config/tracker_accurate.yml, which also rates every row) follow a fast closing or
   # opening of the hand a frame or two sooner, at about a third of the frame rate.
   iterations_per_frame: 1
+  # A second iteration on a frame whose best cue mix falls this far below the recent frames'
+  # (their exponential average): 0.01 was 0.4-2 mm better on six of eight synthetic
+  # sequences for 9-20 % of the frame rate (perf/RESULTS.md), which the two-core budget
+  # cannot spare. 0: never.
+  extra_iteration_drop: 0.
   finger_jump_fraction: 0.1
   # Share of them that redraw all four flexions together (a whole hand closing or opening).
   hand_jump_fraction: 0.05
@@ -37,13 +58,34 @@ init:
   # quarter found the hand about 100 ms sooner but left the fingers off for many frames after
   # (perf/RESULTS.md).
   second_view_share: 0.5
+  # The tracked thumb is held at rest for this share of those iterations: searched from the
+  # first, its three DOF trade against the hand's orientation (perf/RESULTS.md).
+  thumb_from: 0.5
   sigma_scale: 3.0
   # Annealing (as in Deutscher's annealed particle filter): the first iterations on a new
   # hand use a softer likelihood, so particles do not collapse onto a wrong pose.
   lambda_scale: 0.25
   palm_centre_depth_mm: 10.
   loss_quality: 0.25
+  # A best particle whose edge cue is below min_edge explains no image edge: the model was
+  # fitted to a smooth skin blob (a face: about 0.03), not a hand (0.10 and more measured).
+  min_edge: 0.06
   loss_frames: 5
+  # A frame whose skin stands more than this farther or nearer than the estimate (by the
+  # two views' disparities) is invalid but the hand not lost: a model larger or smaller than
+  # the user's hand fits each view at the wrong depth (track --fit-hand fits the size).
+  max_depth_gap_mm: 20.
+  # A model larger than the hand curls its fingers and stands a little behind the skin, with
+  # part of it off the skin; a smaller one stands in front, and the skin goes on past its
+  # outline. Each sign alone also comes from a ragged mask or a moving finger; both together,
+  # as the median of the last size_check_frames frames, withhold the frame (invalid, not
+  # lost). On the synthetic sequences of perf/RESULTS.md: frames over 25 mm called valid
+  # 13.8 % -> 0.3 %, frames under 15 mm withheld 0.5 %. 0 frames: off.
+  size_check_frames: 3
+  min_on_skin: 0.87
+  far_gap_mm: 5.
+  max_skin_beyond: 0.25
+  near_gap_mm: 8.
 rating:
   lambda: 150.
   weight_edge: 0.35
@@ -79,6 +121,43 @@ cues:
   val_hi: 255
   morphology_radius: 1
   edge_mask_dilation: 2
+  # Cut the skin and edge images this far (mm) past the last estimate's palm, across the
+  # hand's axis, so a bare forearm cannot pull the model along it (wrist_cut.hpp): 0 is off.
+  # Only where the skin goes on past the line for wrist_cut_min_forearm_mm (a bare forearm;
+  # a sleeve stops it): cutting always also cut off the real palm of an estimate slid toward
+  # the fingers and held it there. 15 / 60: a bare forearm in the sweep in clutter costs
+  # 1.26x the sleeved error instead of 1.50x; sleeved sequences unchanged (perf/RESULTS.md).
+  wrist_cut_mm: 15
+  wrist_cut_min_forearm_mm: 60
+  wrist_cut_min_foreshortening: 0.6
+size:
+  # Fit the user's hand size (`track --fit-hand`): each particle carries a size factor, the
+  # hand model scaled about the wrist, diffused and resampled with the global pose; frozen
+  # after settle_frames valid frames, so a fist, whose finger lengths are hidden, cannot
+  # shrink it. Off (the model's size, as in the paper) by default: a bare forearm in view
+  # and the real STB frame still grow the model (a hand closing right after being found
+  # did too); a hand 15 % smaller or larger is tracked at 7-11 mm instead of 19-33 mm
+  # (perf/RESULTS.md). Fit once with a sleeve on and the hand open in view, --save-hand the
+  # result and track with --hand.
+  fit: 0
+  sigma: 0.02
+  initial_spread: 0.08
+  lo: 0.75
+  hi: 1.35
+  settle_frames: 60
+  # Without fit: after this many frames in a row withheld by the depth or size check as a
+  # model larger (or smaller) than the hand, the hand is found again with the fit on (once),
+  # the size kept below (above) the model's. 0: never.
+  # A --hand file with a fitted size, and --hand-scale, switch it off.
+  auto_fit_frames: 5
+  # Whether a model smaller than the hand is grown so: only frames where neither view shows
+  # a bare forearm past the wrist count (the wrist cut's test, cues.wrist_cut_min_forearm_mm),
+  # because a forearm looks like a larger hand and a fit let grow follows it up the arm.
+  # With the wrist cut off, or made on every frame, such a model is only withheld.
+  auto_fit_larger: 1
+  # While the size is fitted, a frame whose best cue mix fell this far behind the recent
+  # frames' gets a second iteration (as filter.extra_iteration_drop, for those frames only).
+  fitting_extra_iteration_drop: 0.01
 output:
   # One Euro filter (Casiez et al. 2012) on the robot joint angles, so jitter does not reach
   # the motors: 1 to switch it on. Lower min_cutoff_hz smooths more; higher beta lags less.
