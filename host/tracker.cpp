@@ -413,25 +413,24 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     // even the estimate's segments are made).
     if (config_.wristCut.marginMm > 0) {
       const Segments segs = model_.segments(lastEstimate_, size_);
-      // Only where a forearm goes on past the line (WristCutParams::minForearmMm).
-      // A view without a wrist line (the hand seen end-on) cannot tell a forearm either.
+      // Only where a forearm goes on past the line (WristCutParams::minForearmMm). Whether a
+      // view may show a forearm is noted on the way: where it is cut, and where it has no
+      // wrist line (the hand seen end-on), which cannot tell.
+      forearmSeen_ = config_.wristCut.minForearmMm <= 0;  // cut on every frame: not told
       const auto cutHere = [&](const ViewCues& v) -> std::optional<WristLine> {
         const auto line = wristLine(v.view, segs, config_.wristCut);
         const double need = config_.wristCut.minForearmMm;
-        if (!line) forearmSeen_ = true;
         if (line && need > 0 && skinRunBeyondMm(v, *line, kForearmHalfWidthMm) < need) return std::nullopt;
+        forearmSeen_ = true;
         return line;
       };
-      forearmSeen_ = config_.wristCut.minForearmMm <= 0;  // cut on every frame: not told
       if (const auto line = cutHere(left)) {
         cutLeft_ = cutAtWrist(left, *line);
         rated[0] = &cutLeft_;
-        forearmSeen_ = true;
       }
       if (const auto line = cutHere(right)) {
         cutRight_ = cutAtWrist(right, *line);
         rated[1] = &cutRight_;
-        forearmSeen_ = true;
       }
       timings_.cuesMs += clock.lap();  // the cut is part of the cue images
     }
