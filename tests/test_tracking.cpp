@@ -501,40 +501,48 @@ TEST(Tracking, AModelOfAnotherSizeIsNotCalledValid) {
   EXPECT_GE(totalWrongUnchecked, 5);
 }
 
-// A hand 15 % smaller or larger than the model, nothing told to the tracker, the defaults:
-// the depth and size checks withhold the first frames, and after size.auto_fit_frames of
-// them the hand is found again with the size fit on (below the model's size or above it);
-// the fit settles near the hand's size and the frames after it are valid and accurate.
-// Measured at the time of writing (fit frozen after 30 frames here, 60 by default): 0.85
-// began after frame 4, settled at 0.828, frames 40-49 valid at 6.4 mm; 1.15 began after
-// frame 5, settled at 1.142, frames 40-49 valid at 6.2 mm (particles 1.000-1.350).
-// Rates with the C++ backend and keeps the smallest and largest size factor of the particles
-// it was given (none: the size was not fitted).
-class SizeRange : public RatingBackend {
+// Rates with the C++ backend and shows every call to seen(), after rating it: the test
+// doubles below keep what they need of it.
+class WatchedCpuBackend : public RatingBackend {
  public:
-  SizeRange(const HandModel& model, const RatingParams& p) : inner_(model, p) {}
-  std::string name() const override { return "size range"; }
+  WatchedCpuBackend(const HandModel& model, const RatingParams& p) : inner_(model, p) {}
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
             std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override {
-    see(sizes);
     inner_.rate(particles, views, out, sizes);
+    seen(particles, nullptr, out, sizes);
   }
   void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
                  const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
                  const std::vector<double>& sizes = {}) override {
-    see(sizes);
     inner_.ratePairs(particles, views, pairs, out, sizes);
+    seen(particles, &pairs, out, sizes);
   }
+
+ protected:
+  // pairs: null for a call that rated every particle in every view.
+  virtual void seen(const std::vector<HandState>& particles, const std::vector<uint32_t>* pairs,
+                    const std::vector<ParticleRating>& out, const std::vector<double>& sizes) = 0;
+
+ private:
+  ParallelCpuBackend inner_;
+};
+
+// Keeps the smallest and largest size factor of the particles it was given (none: the size
+// was not fitted).
+class SizeRange : public WatchedCpuBackend {
+ public:
+  using WatchedCpuBackend::WatchedCpuBackend;
+  std::string name() const override { return "size range"; }
   double lo = 1e9, hi = -1e9;
 
  private:
-  void see(const std::vector<double>& sizes) {
-    for (const double s : sizes) {
-      lo = std::min(lo, s);
-      hi = std::max(hi, s);
+  void seen(const std::vector<HandState>&, const std::vector<uint32_t>*, const std::vector<ParticleRating>&,
+            const std::vector<double>& sizes) override {
+    for (const double v : sizes) {
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
     }
   }
-  ParallelCpuBackend inner_;
 };
 
 struct AutoFitRun {
@@ -576,6 +584,14 @@ AutoFitRun autoFitClip(double scale, bool forearm) {
               run.lo, run.hi, run.tailInvalid, run.tailMm);
   return run;
 }
+
+// A hand 15 % smaller or larger than the model, nothing told to the tracker, the defaults:
+// the depth and size checks withhold the first frames, and after size.auto_fit_frames of
+// them the hand is found again with the size fit on (below the model's size or above it);
+// the fit settles near the hand's size and the frames after it are valid and accurate.
+// Measured at the time of writing (fit frozen after 30 frames here, 60 by default): 0.85
+// began after frame 4, settled at 0.828, frames 40-49 valid at 6.4 mm; 1.15 began after
+// frame 5, settled at 1.142, frames 40-49 valid at 6.2 mm (particles 1.000-1.350).
 
 TEST(Tracking, AModelOfAnotherSizeIsFittedOfItself) {
   for (const double scale : {0.85, 1.15}) {
@@ -756,47 +772,34 @@ TEST(Tracking, ExtraIterationWhereAFrameFallsBehind) {
   for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].state, b[i].state) << i;
 }
 
-// Rates with the C++ backend and keeps a copy of every batch it was given.
-class RecordingBackend : public RatingBackend {
+
+
+// Keeps a copy of every batch it was given.
+class RecordingBackend : public WatchedCpuBackend {
  public:
-  explicit RecordingBackend(const HandModel& model, const RatingParams& p) : inner_(model, p) {}
+  using WatchedCpuBackend::WatchedCpuBackend;
   std::string name() const override { return "recording"; }
-  void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-            std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override {
-    batches.push_back(particles);
-    inner_.rate(particles, views, out, sizes);
-  }
-  void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
-                 const std::vector<double>& sizes = {}) override {
-    batches.push_back(particles);
-    inner_.ratePairs(particles, views, pairs, out, sizes);
-  }
   std::vector<std::vector<HandState>> batches;
 
  private:
-  ParallelCpuBackend inner_;
+  void seen(const std::vector<HandState>& particles, const std::vector<uint32_t>*,
+            const std::vector<ParticleRating>&, const std::vector<double>&) override {
+    batches.push_back(particles);
+  }
 };
 
 // Keeps every pair list the tracker asks to be rated, with what came back.
-class PairRecorder : public RatingBackend {
+class PairRecorder : public WatchedCpuBackend {
  public:
-  PairRecorder(const HandModel& model, const RatingParams& p) : inner_(model, p) {}
+  using WatchedCpuBackend::WatchedCpuBackend;
   std::string name() const override { return "pair recorder"; }
-  void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-            std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override {
-    inner_.rate(particles, views, out, sizes);
-  }
-  void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
-                 const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
-                 const std::vector<double>& sizes = {}) override {
-    inner_.ratePairs(particles, views, pairs, out, sizes);
-    calls.push_back({pairs, out});
-  }
   std::vector<std::pair<std::vector<uint32_t>, std::vector<ParticleRating>>> calls;
 
  private:
-  ParallelCpuBackend inner_;
+  void seen(const std::vector<HandState>&, const std::vector<uint32_t>* pairs,
+            const std::vector<ParticleRating>& out, const std::vector<double>&) override {
+    if (pairs) calls.push_back({*pairs, out});
+  }
 };
 
 // The second-view cascade: each iteration rates every particle in one view (left and right
