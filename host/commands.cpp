@@ -179,14 +179,16 @@ void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
 }
 
 void saveFittedHand(const HandModel& model, const TrackSummary& s, const std::string& path) {
-  HandGeometry g = model.geometry();
+  HandGeometry g = model.withShape(s.handShape.fingerLength, s.handShape.palmWidth).geometry();
   g.scale = s.handScale;
   g.sizeFitted = s.handSizeSettled;
+  g.shapeFitted = s.handShapeSettled;
   std::ofstream out(path, std::ios::trunc);
   out << HandModel(g).toYaml();
   if (!out) throw Error("--save-hand " + path + ": cannot write");
-  std::fprintf(stderr, "handtrack track: hand model with scale %.3f written to %s%s\n", g.scale, path.c_str(),
-               g.sizeFitted ? "" : " (the fit had not settled: tracking with it fits again)");
+  std::fprintf(stderr, "handtrack track: hand model with scale %.3f, finger length %.3f, palm width %.3f written to %s%s\n",
+               g.scale, g.fingerLength, g.palmWidth, path.c_str(),
+               g.sizeFitted && g.shapeFitted ? "" : " (a fit had not settled: tracking with it fits that again)");
 }
 
 StereoCamera loadCamera(const TrackCliOptions& o, StereoSource& source) {

@@ -119,6 +119,13 @@ HandGeometry parse(const std::string& text, const std::string& source) {
   else throwFileError(source, "side", "must be 'right' or 'left' (got '" + side + "')");
   g.scale = r.number(r.need(root, "scale", "scale"), "scale");
   if (!root["size_fitted"].empty()) g.sizeFitted = r.number(root["size_fitted"], "size_fitted") != 0;
+  if (const cv::FileNode sh = root["shape"]; !sh.empty()) {
+    g.fingerLength = r.number(r.need(sh, "finger_length", "shape.finger_length"), "shape.finger_length");
+    g.palmWidth = r.number(r.need(sh, "palm_width", "shape.palm_width"), "shape.palm_width");
+    if (!sh["fitted"].empty()) g.shapeFitted = r.number(sh["fitted"], "shape.fitted") != 0;
+    requirePositive(source, "shape.finger_length", g.fingerLength);
+    requirePositive(source, "shape.palm_width", g.palmWidth);
+  }
   g.translationLo = r.vec3(r.need(root, "translation_lo", "translation_lo"), "translation_lo");
   g.translationHi = r.vec3(r.need(root, "translation_hi", "translation_hi"), "translation_hi");
   g.rotationLimit = r.number(r.need(root, "rotation_limit", "rotation_limit"), "rotation_limit");
@@ -261,6 +268,8 @@ std::string HandModel::toYaml() const {
   fs << "side" << (g_.side == HandSide::kLeft ? "left" : "right");
   fs << "scale" << g_.scale;
   fs << "size_fitted" << (g_.sizeFitted ? 1 : 0);
+  fs << "shape" << "{" << "finger_length" << g_.fingerLength << "palm_width" << g_.palmWidth << "fitted"
+     << (g_.shapeFitted ? 1 : 0) << "}";
   vec3("translation_lo", g_.translationLo);
   vec3("translation_hi", g_.translationHi);
   fs << "rotation_limit" << g_.rotationLimit;
@@ -304,6 +313,30 @@ HandModel HandModel::withScale(double scale) const {
   HandGeometry g = g_;
   g.scale = scale;
   if (!(scale > 0)) throw Error("hand scale must be positive (got " + std::to_string(scale) + ")");
+  return HandModel(g);
+}
+
+HandModel HandModel::withShape(double fingerLength, double palmWidth) const {
+  if (!(fingerLength > 0) || !(palmWidth > 0))
+    throw Error("hand shape factors must be positive (got finger length " + std::to_string(fingerLength) +
+                ", palm width " + std::to_string(palmWidth) + ")");
+  HandGeometry g = g_;
+  const double l = fingerLength / g_.fingerLength, w = palmWidth / g_.palmWidth;
+  // Widths across the palm are measured from the middle finger's line, lengths along it
+  // from the wrist.
+  const double mid = g_.fingers[1].mcp.x();
+  for (FingerGeometry& f : g.fingers) {
+    for (double& len : f.lengths) len *= l;
+    f.mcp.x() = mid + w * (f.mcp.x() - mid);
+    f.palmBase.x() = mid + w * (f.palmBase.x() - mid);
+  }
+  // The thumb's base moves with the palm's edge; its phalanges scale with the fingers'.
+  const std::array<Eigen::Vector3d, 4>& was = g_.thumb.points;
+  std::array<Eigen::Vector3d, 4>& p = g.thumb.points;
+  p[0].x() = mid + w * (was[0].x() - mid);
+  for (size_t j = 1; j < 4; ++j) p[j] = p[j - 1] + l * (was[j] - was[j - 1]);
+  g.fingerLength = fingerLength;
+  g.palmWidth = palmWidth;
   return HandModel(g);
 }
 

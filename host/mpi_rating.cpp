@@ -16,7 +16,7 @@ namespace handtrack {
 
 namespace {
 
-enum Command : int64_t { kStop = 0, kRate = 1, kHello = 2 };
+enum Command : int64_t { kStop = 0, kRate = 1, kHello = 2, kModel = 3 };
 constexpr int kSlots = 4;          // cue images the workers keep (two views, two sizes)
 constexpr int kNameChars = 160;    // "host: backend" of a rank
 constexpr int kRatingWordsFixed = 5;  // collision, area, edge, mix, pi
@@ -445,6 +445,11 @@ std::string MpiRatingBackend::name() const {
   return s + tail;
 }
 
+void MpiRatingBackend::setModel(const HandModel& model) {
+  local_->setModel(model);
+  if (mpiSize() > 1 && !ranksAbandoned()) pendingModel_ = model.toYaml();
+}
+
 void MpiRatingBackend::rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
                             std::vector<ParticleRating>& out, const std::vector<double>& sizes) {
   checkSizes(sizes, particles.size());
@@ -485,6 +490,14 @@ void MpiRatingBackend::rate(const std::vector<HandState>& particles, const std::
   double ms0 = 0;
   const char* stage = "did not take the request";
   try {
+    if (!pendingModel_.empty()) {
+      // A hand model set since the last rating (the tracker's shape fit) goes first, as YAML.
+      std::array<int64_t, 4> m{kModel, static_cast<int64_t>(pendingModel_.size()), 0, 0};
+      bcast(m.data(), 4, MPI_INT64_T, link, "sending the hand model");
+      bcast(pendingModel_.data(), static_cast<int>(pendingModel_.size()), MPI_CHAR, link, "sending the hand model");
+      bytes_ += static_cast<double>(pendingModel_.size()) * (mpiSize() - 1);
+      pendingModel_.clear();
+    }
     std::array<int64_t, 4> h{kRate, static_cast<int64_t>(particles.size()), static_cast<int64_t>(views.size()),
                              sizes.empty() ? 0 : 1};
     bcast(h.data(), 4, MPI_INT64_T, link, "asking for a rating");
@@ -572,6 +585,12 @@ void serveRatings(RatingBackend& local) {
     }
     if (h[0] == kHello) {
       sendName(local);
+      continue;
+    }
+    if (h[0] == kModel) {
+      std::string text(static_cast<size_t>(h[1]), '\0');
+      bcast(text.data(), static_cast<int>(text.size()), MPI_CHAR, link, "receiving the hand model");
+      local.setModel(HandModel::fromYaml(text, "the hand model from rank 0"));
       continue;
     }
     std::array<int64_t, 4> slot{};

@@ -227,6 +227,16 @@ struct OpenClBackend::Impl {
     });
   }
 
+  void setModel(const HandModel& m) {
+    model = m;
+    const std::vector<double> g = packGeometry(model);
+    checked([&] {
+      queue.enqueueWriteBuffer(geometry, CL_TRUE, 0, g.size() * sizeof(double), g.data());
+      return 0;
+    });
+    outlinesCurrent = false;  // they are the old geometry's
+  }
+
   void build(const cl::Device& device) {
     const std::string source =
         readKernel(options.kernelDir, "z_buffer_rows.h", embedded::z_buffer_rows_h) + "\n" +
@@ -423,6 +433,8 @@ void OpenClBackend::rate(const std::vector<HandState>& particles,
                          const std::vector<double>& sizes) {
   impl_->rate(particles, views, out, sizes);
 }
+
+void OpenClBackend::setModel(const HandModel& model) { impl_->setModel(model); }
 
 void OpenClBackend::ratePairs(const std::vector<HandState>& particles,
                               const std::vector<const ViewCues*>& views,

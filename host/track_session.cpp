@@ -268,12 +268,15 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     rec.timeMs = source.frameCount() >= 0 ? frame.index * 1000.0 / o.fps : msSince(start);
     rec.state = last;
     rec.stateDim = model.stateDim();
-    rec.keypoints = model.keypoints(last, lastSize);
+    rec.keypoints = (tracker ? tracker->model() : model).keypoints(last, lastSize);
     rec.valid = r.valid;
     rec.extra["quality"] = qualityJson(r.quality);
     // The hand's fitted size as it stands (what --save-hand writes), also on a withheld frame.
     rec.extra["hand"] = {{"scale", model.geometry().scale * tracker->handSize()},
-                         {"size_settled", tracker->handSizeSettled()}};
+                         {"size_settled", tracker->handSizeSettled()},
+                         {"finger_length", tracker->handShape().fingerLength},
+                         {"palm_width", tracker->handShape().palmWidth},
+                         {"shape_settled", tracker->handShapeSettled()}};
     if (!gifuDeg.empty()) rec.extra["gifu_deg"] = jointsJson(outputs.gifu.jointNames(), gifuDeg);
     if (outputs.otherRobot && !robotDeg.empty()) {
       rec.extra["robot"] = outputs.robot.name();
@@ -290,7 +293,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     if (outputs.overlay || outputs.window) {
       cv::Mat l = frame.left.clone(), rr = frame.right.clone();
       if (tracker->tracking() || r.valid) {
-        const HandModel shown = model.withScale(model.geometry().scale * lastSize);
+        const HandModel shown = tracker->model().withScale(model.geometry().scale * lastSize);
         drawHandOverlay(l, shown, last, camera, kLeft);
         drawHandOverlay(rr, shown, last, camera, kRight);
       }
@@ -327,6 +330,10 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   }
   summary.handScale = model.geometry().scale * (tracker ? tracker->handSize() : 1.0);
   summary.handSizeSettled = tracker && tracker->handSizeSettled();
+  if (tracker) {
+    summary.handShape = tracker->handShape();
+    summary.handShapeSettled = tracker->handShapeSettled();
+  }
   times.frames = summary.frames;
   return summary;
 }

@@ -22,6 +22,10 @@ constexpr double kForearmHalfWidthMm = 20.0;
 // few frames' memory, so a slow change of the cues is not taken for falling behind.
 constexpr double kRecentMixWeight = 0.2;
 
+// Share of a shape probe's gain kept from one probe of its factor to the next
+// (ShapeFitParams::margin): a gain of m/(1 - 0.75) = 4m repeated moves the factor.
+constexpr double kShapeGainMemory = 0.75;
+
 // DOF k at share q in [0, 1] of its range.
 double atShare(const JointLimits& lim, int k, double q) { return lim.lo[k] + q * (lim.hi[k] - lim.lo[k]); }
 
@@ -29,6 +33,7 @@ double atShare(const JointLimits& lim, int k, double q) { return lim.lo[k] + q *
 
 Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBackend& backend)
     : model_(withHandParams(model, config.hand)),
+      fileModel_(model_),
       config_(config),
       backend_(backend),
       resampler_(config.filter.resampling, config.filter.poseFraction,
@@ -38,6 +43,9 @@ Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBack
       initResampler_(ResamplingMode::kFactored, 0.5),
       rng_(config.filter.seed),
       checker_(model_, config.rating),
+      shapeRater_(model_, config.rating),
+      shape_{model_.geometry().fingerLength, model_.geometry().palmWidth},
+      shapeSettled_(!config.shape.fit || model_.geometry().shapeFitted),
       fitting_(config.size.fit),
       sizeLo_(config.size.lo),
       sizeHi_(config.size.hi) {}
@@ -120,6 +128,7 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   q.bestArea = b.area;
   q.bestEdge = b.edge;
   q.bestCollision = b.collision;
+  if (wantProbes_) keepProbes();
   timings_.estimateMs += clock.lap();
 
   ResampledSet next = resampler.resample(set_, mean, rng_);
@@ -236,6 +245,62 @@ void Tracker::rateCascade(const ViewCues& left, const ViewCues& right, double sh
   }
 }
 
+void Tracker::keepProbes() {
+  std::vector<uint32_t> order;
+  for (uint32_t i = 0; i < pi_.size(); ++i)
+    if (fullyRated_.empty() || fullyRated_[i]) order.push_back(i);
+  const size_t k = std::min(order.size(), static_cast<size_t>(config_.shape.particles));
+  // Ties by index: deterministic.
+  std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k), order.end(),
+                    [&](uint32_t a, uint32_t b) { return pi_[a] != pi_[b] ? pi_[a] > pi_[b] : a < b; });
+  order.resize(k);
+  probeStates_.clear();
+  probeSizes_.clear();
+  probeMixes_.clear();
+  for (const uint32_t i : order) {
+    probeStates_.push_back(set_.states[i]);
+    if (!set_.sizes.empty()) probeSizes_.push_back(set_.sizes[i]);
+    probeMixes_.push_back(ratings_[i].mix);
+  }
+}
+
+void Tracker::fitShape(const ViewCues& left, const ViewCues& right) {
+  const ShapeFitParams& p = config_.shape;
+  // A frame the estimate does not explain says nothing of the shape.
+  if (probeStates_.empty() || lastQuality_.bestMix < config_.init.lossQuality) return;
+  const std::vector<const ViewCues*> views = {&left, &right};
+  const double lambda = config_.rating.lambda;
+  const auto evidence = [&](const HandShape& s) {
+    shapeRater_.setModel(fileModel_.withShape(s.fingerLength, s.palmWidth));
+    shapeRater_.rate(probeStates_, views, probeRatings_, probeSizes_);
+    probeTrial_.resize(probeRatings_.size());
+    for (size_t i = 0; i < probeRatings_.size(); ++i) probeTrial_[i] = probeRatings_[i].mix;
+    return shapeEvidence(probeTrial_, lambda);
+  };
+  // The factors take turns, one a frame.
+  double HandShape::*factor = shapeFrames_ % 2 == 0 ? &HandShape::fingerLength : &HandShape::palmWidth;
+  HandShape up = shape_, down = shape_;
+  up.*factor = std::min(p.hi, shape_.*factor * (1.0 + p.step));
+  down.*factor = std::max(p.lo, shape_.*factor * (1.0 - p.step));
+  // The probes' own rating is the current shape's (every backend's sums are the same).
+  const double here = shapeEvidence(probeMixes_, lambda);
+  const double eu = up.*factor != shape_.*factor ? evidence(up) : -INFINITY;
+  const double ed = down.*factor != shape_.*factor ? evidence(down) : -INFINITY;
+  // Each probe's gain over the current shape, remembered over the factor's last few probes:
+  // one frame's gain is within the noise of the particles drawn (perf/RESULTS.md).
+  const int f = shapeFrames_ % 2;
+  upGain_[f] = kShapeGainMemory * upGain_[f] + (std::isfinite(eu) ? eu - here : -p.margin);
+  downGain_[f] = kShapeGainMemory * downGain_[f] + (std::isfinite(ed) ? ed - here : -p.margin);
+  if (std::max(upGain_[f], downGain_[f]) > p.margin) {
+    shape_ = upGain_[f] > downGain_[f] ? up : down;
+    upGain_[f] = downGain_[f] = 0.0;
+    model_ = fileModel_.withShape(shape_.fingerLength, shape_.palmWidth);
+    backend_.setModel(model_);
+    checker_.setModel(model_);
+  }
+  if (++shapeFrames_ >= p.frames) shapeSettled_ = true;
+}
+
 void Tracker::diffuseSizes(double sigmaScale) {
   if (set_.sizes.empty() || sizeSettled_) return;
   std::normal_distribution<double> g(0.0, config_.size.sigma * sigmaScale);
@@ -301,6 +366,13 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
   const bool noEdges = r.quality.bestEdge < config_.init.minEdge;
   const bool poor = poorMix || noEdges;
   lowQualityRun_ = poor ? lowQualityRun_ + 1 : 0;
+  fittedSinceFound_ += poor ? 0 : 1;
+  if (!poor && fittedSinceFound_ >= config_.init.lossFrames) {
+    // Tracked well for a while: a hand, and where it is.
+    const Keypoints k = model_.keypoints(lastEstimate_, size_);
+    handPlace_ = 0.5 * (k[0] + k[9]);  // halfway from the wrist to the middle knuckle
+    handPlaceFrame_ = frame_;
+  }
   // A pose that does not explain the images is not given to a robot, even while the
   // tracker still holds on to it for the frames until it calls the hand lost.
   r.valid = !poor;
@@ -359,9 +431,16 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
   }
   if (lowQualityRun_ >= config_.init.lossFrames) {
     // Lost: say so for this frame, and search afresh from the next, passing over the blob
-    // just refused if its fit met no edges (a face does not become a hand by waiting).
+    // just refused if fewer frames since it was found were fitted than make a loss (a face,
+    // whose fit meets no edges, or a skin-coloured pair of background blobs that
+    // triangulates to a palm: found again, either would be lost again, for ever) — unless
+    // it is where a hand was recently tracked well: a hand lost in a pose the model does not
+    // match (a fist of other proportions) is looked for again where it was.
     tracking_ = false;
-    if (noEdges && !poorMix) {
+    const double radius = 1.5 * palmRadiusMm(model_);
+    const bool handWasHere = handPlaceFrame_ >= 0 && frame_ - handPlaceFrame_ < kRefusedFrames &&
+                             (lastFound_ - handPlace_).norm() < radius;
+    if (fittedSinceFound_ < config_.init.lossFrames && !handWasHere) {
       refused_.push_back({lastFound_, frame_ + kRefusedFrames});
       if (refused_.size() > kMaxRefused) refused_.erase(refused_.begin());
     }
@@ -399,6 +478,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     ++timings_.initialisations;
     tracking_ = true;
     lowQualityRun_ = 0;
+    fittedSinceFound_ = 0;
     recentMix_ = -1.0;
     sizeSamples_.clear();
     largerRun_ = 0;
@@ -439,6 +519,8 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     const auto step = [&] {
       lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler_);
     };
+    // The shape fit probes with the particles of the frame's last iteration.
+    wantProbes_ = !shapeSettled_;
     for (int k = 0; k < config_.filter.iterationsPerFrame; ++k) step();
     // One more where this frame's best fit fell behind the recent frames'.
     double drop = config_.filter.extraIterationDrop;
@@ -449,6 +531,12 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     }
     recentMix_ = recentMix_ < 0 ? lastQuality_.bestMix
                                 : (1.0 - kRecentMixWeight) * recentMix_ + kRecentMixWeight * lastQuality_.bestMix;
+    if (wantProbes_) {
+      wantProbes_ = false;
+      LapClock shapeClock;
+      fitShape(*rated[0], *rated[1]);
+      timings_.shapeMs += shapeClock.lap();
+    }
     previousEstimate_ = before;
     hasMotion_ = true;
   }

@@ -164,6 +164,17 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["size.auto_fit_frames"] = [&](auto& n, auto& k) { z.autoFitFrames = p.integer(n, k, 0); };
   s["size.auto_fit_larger"] = [&](auto& n, auto& k) { z.autoFitLarger = p.integer(n, k, 0) != 0; };
   s["size.fitting_extra_iteration_drop"] = [&](auto& n, auto& k) { z.fittingExtraIterationDrop = p.fraction(n, k); };
+  ShapeFitParams& sh = c.shape;
+  s["shape.fit"] = [&](auto& n, auto& k) { sh.fit = p.integer(n, k, 0) != 0; };
+  s["shape.frames"] = [&](auto& n, auto& k) { sh.frames = p.integer(n, k, 0); };
+  s["shape.step"] = [&](auto& n, auto& k) { sh.step = p.fraction(n, k); };
+  s["shape.lo"] = [&](auto& n, auto& k) { sh.lo = p.positive(n, k); };
+  s["shape.hi"] = [&](auto& n, auto& k) { sh.hi = p.positive(n, k); };
+  s["shape.particles"] = [&](auto& n, auto& k) { sh.particles = p.integer(n, k, 1); };
+  s["shape.margin"] = [&](auto& n, auto& k) {
+    sh.margin = p.number(n, k);
+    if (!(sh.margin >= 0)) throwFileError(p.source, k, "must be 0 or more (log likelihood)");
+  };
   OutputParams& out = c.output;
   s["output.smoothing"] = [&](auto& n, auto& k) { out.smoothing = p.integer(n, k, 0) != 0; };
   s["output.min_cutoff_hz"] = [&](auto& n, auto& k) { out.minCutoffHz = p.positive(n, k); };
@@ -178,7 +189,7 @@ TrackerConfig parseConfig(const std::string& yaml, const std::string& source, Tr
   const auto table = setters(base, p);
   for (const cv::FileNode section : fs.root()) {
     const std::string name = section.name();
-    if (!section.isMap()) throwFileError(source, name, "unknown section (expected hand, filter, init, rating, cues, size or output)");
+    if (!section.isMap()) throwFileError(source, name, "unknown section (expected hand, filter, init, rating, cues, size, shape or output)");
     for (const cv::FileNode value : section) {
       const std::string key = name + "." + value.name();
       const auto it = table.find(key);
@@ -193,6 +204,8 @@ TrackerConfig parseConfig(const std::string& yaml, const std::string& source, Tr
     throwFileError(source, "filter.finger_jump_fraction + hand_jump_fraction", "together above 1");
   if (!(base.size.lo <= 1.0 && 1.0 <= base.size.hi))
     throwFileError(source, "size.lo, size.hi", "must hold 1 between them (lo <= 1 <= hi)");
+  if (!(base.shape.lo <= 1.0 && 1.0 <= base.shape.hi))
+    throwFileError(source, "shape.lo, shape.hi", "must hold 1 between them (lo <= 1 <= hi)");
   const RatingParams& r = base.rating;
   if (!(r.weightEdge + r.weightArea + r.weightCollision > 0))
     throwFileError(source, "rating.weight_*", "the weights must not all be zero");

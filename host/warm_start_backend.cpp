@@ -29,6 +29,7 @@ RatingBackend& WarmStartBackend::current(bool wait) {
       (wait || pending_.wait_for(std::chrono::seconds(0)) == std::future_status::ready)) {
     try {
       device_ = pending_.get();
+      if (model_) device_->setModel(*model_);
       return *device_;
     } catch (const Error& e) {
       onFailure_(e.what());
@@ -50,6 +51,12 @@ std::string WarmStartBackend::name() const {
   return device_->name() + (cpuCalls_ > 0 ? " (its first " + std::to_string(cpuCalls_) +
                                                 " rating calls on the C++ rows while it started)"
                                           : "");
+}
+
+void WarmStartBackend::setModel(const HandModel& model) {
+  cpu_.setModel(model);
+  if (device_) device_->setModel(model);
+  else model_ = model;
 }
 
 void WarmStartBackend::rate(const std::vector<HandState>& particles,

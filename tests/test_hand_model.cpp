@@ -148,6 +148,50 @@ TEST(HandModel, SizeFactorIsTheScaleAboutTheWrist) {
   }
 }
 
+// The fitted shape (shape_fit.hpp): finger and thumb phalanges longer or shorter by one
+// factor, the knuckles and the thumb's base spread about the middle finger's line by another;
+// radii, the palm's length and the wrist stay; factors are the file's, not compounded.
+TEST(HandModel, ShapeScalesFingerLengthsAndPalmWidth) {
+  const HandModel m = HandModel::defaultModel();
+  const HandModel s = m.withShape(0.9, 1.1);
+  const HandGeometry& a = m.geometry();
+  const HandGeometry& b = s.geometry();
+  EXPECT_EQ(b.fingerLength, 0.9);
+  EXPECT_EQ(b.palmWidth, 1.1);
+  const double mid = a.fingers[1].mcp.x();
+  for (int f = 0; f < kNumFingers; ++f) {
+    const FingerGeometry& fa = a.fingers[static_cast<size_t>(f)];
+    const FingerGeometry& fb = b.fingers[static_cast<size_t>(f)];
+    for (int k = 0; k < 3; ++k) EXPECT_DOUBLE_EQ(fb.lengths[k], 0.9 * fa.lengths[k]) << f << " " << k;
+    EXPECT_DOUBLE_EQ(fb.mcp.x() - mid, 1.1 * (fa.mcp.x() - mid)) << f;
+    EXPECT_EQ(fb.mcp.y(), fa.mcp.y()) << f;  // the palm's length stays
+    EXPECT_EQ(fb.radii, fa.radii) << f;
+  }
+  const auto& ta = a.thumb.points;
+  const auto& tb = b.thumb.points;
+  EXPECT_DOUBLE_EQ(tb[0].x() - mid, 1.1 * (ta[0].x() - mid));
+  for (size_t j = 1; j < 4; ++j)
+    EXPECT_NEAR((tb[j] - tb[j - 1]).norm(), 0.9 * (ta[j] - ta[j - 1]).norm(), 1e-9) << j;
+  const HandState open = m.openHand({0, 0, 500});
+  EXPECT_EQ(s.keypoints(open)[0], m.keypoints(open)[0]);  // the wrist
+  // Relative to the file: a second call sets the factors, it does not multiply them.
+  const HandModel again = s.withShape(1.0, 1.0);
+  const Keypoints k0 = m.keypoints(open), k1 = again.keypoints(open);
+  for (int i = 0; i < kNumKeypoints; ++i) EXPECT_NEAR((k0[i] - k1[i]).norm(), 0.0, 1e-9) << i;
+  EXPECT_THROW(m.withShape(0.0, 1.0), Error);
+  EXPECT_THROW(m.withShape(1.0, -1.0), Error);
+  // Written and read back: the same geometry, the factors recorded (not applied again).
+  HandGeometry g = s.geometry();
+  g.shapeFitted = true;
+  const HandModel back = HandModel::fromYaml(HandModel(g).toYaml(), "<test>");
+  EXPECT_TRUE(back.geometry().shapeFitted);
+  EXPECT_DOUBLE_EQ(back.geometry().fingerLength, 0.9);
+  EXPECT_DOUBLE_EQ(back.geometry().palmWidth, 1.1);
+  const Keypoints k2 = s.keypoints(open), k3 = back.keypoints(open);
+  for (int i = 0; i < kNumKeypoints; ++i) EXPECT_NEAR((k2[i] - k3[i]).norm(), 0.0, 1e-9) << i;
+  EXPECT_FALSE(m.geometry().shapeFitted);
+}
+
 // --save-hand writes toYaml: read back, it is the same hand, its fitted size marked.
 TEST(HandModel, YamlTextReadsBackToTheSameHand) {
   HandGeometry g = HandModel::defaultModel().withScale(0.873).withSide(HandSide::kLeft).geometry();

@@ -160,6 +160,39 @@ TEST(OpenCl, SameSumsForPerParticleHandSizes) {
   EXPECT_THROW(ref.rate(w.particles, w.views(), out, std::vector<double>(3, 1.0)), Error);
 }
 
+// The shape fit sets another hand model on the tracker's backend (RatingBackend::setModel):
+// every backend then rates as a reference made with that model.
+TEST(OpenClBackend, RatesWithAModelSetLater) {
+  WorkloadSpec spec;
+  spec.particles = 300;
+  spec.spread = 2.0;
+  spec.seed = 9;
+  const Workload w = makeWorkload(spec);
+  const HandModel other = w.model.withShape(0.9, 1.1);
+  ReferenceBackend truth(other, w.config.rating);
+  std::vector<ParticleRating> a, before;
+  truth.rate(w.particles, w.views(), a);
+  ReferenceBackend oldModel(w.model, w.config.rating);
+  oldModel.rate(w.particles, w.views(), before);
+  int changed = 0;
+  for (size_t n = 0; n < a.size(); ++n) changed += a[n].views[0] == before[n].views[0] ? 0 : 1;
+  EXPECT_GE(changed, 100) << "the other shape should change what is drawn";
+  auto backends = fastBackends(w.model, w.config.rating);
+  backends.emplace_back("reference", std::make_unique<ReferenceBackend>(w.model, w.config.rating));
+  for (auto& entry : backends) {
+    const std::string& name = entry.first;
+    RatingBackend& b = *entry.second;
+    std::vector<ParticleRating> r;
+    b.rate(w.particles, w.views(), r);  // with the first model (outlines kept on a device)
+    b.setModel(other);
+    b.rate(w.particles, w.views(), r);
+    int wrong = 0;
+    for (size_t n = 0; n < a.size(); ++n)
+      for (size_t v = 0; v < 2; ++v) wrong += a[n].views[v] == r[n].views[v] ? 0 : 1;
+    EXPECT_EQ(wrong, 0) << name;
+  }
+}
+
 // The warm start rates on the C++ rows until the device is ready, then on the device, with
 // the same sums throughout; a device that cannot be made is said once and the C++ rows go on.
 TEST(OpenCl, WarmStartRatesAsTheDeviceDoesBeforeAndAfterItIsReady) {
@@ -330,6 +363,7 @@ TEST(OpenCl, RatesListedPairsAsAWholeBatchDoes) {
               std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override {
       r_.rate(p, v, out, sizes);
     }
+    void setModel(const HandModel& m) override { r_.setModel(m); }
    private:
     ReferenceBackend& r_;
   };

@@ -740,6 +740,13 @@ void addOutputKeys(std::map<std::string, std::function<double(const C&)>>& keys)
     keys["size.auto_fit_frames"] = [](const C& c) { return double(c.size.autoFitFrames); };
     keys["size.auto_fit_larger"] = [](const C& c) { return c.size.autoFitLarger ? 1.0 : 0.0; };
     keys["size.fitting_extra_iteration_drop"] = [](const C& c) { return c.size.fittingExtraIterationDrop; };
+    keys["shape.fit"] = [](const C& c) { return c.shape.fit ? 1.0 : 0.0; };
+    keys["shape.frames"] = [](const C& c) { return double(c.shape.frames); };
+    keys["shape.step"] = [](const C& c) { return c.shape.step; };
+    keys["shape.lo"] = [](const C& c) { return c.shape.lo; };
+    keys["shape.hi"] = [](const C& c) { return c.shape.hi; };
+    keys["shape.particles"] = [](const C& c) { return double(c.shape.particles); };
+    keys["shape.margin"] = [](const C& c) { return c.shape.margin; };
   }
 }
 
@@ -850,14 +857,14 @@ TEST(TrackerConfig, EveryKeyOfTheFileReachesItsField) {
       if (value.isInt()) {
         const int v = static_cast<int>(value);
         // row_step 2 -> 1: 3 is not a valid step; the size switches flip (1 -> 0).
-        const bool sw = key == "size.fit" || key == "size.auto_fit_larger";
+        const bool sw = key == "size.fit" || key == "size.auto_fit_larger" || key == "shape.fit";
         const int w = sw ? 1 - v : v > 1 ? v - 1 : v + 1;
         text << w;
         changed = w;
       } else {
         const double v = static_cast<double>(value);
         // size.hi must stay at or above 1 (and size.lo): it is doubled instead.
-        changed = key == "size.hi" ? 2.0 * v : v > 0 ? 0.5 * v : 0.5;
+        changed = key == "size.hi" || key == "shape.hi" ? 2.0 * v : v > 0 ? 0.5 * v : 0.5;
         text.precision(17);
         text << std::showpoint << changed;
       }

@@ -110,9 +110,11 @@ std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& conf
     FrameRecord e;
     e.frame = static_cast<int>(i);
     e.state = r.estimate;
-    e.keypoints = model.keypoints(r.estimate, tracker.handSize());
+    e.keypoints = tracker.model().keypoints(r.estimate, tracker.handSize());
     e.valid = r.valid;
     e.extra["size"] = tracker.handSize();
+    e.extra["finger_length"] = tracker.handShape().fingerLength;
+    e.extra["palm_width"] = tracker.handShape().palmWidth;
     e.extra["size_settled"] = tracker.handSizeSettled();
     out.push_back(e);
   }
@@ -517,6 +519,7 @@ class WatchedCpuBackend : public RatingBackend {
     inner_.ratePairs(particles, views, pairs, out, sizes);
     seen(particles, &pairs, out, sizes);
   }
+  void setModel(const HandModel& model) override { inner_.setModel(model); }
 
  protected:
   // pairs: null for a call that rated every particle in every view.
@@ -616,6 +619,83 @@ TEST(Tracking, ABareForearmStartsNoFitThatGrowsTheModel) {
   EXPECT_LT(run.began, 0) << "a fit began, grown to " << run.size;
   EXPECT_EQ(run.size, 1.0);
   EXPECT_EQ(run.tailInvalid, 10) << "a model smaller than the hand is withheld";
+}
+
+struct ShapeFitRun {
+  double fingerLength = 1.0, palmWidth = 1.0;
+  double tailMm = 0;  // keypoint error over frames 60-99
+};
+
+ShapeFitRun shapeFitClip(const HandModel& hand, bool fit) {
+  const HandModel model = HandModel::defaultModel();
+  RenderOptions ro;
+  ro.background = Background::kClutter;
+  ro.noiseSigma = 3.0;
+  ro.seed = 5;
+  const Clip clip = renderClip(hand, makeMotion("transitions", model, 300, 5), 0, 100, ro);
+  TrackerConfig c = defaultTrackerConfig();
+  c.shape.fit = fit;
+  c.shape.frames = 60;
+  const auto est = track(model, c, clip);
+  ShapeFitRun run;
+  run.fingerLength = est.back().extra["finger_length"].get<double>();
+  run.palmWidth = est.back().extra["palm_width"].get<double>();
+  const std::vector<FrameRecord> truthTail(clip.truth.begin() + 60, clip.truth.end());
+  run.tailMm = evaluate(truthTail, {est.begin() + 60, est.end()}, EvalOptions{}).keypoints.all.mean;
+  std::printf("shape fit %s: finger length %.3f, palm width %.3f, frames 60-99 %.2f mm\n", fit ? "on" : "off",
+              run.fingerLength, run.palmWidth, run.tailMm);
+  return run;
+}
+
+// A hand whose fingers are 10 % shorter than the model's, nothing else told to the tracker:
+// the shape fit (shape.fit, over 60 frames here) shortens the model's fingers, leaves the
+// palm's width near the hand's, and tracks the hand better than the model's proportions do;
+// a hand of the model's own proportions stays within two steps of them (a step costs it
+// accuracy: why the fit is off by default). Measured at the time of writing (margin 0.8):
+// fingers 0.913, palm 0.970, frames 60-99 at 7.3 mm against 9.2 mm without the fit; the
+// model's hand 0.970 / 1.000 and 10.4 mm (6.8 mm unmoved).
+TEST(Tracking, TheHandsProportionsAreFittedOfThemselves) {
+  const HandModel model = HandModel::defaultModel();
+  const ShapeFitRun shorter = shapeFitClip(model.withShape(0.9, 1.0), true);
+  const ShapeFitRun unfitted = shapeFitClip(model.withShape(0.9, 1.0), false);
+  EXPECT_LT(shorter.fingerLength, 0.95);
+  EXPECT_GE(shorter.fingerLength, 0.85);
+  EXPECT_NEAR(shorter.palmWidth, 1.0, 0.065);
+  EXPECT_LT(shorter.tailMm, unfitted.tailMm - 1.0);
+  EXPECT_EQ(unfitted.fingerLength, 1.0);
+  const ShapeFitRun same = shapeFitClip(model, true);
+  EXPECT_NEAR(same.fingerLength, 1.0, 0.065);
+  EXPECT_NEAR(same.palmWidth, 1.0, 0.065);
+}
+
+// A hand whose fingers the model does not match (10 % shorter, shape fit off) is lost when it
+// closes to a fist (the outline then meets too few edges); it must be looked for again where
+// it was, not refused like a face, and a pair of skin-coloured background blobs found
+// instead, whose fit never explains anything, must be refused so the hand is found again.
+// Measured at the time of writing (filter seed 2): lost at frame 12, found again at frame
+// 13, and 24 of frames 13-39 valid; before, the hand was refused, a background pair at
+// 1.48 m was found and lost every five frames, and none of them was valid.
+TEST(Tracking, ALostHandIsFoundAgainWhereItWas) {
+  const HandModel model = HandModel::defaultModel();
+  RenderOptions ro;
+  ro.background = Background::kClutter;
+  ro.noiseSigma = 3.0;
+  ro.seed = 5;
+  const Clip clip = renderClip(model.withShape(0.9, 1.0), makeMotion("transitions", model, 300, 5), 0, 40, ro);
+  TrackerConfig c = defaultTrackerConfig();
+  c.shape.fit = false;
+  c.filter.seed = 2;
+  std::vector<std::string> reasons;
+  const auto est = track(model, c, clip, &reasons);
+  int lost = -1, validAfter = 0;
+  for (size_t i = 0; i < est.size(); ++i) {
+    if (lost < 0 && reasons[i].rfind("hand lost", 0) == 0) lost = static_cast<int>(i);
+    else if (lost >= 0 && est[i].valid) ++validAfter;
+  }
+  std::printf("lost at frame %d, %d of the %d frames after it valid\n", lost, validAfter,
+              static_cast<int>(est.size()) - lost - 1);
+  ASSERT_GE(lost, 0) << "the clip no longer loses the hand: the test needs another";
+  EXPECT_GE(validAfter, 10);
 }
 
 TEST(Tracking, SameSeedSameEstimatesOtherSeedOther) {

@@ -78,6 +78,12 @@ struct HandGeometry {
   // The scale was fitted to the user's hand by `track --save-hand`: tracking with this model
   // keeps it instead of fitting again (YAML key size_fitted).
   bool sizeFitted = false;
+  // The shape fitted to the user's hand (HandModel::withShape), as factors of the file's it
+  // was fitted from: finger and thumb lengths, and the palm's width at the knuckles. They are
+  // already in the lengths and points above (a record, YAML `shape:`); shapeFitted: tracking
+  // with this model keeps the shape instead of fitting it again.
+  double fingerLength = 1.0, palmWidth = 1.0;
+  bool shapeFitted = false;
   Eigen::Vector3d translationLo{-400, -400, 150}, translationHi{400, 400, 1500};
   double rotationLimit = 3.14159;           // per rotation-vector component, rad
 };
@@ -97,6 +103,12 @@ class HandModel {
   HandModel withScale(double scale) const;
   // The thumb tracked (17 DOF) or fixed at its rest angles (the paper's 14).
   HandModel withThumbTracked(bool tracked) const;
+  // The hand with other proportions: every phalanx of the fingers and the thumb
+  // `fingerLength`, and the palm `palmWidth` times as long and as wide as in the file the
+  // geometry's records start from (the knuckles and palm cones spread about the middle
+  // finger's line, the thumb moved with the palm's edge). Radii stay. Throws
+  // handtrack::Error unless both are positive.
+  HandModel withShape(double fingerLength, double palmWidth) const;
 
   const HandGeometry& geometry() const { return g_; }
   HandSide side() const { return g_.side; }

@@ -48,6 +48,8 @@ class MpiRatingBackend final : public RatingBackend {
   std::string name() const override;
   void rate(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
             std::vector<ParticleRating>& out, const std::vector<double>& sizes = {}) override;
+  // Rank 0's own backend now; the other ranks with the next rating.
+  void setModel(const HandModel& model) override;
   // Communication so far (rank 0: sending, receiving, waiting beyond its own share).
   double communicationMs() const { return commMs_; }
   double communicationBytes() const { return bytes_; }
@@ -70,6 +72,7 @@ class MpiRatingBackend final : public RatingBackend {
   double commMs_ = 0;
   double bytes_ = 0;
   int ratings_ = 0;
+  std::string pendingModel_;  // YAML of a model the other ranks have not been sent yet
   std::vector<std::unique_ptr<Exchange>> abandoned_;  // exchanges MPI may still touch
   std::string abandonedNote_;                         // who stopped answering, and when
 };

@@ -65,6 +65,7 @@ class OpenClBackend final : public RatingBackend {
   void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
                  const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
                  const std::vector<double>& sizes = {}) override;
+  void setModel(const HandModel& model) override;
 
   // The cue sums of the last rate() call, (particle, view) major (tests); pairs a
   // ratePairs() call did not list hold whatever the device left there.

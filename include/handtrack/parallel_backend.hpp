@@ -19,6 +19,7 @@ class ParallelCpuBackend final : public RatingBackend {
   void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
                  const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
                  const std::vector<double>& sizes = {}) override;
+  void setModel(const HandModel& model) override { model_ = model; }
 
  private:
   // Sums and collision of each particle in the views its mask lists.

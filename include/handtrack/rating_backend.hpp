@@ -82,6 +82,9 @@ class RatingBackend {
   virtual void ratePairs(const std::vector<HandState>& particles,
                          const std::vector<const ViewCues*>& views, const std::vector<uint32_t>& pairs,
                          std::vector<ParticleRating>& out, const std::vector<double>& sizes = {});
+  // Rates with this hand model from the next call on (the tracker's fit of the user's hand
+  // shape): every backend holds its own copy of the geometry.
+  virtual void setModel(const HandModel& model) = 0;
 };
 
 // Particle n's size factor: sizes[n], or 1 when sizes is empty. Throws unless sizes is empty
@@ -103,6 +106,7 @@ class ReferenceBackend final : public RatingBackend {
   void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
                  const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
                  const std::vector<double>& sizes = {}) override;
+  void setModel(const HandModel& model) override { model_ = model; }
 
   // Rates particles [begin, end) into out[begin, end); out must already be sized.
   void rateRange(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,

@@ -59,6 +59,8 @@ struct TrackSummary {
   int stoppedBy = 0;              // the stop request's answer, if one ended the run early
   double handScale = 1.0;         // the hand model's scale times the fitted size, at the end
   bool handSizeSettled = false;   // the fit had settled (was frozen) by the end
+  HandShape handShape;            // the fitted shape at the end (shape_fit.hpp)
+  bool handShapeSettled = false;
   double fps() const { return seconds > 0 ? frames / seconds : 0; }
   double latencyPercentile(double p) const;
 };

@@ -7,6 +7,8 @@
 #include <random>
 
 #include "handtrack/hand_detector.hpp"
+#include "handtrack/parallel_backend.hpp"
+#include "handtrack/shape_fit.hpp"
 #include "handtrack/particle_set.hpp"
 #include "handtrack/partitioned_resampler.hpp"
 #include "handtrack/rating_backend.hpp"
@@ -56,6 +58,11 @@ class Tracker {
   // whether it has settled (is frozen). Keypoints are model.keypoints(estimate(), handSize()).
   double handSize() const { return size_; }
   bool handSizeSettled() const { return sizeSettled_; }
+  // The hand model as it stands: the given one with the fitted shape (shape_fit.hpp), and
+  // whether the shape has settled. Keypoints are model().keypoints(estimate(), handSize()).
+  const HandModel& model() const { return model_; }
+  const HandShape& handShape() const { return shape_; }
+  bool handShapeSettled() const { return shapeSettled_; }
   // Time spent in detection, diffusion, rating, estimation and resampling so far.
   const StageTimings& timings() const { return timings_; }
 
@@ -81,8 +88,14 @@ class Tracker {
   // This frame's size evidence (size_check.hpp), from the estimate rated at its size and
   // grown, added to the recent ones; the sample's two shares go into r.quality.
   void sampleSize(const ViewCues& left, const ViewCues& right, TrackResult& r);
+  // This frame's step of the shape fit: one factor probed a step up and down on the
+  // particles kept by keepProbes, and moved where the images say so.
+  void fitShape(const ViewCues& left, const ViewCues& right);
+  // The best fully rated particles of this iteration (states, sizes, mixes), for fitShape.
+  void keepProbes();
 
   HandModel model_;
+  HandModel fileModel_;  // as given: the fitted shape's factors are relative to it
   TrackerConfig config_;
   RatingBackend& backend_;
   PartitionedResampler resampler_;
@@ -92,6 +105,16 @@ class Tracker {
   std::vector<Explore> explore_;
   std::vector<ParticleRating> ratings_, secondRatings_;
   ReferenceBackend checker_;  // rates the estimate for the size check
+  ParallelCpuBackend shapeRater_;  // rates the shape fit's probes
+  HandShape shape_;
+  bool shapeSettled_ = false;
+  int shapeFrames_ = 0;
+  double upGain_[2] = {0, 0}, downGain_[2] = {0, 0};  // finger length, palm width
+  bool wantProbes_ = false;  // this iteration keeps its best particles for the shape fit
+  std::vector<HandState> probeStates_;
+  std::vector<double> probeSizes_;
+  std::vector<float> probeMixes_, probeTrial_;
+  std::vector<ParticleRating> probeRatings_;
   ZBuffer checkBuffer_;
   // The second-view cascade's work: pairs to rate, first-view mixes, which particles were
   // rated in both views (empty: all were).
@@ -117,6 +140,11 @@ class Tracker {
   int settleCount_ = 0;
   double settleSum_ = 0.0;
   int lowQualityRun_ = 0;
+  int fittedSinceFound_ = 0;  // frames fitted well since the hand was (re)found
+  // Where the hand was last tracked well for a while (its palm centre), and on which frame
+  // (-1: not yet): a place the tracker does not refuse after a loss.
+  Eigen::Vector3d handPlace_ = Eigen::Vector3d::Zero();
+  int64_t handPlaceFrame_ = -1;
   std::vector<SizeSample> sizeSamples_;  // the recent frames' since the hand was found
   // Exponential average of the tracked frames' best cue mix (-1: none since the hand was found).
   double recentMix_ = -1.0;

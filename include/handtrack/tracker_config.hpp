@@ -8,6 +8,7 @@
 #include "handtrack/hand_model.hpp"
 #include "handtrack/partitioned_resampler.hpp"
 #include "handtrack/rating_backend.hpp"
+#include "handtrack/shape_fit.hpp"
 #include "handtrack/size_check.hpp"
 #include "handtrack/wrist_cut.hpp"
 
@@ -116,6 +117,7 @@ struct TrackerConfig {
   CueParams cues;
   OutputParams output;
   SizeParams size;
+  ShapeFitParams shape;
   WristCutParams wristCut;
 };
 

@@ -7,6 +7,7 @@
 #include <functional>
 #include <future>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "handtrack/parallel_backend.hpp"
@@ -30,6 +31,8 @@ class WarmStartBackend final : public RatingBackend {
   void ratePairs(const std::vector<HandState>& particles, const std::vector<const ViewCues*>& views,
                  const std::vector<uint32_t>& pairs, std::vector<ParticleRating>& out,
                  const std::vector<double>& sizes = {}) override;
+  // The C++ rows and the device alike (the device when it is ready, if not yet).
+  void setModel(const HandModel& model) override;
 
   // Waits for the device (or its failure); afterwards every rating is the device's.
   void waitForDevice();
@@ -46,6 +49,7 @@ class WarmStartBackend final : public RatingBackend {
   ParallelCpuBackend cpu_;
   std::future<std::unique_ptr<RatingBackend>> pending_;
   std::unique_ptr<RatingBackend> device_;
+  std::optional<HandModel> model_;  // set since the device was made: given it when it is taken
   std::function<void(const std::string&)> onFailure_;
   int cpuCalls_ = 0;
 };

@@ -158,6 +158,24 @@ size:
   # While the size is fitted, a frame whose best cue mix fell this far behind the recent
   # frames' gets a second iteration (as filter.extra_iteration_drop, for those frames only).
   fitting_extra_iteration_drop: 0.01
+shape:
+  # Fit the user's hand's proportions while tracking (shape_fit.hpp): fingers (and thumb)
+  # longer or shorter, the palm wider or narrower than the hand file's. On a tracked frame
+  # the best `particles` of the rating are rated again with one factor a step up and a step
+  # down; a probe whose gain in log likelihood, summed over its factor's recent probes
+  # (each earlier one at 3/4), passes `margin` moves the factor there. Frozen after `frames`
+  # tracked frames. A --hand file with a fitted shape switches it off. Off by default: it
+  # takes fingers 10 % shorter to 0.91 and tracks them 1.5-2 mm better, but it shortens more
+  # readily than it lengthens, moves hands of the model's own shape by a step or two on some
+  # runs (up to 1 mm worse, once 3.7), and once narrowed a palm on a wrong pose
+  # (perf/RESULTS.md). For a calibration run with the hand open: with --save-hand.
+  fit: 0
+  frames: 90
+  step: 0.03
+  lo: 0.8
+  hi: 1.2
+  particles: 150
+  margin: 0.8
 output:
   # One Euro filter (Casiez et al. 2012) on the robot joint angles, so jitter does not reach
   # the motors: 1 to switch it on. Lower min_cutoff_hz smooths more; higher beta lags less.
