@@ -236,7 +236,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     const PixelBudget& budget = config.cues.budget;
     budgetStepNow = tracker && tracker->tracking()
         ? budgetStep(budget,
-                     handBoxPixels(camera, model.keypoints(tracker->estimate(), tracker->handSize()),
+                     handBoxPixels(camera, tracker->model().keypoints(tracker->estimate(), tracker->handSize()),
                                    config.cues.processing),
                      budgetStepNow, maxStep)
         : searchStep(budget);

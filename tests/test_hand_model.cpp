@@ -297,6 +297,13 @@ TEST(HandModel, BadFilesNameTheFileAndKey) {
   EXPECT_NE(errorOf(replaced(y, "translation_lo: [-400., -400., 150.]", "translation_lo: [-400., -400., 2000.]"))
                 .find("translation_lo"),
             std::string::npos);
+  // The fitted shape's record (written by --save-hand).
+  EXPECT_NE(errorOf(replaced(y, "scale: 1.0", "scale: 1.0\nshape: {finger_length: -0.9, palm_width: 1.0}"))
+                .find("key 'shape.finger_length'"),
+            std::string::npos);
+  EXPECT_NE(errorOf(replaced(y, "scale: 1.0", "scale: 1.0\nshape: {finger_length: 0.9}"))
+                .find("key 'shape.palm_width'"),
+            std::string::npos);
 }
 
 TEST(HandModel, MissingFileIsNamed) {
