@@ -188,7 +188,7 @@ void saveFittedHand(const HandModel& model, const TrackSummary& s, const std::st
   if (!out) throw Error("--save-hand " + path + ": cannot write");
   std::fprintf(stderr, "handtrack track: hand model with scale %.3f, finger length %.3f, palm width %.3f written to %s%s\n",
                g.scale, g.fingerLength, g.palmWidth, path.c_str(),
-               g.sizeFitted && g.shapeFitted ? "" : " (a fit had not settled: tracking with it fits that again)");
+               g.sizeFitted ? "" : " (the size fit had not settled: tracking with it fits the size again)");
 }
 
 StereoCamera loadCamera(const TrackCliOptions& o, StereoSource& source) {
