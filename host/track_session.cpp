@@ -187,11 +187,6 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   std::vector<double> robotDeg, gifuDeg;  // empty until the first valid estimate
   int badRun = 0;
   int budgetStepNow = 0;  // the pixel budget's last step (0: none yet)
-  // The shape is fitted (and saved as fitted) only where a fit ran and settled, or the hand
-  // file's was: with the fit off, the file's shape is kept, not fitted.
-  const auto shapeFitted = [&](const Tracker& t) {
-    return t.handShapeSettled() && (config.shape.fit || model.geometry().shapeFitted);
-  };
   const Clock::time_point start = Clock::now();
   summary.setupMs = std::chrono::duration<double, std::milli>(start - setupStart).count();
   Clock::time_point firstRead{};
@@ -281,7 +276,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
                          {"size_settled", tracker->handSizeSettled()},
                          {"finger_length", tracker->handShape().fingerLength},
                          {"palm_width", tracker->handShape().palmWidth},
-                         {"shape_settled", shapeFitted(*tracker)}};
+                         {"shape_settled", tracker->handShapeSettled()}};
     if (!gifuDeg.empty()) rec.extra["gifu_deg"] = jointsJson(outputs.gifu.jointNames(), gifuDeg);
     if (outputs.otherRobot && !robotDeg.empty()) {
       rec.extra["robot"] = outputs.robot.name();
@@ -337,7 +332,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   summary.handSizeSettled = tracker && tracker->handSizeSettled();
   if (tracker) {
     summary.handShape = tracker->handShape();
-    summary.handShapeSettled = shapeFitted(*tracker);
+    summary.handShapeSettled = tracker->handShapeSettled();
   }
   times.frames = summary.frames;
   return summary;

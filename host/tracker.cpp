@@ -14,6 +14,8 @@ namespace {
 // what sat there may have become a hand), and at most this many places are remembered.
 constexpr int64_t kRefusedFrames = 150;
 constexpr size_t kMaxRefused = 8;
+// Radius of a refused place, in palm radii (HandDetector's excludedRadiusMm).
+constexpr double kRefusedPalmRadii = 1.5;
 // Half the width of the band that looks for a forearm past the wrist cut: a forearm is
 // 45-65 mm across, so half its width lies within it wherever the arm is.
 constexpr double kForearmHalfWidthMm = 20.0;
@@ -437,7 +439,7 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
     // it is where a hand was recently tracked well: a hand lost in a pose the model does not
     // match (a fist of other proportions) is looked for again where it was.
     tracking_ = false;
-    const double radius = 1.5 * palmRadiusMm(model_);
+    const double radius = kRefusedPalmRadii * palmRadiusMm(model_);
     const bool handWasHere = handPlaceFrame_ >= 0 && frame_ - handPlaceFrame_ < kRefusedFrames &&
                              (lastFound_ - handPlace_).norm() < radius;
     if (fittedSinceFound_ < config_.init.lossFrames && !handWasHere) {
@@ -464,7 +466,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     dp.maxDepthMm = model_.limits().hi[kTz];
     std::erase_if(refused_, [&](const Refused& x) { return x.untilFrame <= frame_; });
     for (const Refused& x : refused_) dp.excluded.push_back(x.at);
-    dp.excludedRadiusMm = 1.5 * dp.palmRadiusMm;
+    dp.excludedRadiusMm = kRefusedPalmRadii * dp.palmRadiusMm;
     const auto d = detectHand(left, right, dp);
     const double detectMs = clock.lap();
     timings_.detectMs += detectMs;

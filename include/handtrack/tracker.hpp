@@ -59,10 +59,13 @@ class Tracker {
   double handSize() const { return size_; }
   bool handSizeSettled() const { return sizeSettled_; }
   // The hand model as it stands: the given one with the fitted shape (shape_fit.hpp), and
-  // whether the shape has settled. Keypoints are model().keypoints(estimate(), handSize()).
+  // whether the shape is fitted: a fit ran and froze, or the hand file's shape was fitted
+  // (false with the fit off). Keypoints are model().keypoints(estimate(), handSize()).
   const HandModel& model() const { return model_; }
   const HandShape& handShape() const { return shape_; }
-  bool handShapeSettled() const { return shapeSettled_; }
+  bool handShapeSettled() const {
+    return shapeSettled_ && (config_.shape.fit || fileModel_.geometry().shapeFitted);
+  }
   // Time spent in detection, diffusion, rating, estimation and resampling so far.
   const StageTimings& timings() const { return timings_; }
 
