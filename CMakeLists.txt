@@ -59,6 +59,7 @@ add_library(handtrack_core STATIC
   host/stereo_calibration.cpp
   host/stereo_depth_check.cpp
   host/size_check.cpp
+  host/refinement.cpp
   host/shape_fit.cpp
   host/round_cone.cpp
   host/z_buffer.cpp

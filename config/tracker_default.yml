@@ -47,6 +47,13 @@ filter:
   # for accuracy within 0.3 mm of rating every particle in both views (perf/RESULTS.md);
   # 1 rates all in both.
   second_view_share: 0.5
+  # Rounds of a pattern search on the likelihood from the weighted mean, for the estimate
+  # reported (the filter goes on from its mean), each DOF first moved refine_step sigmas.
+  # 5 rounds were 0.04-0.55 mm better on six synthetic sequences, rendered from this model,
+  # for 7 % of the run's time, and 2.2 mm worse on the real STB frame, whose hand is not
+  # the model: the likelihood's optimum is off where the model is (perf/RESULTS.md). 0: off.
+  refine_rounds: 0
+  refine_step: 1.0
 init:
   min_blob_pixels: 150
   # Annealed iterations on the frame where the hand is found, at cues.search_scale: ten at

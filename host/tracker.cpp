@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <numeric>
 
+#include "handtrack/refinement.hpp"
 #include "handtrack/stereo_depth_check.hpp"
 
 namespace handtrack {
@@ -111,8 +112,8 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
     pi_[i] = lambdaScale == 1.0 ? ratings_[i].pi
                                 : static_cast<float>(std::exp(-lambda * (1.0 - ratings_[i].mix)));
   normaliseWeights(pi_, set_.weights);
-  const HandState mean = weightedMean(set_);
   if (!set_.sizes.empty() && !sizeSettled_) size_ = weightedMeanSize(set_);
+  const HandState mean = weightedMean(set_);
 
   // The quality is that of the best particle rated in every view: it is what says whether
   // the estimate explains the images.
@@ -362,7 +363,7 @@ void Tracker::sampleSize(const ViewCues& left, const ViewCues& right, TrackResul
 // hand is lost: a poor cue mix or an outline on no edges counts towards the loss; a depth gap
 // between the estimate and the stereo skin withholds the frame only.
 void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r) {
-  if (const auto gap = stereoDepthGap(model_.segments(lastEstimate_, size_), left, right))
+  if (const auto gap = stereoDepthGap(model_.segments(r.estimate, size_), left, right))
     r.quality.depthGapMm = gap->gapMm();
   const bool poorMix = r.quality.bestMix < config_.init.lossQuality;
   const bool noEdges = r.quality.bestEdge < config_.init.minEdge;
@@ -450,10 +451,25 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
   }
 }
 
+// The reported estimate refined from the weighted mean (refinement.hpp). The filter goes on
+// from its own mean: fed back, the refined state held the particles at a wrong local optimum
+// near a first estimate that was off (perf/RESULTS.md).
+HandState Tracker::refine(const ViewCues& left, const ViewCues& right) {
+  LapClock clock;
+  HandState step = config_.filter.sigma * config_.filter.refineStep;
+  if (!model_.tracksThumb()) step.tail<kNumThumbDof>().setZero();
+  const std::optional<double> size = set_.sizes.empty() ? std::nullopt : std::optional<double>(size_);
+  const RefinedEstimate e = refineEstimate(lastEstimate_, step, config_.filter.refineRounds, model_.limits(),
+                                           backend_, {&left, &right}, size);
+  timings_.refineMs += clock.lap();
+  return e.state;
+}
+
 TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
   ++frame_;
   TrackResult r;
   const ViewCues* rated[2] = {&left, &right};  // the views as rated: cut at the wrist or not
+  std::optional<HandState> refined;  // the estimate reported, where it is refined
   if (!tracking_) {
     LapClock clock;
     DetectorParams dp;
@@ -541,8 +557,9 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     }
     previousEstimate_ = before;
     hasMotion_ = true;
+    if (config_.filter.refineRounds > 0) refined = refine(*rated[0], *rated[1]);
   }
-  r.estimate = lastEstimate_;
+  r.estimate = refined.value_or(lastEstimate_);
   r.quality = lastQuality_;
   judge(*rated[0], *rated[1], r);
   return r;

@@ -82,6 +82,8 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["filter.extra_iteration_drop"] = [&](auto& n, auto& k) { f.extraIterationDrop = p.fraction(n, k); };
   s["filter.iterations_per_frame"] = [&](auto& n, auto& k) { f.iterationsPerFrame = p.integer(n, k, 1); };
   s["filter.second_view_share"] = [&](auto& n, auto& k) { f.secondViewShare = p.fraction(n, k); };
+  s["filter.refine_rounds"] = [&](auto& n, auto& k) { f.refineRounds = p.integer(n, k, 0); };
+  s["filter.refine_step"] = [&](auto& n, auto& k) { f.refineStep = p.positive(n, k); };
   s["filter.interleave_views"] = [&](auto& n, auto& k) { f.interleaveViews = p.integer(n, k, 0) != 0; };
   InitParams& i = c.init;
   s["init.min_blob_pixels"] = [&](auto& n, auto& k) { i.minBlobPixels = p.integer(n, k, 1); };

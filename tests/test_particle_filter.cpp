@@ -674,6 +674,8 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.velocity_fraction", [](const TrackerConfig& c) { return c.filter.velocityFraction; }},
       {"filter.interleave_views", [](const TrackerConfig& c) { return c.filter.interleaveViews ? 1.0 : 0.0; }},
       {"filter.second_view_share", [](const TrackerConfig& c) { return c.filter.secondViewShare; }},
+      {"filter.refine_rounds", [](const TrackerConfig& c) { return double(c.filter.refineRounds); }},
+      {"filter.refine_step", [](const TrackerConfig& c) { return c.filter.refineStep; }},
       {"init.min_blob_pixels", [](const TrackerConfig& c) { return double(c.init.minBlobPixels); }},
       {"init.iterations", [](const TrackerConfig& c) { return double(c.init.iterations); }},
       {"init.second_view_share", [](const TrackerConfig& c) { return c.init.secondViewShare; }},

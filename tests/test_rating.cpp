@@ -13,9 +13,11 @@
 #include "handtrack/motion.hpp"
 #include "handtrack/cue_images.hpp"
 #include "handtrack/rating_backend.hpp"
+#include "handtrack/refinement.hpp"
 #include "handtrack/renderer.hpp"
 #include "handtrack/stereo_camera.hpp"
 #include "handtrack/synthetic_sequence.hpp"
+#include "handtrack/tracker_config.hpp"
 
 using namespace handtrack;
 
@@ -437,4 +439,70 @@ TEST(Rating, IsDeterministic) {
     EXPECT_EQ(cv::countNonZero(again.cues[v].skin != scene.cues[v].skin), 0);
     EXPECT_EQ(cv::countNonZero(again.cues[v].edge != scene.cues[v].edge), 0);
   }
+}
+
+// Refinement (refinement.hpp): from a state a few diffusion steps off the truth, the pattern
+// search on the likelihood moves towards the truth, never to a lower rating.
+namespace {
+double meanKeypointError(const HandModel& model, const HandState& a, const HandState& b) {
+  const Keypoints ka = model.keypoints(a), kb = model.keypoints(b);
+  double sum = 0;
+  for (size_t k = 0; k < ka.size(); ++k) sum += (ka[k] - kb[k]).norm();
+  return sum / static_cast<double>(ka.size());
+}
+}  // namespace
+
+TEST(Refinement, ClimbsFromAnOffEstimateTowardsTheTruth) {
+  const HandModel model = HandModel::defaultModel();
+  const HandState sigma = defaultTrackerConfig().filter.sigma;
+  for (const int p : {1, 3}) {
+    const Scene scene = renderScene(model, posture(model, p, standingPose()));
+    // Off by one to two sigmas in the hand's place, turn and several fingers at once.
+    HandState start = scene.truth;
+    start[0] += 1.5 * sigma[0];
+    start[2] -= 1.0 * sigma[2];
+    start[4] += 1.0 * sigma[4];
+    start[6] += 1.5 * sigma[6];
+    start[9] -= 1.0 * sigma[9];
+    start[14] += 1.0 * sigma[14];
+    start = model.limits().clamp(start);
+    ReferenceBackend backend(model, RatingParams{});
+    std::vector<ParticleRating> r;
+    backend.rate({start}, scene.views(), r);
+    const RefinedEstimate refined = refineEstimate(start, sigma, 5, model.limits(), backend, scene.views());
+    const double before = meanKeypointError(model, start, scene.truth);
+    const double after = meanKeypointError(model, refined.state, scene.truth);
+    SCOPED_TRACE("posture " + std::to_string(p));
+    EXPECT_GT(refined.mix, r[0].mix);
+    EXPECT_LT(after, 0.6 * before) << "before " << before << " mm, after " << after << " mm";
+    EXPECT_GT(refined.ratings, 5 * 2 * kStateDim / 2);
+  }
+}
+
+TEST(Refinement, KeepsAStartNoStepImprovesAndTheDofsItIsNotGiven) {
+  const HandModel model = HandModel::defaultModel();
+  const Scene scene = renderScene(model, posture(model, 1, standingPose()));
+  ReferenceBackend backend(model, RatingParams{});
+  // No rounds: the start, rated once.
+  const RefinedEstimate none = refineEstimate(scene.truth, defaultTrackerConfig().filter.sigma, 0,
+                                              model.limits(), backend, scene.views());
+  EXPECT_EQ(none.state, model.limits().clamp(scene.truth));
+  EXPECT_EQ(none.ratings, 1);
+  // Only the index MCP searched: every other DOF stays where it started.
+  HandState start = scene.truth;
+  start[6] += 0.3;
+  start[0] += 8.0;
+  start = model.limits().clamp(start);
+  HandState step = HandState::Zero();
+  step[6] = 0.1;
+  const RefinedEstimate one = refineEstimate(start, step, 6, model.limits(), backend, scene.views());
+  for (int d = 0; d < kStateDim; ++d)
+    if (d != 6) {
+      EXPECT_EQ(one.state[d], start[d]) << stateName(d);
+    }
+  EXPECT_LT(std::fabs(one.state[6] - scene.truth[6]), 0.3);
+  // The same input, the same result.
+  const RefinedEstimate again = refineEstimate(start, step, 6, model.limits(), backend, scene.views());
+  EXPECT_EQ(again.state, one.state);
+  EXPECT_EQ(again.mix, one.mix);
 }

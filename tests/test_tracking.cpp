@@ -712,6 +712,41 @@ TEST(Tracking, SameSeedSameEstimatesOtherSeedOther) {
   EXPECT_NE(a.back().state, other.back().state);
 }
 
+// The refinement (filter.refine_rounds) changes the reported estimate only: the filter goes
+// on from its own weighted mean, so its particles (seen through the best particle's cue
+// mix) are those of a run without it, and the estimates reported are nearer the truth.
+TEST(Tracking, RefinementMovesTheReportedEstimateNotTheFilter) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  const Clip clip = renderClip(model, motion, 0, 10, RenderOptions{});
+  TrackerConfig plain = smallConfig(300);
+  plain.init.iterations = 5;
+  plain.filter.refineRounds = 0;
+  TrackerConfig refining = plain;
+  refining.filter.refineRounds = 5;
+  ParallelCpuBackend b1(model, plain.rating), b2(model, plain.rating);
+  Tracker t1(model, plain, b1), t2(model, refining, b2);
+  double errPlain = 0, errRefined = 0;
+  int moved = 0;
+  for (size_t i = 0; i < clip.cues.size(); ++i) {
+    const TrackResult a = trackFrame(t1, clip, i), b = trackFrame(t2, clip, i);
+    ASSERT_EQ(a.quality.bestMix, b.quality.bestMix) << "frame " << i;
+    if (i == 0) {
+      EXPECT_EQ(a.estimate, b.estimate) << "the frame the hand is found on is not refined";
+      continue;
+    }
+    moved += a.estimate != b.estimate ? 1 : 0;
+    const Keypoints ka = model.keypoints(a.estimate, t1.handSize()), kb = model.keypoints(b.estimate, t2.handSize());
+    for (size_t k = 0; k < ka.size(); ++k) {
+      errPlain += (ka[k] - clip.truth[i].keypoints[k]).norm();
+      errRefined += (kb[k] - clip.truth[i].keypoints[k]).norm();
+    }
+  }
+  std::cout << "refinement: keypoint error sums " << errRefined << " mm refined, " << errPlain << " mm plain\n";
+  EXPECT_EQ(moved, static_cast<int>(clip.cues.size()) - 1);
+  EXPECT_LT(errRefined, 0.9 * errPlain) << "keypoint error sums: refined " << errRefined << ", plain " << errPlain;
+}
+
 // The wrist cut is made where a forearm goes on past the wrist, and only there: with the
 // forearm run asked for out of reach, tracking is what it is without the cut.
 TEST(Tracking, WristCutOnlyWhereAForearmGoesOn) {

@@ -76,6 +76,8 @@ class Tracker {
   // secondViewShare: of the particles rated in both views (rateCascade).
   HandState iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
                     double lambdaScale, double secondViewShare, const PartitionedResampler& resampler);
+  // The weighted mean refined for the output (filter.refine_rounds), the views as rated.
+  HandState refine(const ViewCues& left, const ViewCues& right);
   // Rates every particle in one view and the best share of them also in the other.
   void rateCascade(const ViewCues& left, const ViewCues& right, double share);
   void predictParticle(size_t i, const HandState& sigma);

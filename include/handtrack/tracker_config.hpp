@@ -42,6 +42,14 @@ struct FilterParams {
   // Share of the particles rated in the second view: all are rated in one view (alternating
   // per iteration), the best of them by that view also in the other (1: all in both).
   double secondViewShare = 0.5;
+  // The estimate reported on a tracked frame is the weighted mean refined by a pattern
+  // search on the likelihood (refinement.hpp): this many rounds, each trying every searched
+  // DOF refine_step diffusion sigmas up and down (halved where no step gains), then all
+  // gaining steps at once. The weighted mean averages the particles' errors; the
+  // likelihood's optimum near it is closer to the hand. The filter itself goes on from its
+  // mean (perf/RESULTS.md). 0: the weighted mean, as the paper reports it.
+  int refineRounds = 0;
+  double refineStep = 1.0;
 };
 
 struct InitParams {
