@@ -170,6 +170,13 @@ void Tracker::predictParticle(size_t i, const HandState& sigma) {
   }
   diffuse(s, *spread, what, lim, rng_);
   if (what == Explore::kPose) return;
+  // A share put back at rest: a thumb come to rest is then rated there at once, not only
+  // after thumb_return's slow pull (filter.thumb_rest_jump; the finger jumps still follow).
+  if (model_.tracksThumb() && !thumbHeld_ && tracking_ && config_.filter.thumbRestJump > 0 &&
+      u(rng_) < config_.filter.thumbRestJump) {
+    for (int d = kThumbCmcAbd; d < kStateDim; ++d)
+      s[d] = model_.geometry().thumb.rest[static_cast<size_t>(d - kThumbCmcAbd)];
+  }
   const double jump = u(rng_);
   if (what == Explore::kThumb) {
     if (jump < config_.filter.fingerJumpFraction) s[kThumbMcpFlex] = atShare(lim, kThumbMcpFlex, u(rng_));

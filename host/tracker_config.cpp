@@ -75,6 +75,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["filter.pose_fraction"] = [&](auto& n, auto& k) { f.poseFraction = p.fraction(n, k); };
   s["filter.thumb_share"] = [&](auto& n, auto& k) { f.thumbShare = p.fraction(n, k); };
   s["filter.thumb_move_share"] = [&](auto& n, auto& k) { f.thumbMoveShare = p.fraction(n, k); };
+  s["filter.thumb_rest_jump"] = [&](auto& n, auto& k) { f.thumbRestJump = p.fraction(n, k); };
   s["filter.thumb_return"] = [&](auto& n, auto& k) { f.thumbReturn = p.fraction(n, k); };
   s["filter.finger_jump_fraction"] = [&](auto& n, auto& k) { f.fingerJumpFraction = p.fraction(n, k); };
   s["filter.hand_jump_fraction"] = [&](auto& n, auto& k) { f.handJumpFraction = p.fraction(n, k); };

@@ -25,6 +25,11 @@ filter:
   # while tracking; the others keep theirs. 0.6 was 0.6-0.9 mm better on the transitions and
   # 0.3-0.6 mm worse on the sweep, whose thumb never rests (perf/RESULTS.md): 1 by default.
   thumb_move_share: 1.
+  # Share of the finger-searching particles whose thumb jumps back to rest while tracking,
+  # so a thumb come to rest is found again at once. 0.15 took 0.4-1.5 mm off the thumbs at
+  # rest and T1n, but cost 0.5-1.3 mm on the moving sweep and D2n with more wrong poses
+  # called valid (perf/RESULTS.md): 0, off.
+  thumb_rest_jump: 0.
   # One iteration a frame is the real-time trade on two cores (perf/RESULTS.md); two
   # (config/tracker_accurate.yml, which also rates every row) follow a fast closing or
   # opening of the hand a frame or two sooner, at about a third of the frame rate.
