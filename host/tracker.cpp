@@ -112,8 +112,8 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
     pi_[i] = lambdaScale == 1.0 ? ratings_[i].pi
                                 : static_cast<float>(std::exp(-lambda * (1.0 - ratings_[i].mix)));
   normaliseWeights(pi_, set_.weights);
-  if (!set_.sizes.empty() && !sizeSettled_) size_ = weightedMeanSize(set_);
   const HandState mean = weightedMean(set_);
+  if (!set_.sizes.empty() && !sizeSettled_) size_ = weightedMeanSize(set_);
 
   // The quality is that of the best particle rated in every view: it is what says whether
   // the estimate explains the images.
@@ -351,8 +351,8 @@ void Tracker::sampleSize(const ViewCues& left, const ViewCues& right, TrackResul
   if (p.frames <= 0 || std::isnan(r.quality.depthGapMm)) return;
   // Rated on the host: two poses are not worth a device launch (on PoCL one costs more than
   // the two rated here), and every backend's sums are the reference's.
-  const Segments at = model_.segments(lastEstimate_, size_);
-  const Segments larger = model_.segments(lastEstimate_, size_ * kShellGrowth);
+  const Segments at = model_.segments(r.estimate, size_);
+  const Segments larger = model_.segments(r.estimate, size_ * kShellGrowth);
   std::vector<CueSums> atSize, grown;
   for (const ViewCues* v : {&left, &right}) {
     atSize.push_back(checker_.rateView(at, *v, checkBuffer_));
@@ -463,8 +463,8 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
 // near a first estimate that was off (perf/RESULTS.md).
 HandState Tracker::refine(const ViewCues& left, const ViewCues& right) {
   LapClock clock;
-  HandState step = config_.filter.sigma * config_.filter.refineStep;
-  if (!model_.tracksThumb()) step.tail<kNumThumbDof>().setZero();
+  // A fixed thumb's limits hold it at rest, so the search leaves it there.
+  const HandState step = config_.filter.sigma * config_.filter.refineStep;
   const std::optional<double> size = set_.sizes.empty() ? std::nullopt : std::optional<double>(size_);
   const RefinedEstimate e = refineEstimate(lastEstimate_, step, config_.filter.refineRounds, model_.limits(),
                                            backend_, {&left, &right}, size);
