@@ -1,5 +1,6 @@
 #include "handtrack/partitioned_resampler.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace handtrack {
@@ -51,9 +52,23 @@ ResampledSet PartitionedResampler::resample(const ParticleSet& rated, const Hand
   const double meanSize = weightedMeanSize(rated);
   const size_t nThumb = static_cast<size_t>(std::lround(thumbShare_ * static_cast<double>(n - nPose)));
   const size_t nFingers = n - nPose - nThumb;
-  for (size_t i : systematicResample(rated.weights, nFingers, rng)) {
-    HandState s = rated.states[i];
+  const std::vector<size_t> drawn = systematicResample(rated.weights, nFingers, rng);
+  // Per finger: every other finger (and the thumb) from a draw of its own, shuffled so that
+  // the draws pair at random.
+  const int chains = perFinger_ ? kNumFingers + (nThumb > 0 ? 0 : 1) : 1;
+  std::vector<std::vector<size_t>> own(static_cast<size_t>(chains - 1));
+  for (auto& o : own) {
+    o = systematicResample(rated.weights, nFingers, rng);
+    std::shuffle(o.begin(), o.end(), rng);
+  }
+  for (size_t k = 0; k < drawn.size(); ++k) {
+    HandState s = rated.states[drawn[k]];
     s.head<kIndexFlex>() = mean.head<kIndexFlex>();
+    for (int c = 1; c < chains; ++c) {
+      const HandState& from = rated.states[own[static_cast<size_t>(c - 1)][k]];
+      if (c < kNumFingers) s.segment<2>(flexIndex(c)) = from.segment<2>(flexIndex(c));
+      else s.tail<kNumThumbDof>() = from.tail<kNumThumbDof>();
+    }
     if (nThumb > 0) s.tail<kNumThumbDof>() = mean.tail<kNumThumbDof>();
     out.set.states.push_back(s);
     if (sized) out.set.sizes.push_back(meanSize);

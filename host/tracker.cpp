@@ -40,7 +40,7 @@ Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBack
       config_(config),
       backend_(backend),
       resampler_(config.filter.resampling, config.filter.poseFraction,
-                 model_.tracksThumb() ? config.filter.thumbShare : 0.0),
+                 model_.tracksThumb() ? config.filter.thumbShare : 0.0, config.filter.perFingerDraws),
       // While the pose is still uncertain, searching fingers at the mean pose is futile:
       // the first iterations after (re)initialisation resample whole states.
       initResampler_(ResamplingMode::kFactored, 0.5),

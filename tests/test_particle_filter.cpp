@@ -39,6 +39,11 @@ using handtrack::Explore;
 using handtrack::HandState;
 using handtrack::JointLimits;
 using handtrack::kIndexFlex;
+using handtrack::abdIndex;
+using handtrack::flexIndex;
+using handtrack::kNumFingers;
+using handtrack::kThumbCmcAbd;
+using handtrack::kThumbMcpFlex;
 using handtrack::kRx;
 using handtrack::kRy;
 using handtrack::kRz;
@@ -562,6 +567,61 @@ TEST(Resampler, PartitionedSplitsIntoPoseAndFingerSets) {
   EXPECT_GT(distinctFingers, 200);
 }
 
+// Per-finger draws: in set 2 each finger (and the tracked thumb) comes from a particle drawn
+// by weight for it alone, so a particle's fingers mostly come from different rated ones, and
+// each finger's sources still follow the weights.
+TEST(Resampler, PerFingerDrawsTakeEachFingerFromItsOwnParticle) {
+  const size_t n = 1000;
+  const ParticleSet rated = ratedSet(n, 34);
+  const HandState mean = handtrack::weightedMean(rated);
+  // Which rated particle a value of a DOF came from (all values differ).
+  std::map<double, size_t> source;
+  for (size_t i = 0; i < n; ++i)
+    for (int d = kIndexFlex; d < kStateDim; ++d) source[rated.states[i][d]] = i;
+  auto from = [&](const HandState& s, int d) {
+    const auto it = source.find(s[d]);
+    return it == source.end() ? n : it->second;
+  };
+  for (const bool perFinger : {false, true}) {
+    SCOPED_TRACE(perFinger ? "per finger" : "joint");
+    const handtrack::PartitionedResampler resampler(handtrack::ResamplingMode::kPartitioned, 0.5, 0.0,
+                                                    perFinger);
+    std::mt19937_64 rng(5);
+    const auto out = resampler.resample(rated, mean, rng);
+    ASSERT_EQ(out.set.states.size(), n);
+    size_t mixed = 0;
+    std::vector<std::vector<int>> drawn(kNumFingers + 1, std::vector<int>(n + 1, 0));
+    for (size_t i = n / 2; i < n; ++i) {
+      const HandState& s = out.set.states[i];
+      ASSERT_EQ(poseOf(s), poseOf(mean));
+      // Each chain's DOF come together from one rated particle.
+      std::vector<size_t> src;
+      for (int f = 0; f < kNumFingers; ++f) {
+        ASSERT_EQ(from(s, flexIndex(f)), from(s, abdIndex(f))) << i;
+        src.push_back(from(s, flexIndex(f)));
+      }
+      ASSERT_EQ(from(s, kThumbCmcAbd), from(s, kThumbMcpFlex)) << i;
+      src.push_back(from(s, kThumbCmcAbd));
+      for (size_t c = 0; c < src.size(); ++c) {
+        ASSERT_LT(src[c], n) << "chain " << c << " of particle " << i << " is no rated particle's";
+        ++drawn[c][src[c]];
+      }
+      mixed += std::any_of(src.begin(), src.end(), [&](size_t k) { return k != src[0]; });
+    }
+    if (perFinger) {
+      EXPECT_GT(mixed, 450u);  // of 500: nearly all mix (the heavy particle pairs with itself now and then)
+    } else {
+      EXPECT_EQ(mixed, 0u);
+    }
+    // Every chain draws by weight: the heavy particle (0.2) about 100 times in 500.
+    for (size_t c = 0; c < drawn.size(); ++c) {
+      EXPECT_GT(drawn[c][kHeavy], 80) << "chain " << c;
+      EXPECT_LT(drawn[c][kHeavy], 120) << "chain " << c;
+      EXPECT_LE(drawn[c][kLight], 1) << "chain " << c;
+    }
+  }
+}
+
 // Size factors go with the global pose: set 1 draws them with it, set 2 holds their mean.
 TEST(Resampler, SizesGoWithThePose) {
   const size_t n = 1000;  // ratedSet's heavy particle is number 700
@@ -664,6 +724,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.seed", [](const TrackerConfig& c) { return double(c.filter.seed); }},
       {"filter.pose_fraction", [](const TrackerConfig& c) { return c.filter.poseFraction; }},
       {"filter.thumb_share", [](const TrackerConfig& c) { return c.filter.thumbShare; }},
+      {"filter.per_finger_draws", [](const TrackerConfig& c) { return c.filter.perFingerDraws ? 1.0 : 0.0; }},
       {"filter.thumb_return", [](const TrackerConfig& c) { return c.filter.thumbReturn; }},
       {"filter.thumb_move_share", [](const TrackerConfig& c) { return c.filter.thumbMoveShare; }},
       {"filter.thumb_rest_jump", [](const TrackerConfig& c) { return c.filter.thumbRestJump; }},
@@ -860,7 +921,8 @@ TEST(TrackerConfig, EveryKeyOfTheFileReachesItsField) {
       if (value.isInt()) {
         const int v = static_cast<int>(value);
         // row_step 2 -> 1: 3 is not a valid step; the size switches flip (1 -> 0).
-        const bool sw = key == "size.fit" || key == "size.auto_fit_larger" || key == "shape.fit";
+        const bool sw = key == "size.fit" || key == "size.auto_fit_larger" || key == "shape.fit" ||
+                        key == "filter.per_finger_draws";
         const int w = sw ? 1 - v : v > 1 ? v - 1 : v + 1;
         text << w;
         changed = w;
