@@ -52,20 +52,24 @@ ResampledSet PartitionedResampler::resample(const ParticleSet& rated, const Hand
   const double meanSize = weightedMeanSize(rated);
   const size_t nThumb = static_cast<size_t>(std::lround(thumbShare_ * static_cast<double>(n - nPose)));
   const size_t nFingers = n - nPose - nThumb;
-  const std::vector<size_t> drawn = systematicResample(rated.weights, nFingers, rng);
-  // Per finger: every other finger (and the thumb) from a draw of its own, shuffled so that
-  // the draws pair at random.
-  const int chains = perFinger_ ? kNumFingers + (nThumb > 0 ? 0 : 1) : 1;
+  std::vector<size_t> drawn = systematicResample(rated.weights, nFingers, rng);
+  // The last perFingerShare of them: every other finger (and the thumb) from a draw of its
+  // own, shuffled so that the draws pair at random (and the first draw shuffled too, so that
+  // both parts are drawn by weight from every rated particle, not from one end of the set).
+  const size_t nOwn = static_cast<size_t>(std::lround(perFingerShare_ * static_cast<double>(nFingers)));
+  if (nOwn > 0) std::shuffle(drawn.begin(), drawn.end(), rng);
+  const int chains = nOwn > 0 ? kNumFingers + (nThumb > 0 ? 0 : 1) : 1;
   std::vector<std::vector<size_t>> own(static_cast<size_t>(chains - 1));
   for (auto& o : own) {
-    o = systematicResample(rated.weights, nFingers, rng);
+    o = systematicResample(rated.weights, nOwn, rng);
     std::shuffle(o.begin(), o.end(), rng);
   }
   for (size_t k = 0; k < drawn.size(); ++k) {
     HandState s = rated.states[drawn[k]];
     s.head<kIndexFlex>() = mean.head<kIndexFlex>();
-    for (int c = 1; c < chains; ++c) {
-      const HandState& from = rated.states[own[static_cast<size_t>(c - 1)][k]];
+    const size_t j = k + nOwn;  // k's place among the per-finger draws, where it is one
+    for (int c = 1; c < chains && j >= nFingers; ++c) {
+      const HandState& from = rated.states[own[static_cast<size_t>(c - 1)][j - nFingers]];
       if (c < kNumFingers) s.segment<2>(flexIndex(c)) = from.segment<2>(flexIndex(c));
       else s.tail<kNumThumbDof>() = from.tail<kNumThumbDof>();
     }

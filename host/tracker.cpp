@@ -41,6 +41,8 @@ Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBack
       backend_(backend),
       resampler_(config.filter.resampling, config.filter.poseFraction,
                  model_.tracksThumb() ? config.filter.thumbShare : 0.0, config.filter.perFingerDraws),
+      jointResampler_(config.filter.resampling, config.filter.poseFraction,
+                      model_.tracksThumb() ? config.filter.thumbShare : 0.0),
       // While the pose is still uncertain, searching fingers at the mean pose is futile:
       // the first iterations after (re)initialisation resample whole states.
       initResampler_(ResamplingMode::kFactored, 0.5),
@@ -541,8 +543,11 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     }
     predict();
     timings_.diffuseMs += clock.lap();
+    // While a size is being fitted the fingers are drawn together (the paper's draw): a
+    // finger's weight then tells more of the size than of that finger.
+    const PartitionedResampler& resampler = fitting_ && !sizeSettled_ ? jointResampler_ : resampler_;
     const auto step = [&] {
-      lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler_);
+      lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler);
     };
     // The shape fit probes with the particles of the frame's last iteration.
     wantProbes_ = !shapeSettled_;

@@ -567,9 +567,9 @@ TEST(Resampler, PartitionedSplitsIntoPoseAndFingerSets) {
   EXPECT_GT(distinctFingers, 200);
 }
 
-// Per-finger draws: in set 2 each finger (and the tracked thumb) comes from a particle drawn
-// by weight for it alone, so a particle's fingers mostly come from different rated ones, and
-// each finger's sources still follow the weights.
+// Per-finger draws: in that share of set 2 each finger (and the tracked thumb) comes from a
+// particle drawn by weight for it alone, so those particles' fingers mostly come from
+// different rated ones, and each finger's sources still follow the weights.
 TEST(Resampler, PerFingerDrawsTakeEachFingerFromItsOwnParticle) {
   const size_t n = 1000;
   const ParticleSet rated = ratedSet(n, 34);
@@ -582,14 +582,14 @@ TEST(Resampler, PerFingerDrawsTakeEachFingerFromItsOwnParticle) {
     const auto it = source.find(s[d]);
     return it == source.end() ? n : it->second;
   };
-  for (const bool perFinger : {false, true}) {
-    SCOPED_TRACE(perFinger ? "per finger" : "joint");
+  for (const double share : {0.0, 0.5, 1.0}) {
+    SCOPED_TRACE(share);
     const handtrack::PartitionedResampler resampler(handtrack::ResamplingMode::kPartitioned, 0.5, 0.0,
-                                                    perFinger);
+                                                    share);
     std::mt19937_64 rng(5);
     const auto out = resampler.resample(rated, mean, rng);
     ASSERT_EQ(out.set.states.size(), n);
-    size_t mixed = 0;
+    size_t mixed = 0, mixedFirstHalf = 0;
     std::vector<std::vector<int>> drawn(kNumFingers + 1, std::vector<int>(n + 1, 0));
     for (size_t i = n / 2; i < n; ++i) {
       const HandState& s = out.set.states[i];
@@ -606,13 +606,15 @@ TEST(Resampler, PerFingerDrawsTakeEachFingerFromItsOwnParticle) {
         ASSERT_LT(src[c], n) << "chain " << c << " of particle " << i << " is no rated particle's";
         ++drawn[c][src[c]];
       }
-      mixed += std::any_of(src.begin(), src.end(), [&](size_t k) { return k != src[0]; });
+      const bool mixes = std::any_of(src.begin(), src.end(), [&](size_t k) { return k != src[0]; });
+      mixed += mixes;
+      mixedFirstHalf += mixes && i < 3 * n / 4;
     }
-    if (perFinger) {
-      EXPECT_GT(mixed, 450u);  // of 500: nearly all mix (the heavy particle pairs with itself now and then)
-    } else {
-      EXPECT_EQ(mixed, 0u);
-    }
+    // Of 500, the share draws per finger (nearly all of those mix: the heavy particle pairs
+    // with itself now and then), the rest as the paper, first.
+    EXPECT_LE(mixed, static_cast<size_t>(share * 500));
+    EXPECT_GE(mixed, static_cast<size_t>(share * 450));
+    EXPECT_EQ(mixedFirstHalf, share < 1.0 ? 0u : mixedFirstHalf);
     // Every chain draws by weight: the heavy particle (0.2) about 100 times in 500.
     for (size_t c = 0; c < drawn.size(); ++c) {
       EXPECT_GT(drawn[c][kHeavy], 80) << "chain " << c;
@@ -724,7 +726,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.seed", [](const TrackerConfig& c) { return double(c.filter.seed); }},
       {"filter.pose_fraction", [](const TrackerConfig& c) { return c.filter.poseFraction; }},
       {"filter.thumb_share", [](const TrackerConfig& c) { return c.filter.thumbShare; }},
-      {"filter.per_finger_draws", [](const TrackerConfig& c) { return c.filter.perFingerDraws ? 1.0 : 0.0; }},
+      {"filter.per_finger_draws", [](const TrackerConfig& c) { return c.filter.perFingerDraws; }},
       {"filter.thumb_return", [](const TrackerConfig& c) { return c.filter.thumbReturn; }},
       {"filter.thumb_move_share", [](const TrackerConfig& c) { return c.filter.thumbMoveShare; }},
       {"filter.thumb_rest_jump", [](const TrackerConfig& c) { return c.filter.thumbRestJump; }},
@@ -921,8 +923,7 @@ TEST(TrackerConfig, EveryKeyOfTheFileReachesItsField) {
       if (value.isInt()) {
         const int v = static_cast<int>(value);
         // row_step 2 -> 1: 3 is not a valid step; the size switches flip (1 -> 0).
-        const bool sw = key == "size.fit" || key == "size.auto_fit_larger" || key == "shape.fit" ||
-                        key == "filter.per_finger_draws";
+        const bool sw = key == "size.fit" || key == "size.auto_fit_larger" || key == "shape.fit";
         const int w = sw ? 1 - v : v > 1 ? v - 1 : v + 1;
         text << w;
         changed = w;

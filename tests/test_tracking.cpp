@@ -1069,6 +1069,35 @@ TEST(Tracking, ThumbRestJumpPutsThatShareOfThumbsAtRest) {
   }
 }
 
+// Per-finger draws (filter.per_finger_draws) wait while a size is being fitted: until it
+// settles the estimates are those of the paper's draw, after that they are not.
+TEST(Tracking, PerFingerDrawsWaitWhileASizeIsFitted) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  const Clip clip = renderClip(model, motion, 0, 16, RenderOptions{});
+  auto run = [&](double share) {
+    TrackerConfig c = smallConfig(500);
+    c.init.iterations = 2;
+    c.init.sizeCheck.frames = 0;  // 500 particles fit too roughly for the size check
+    c.size.fit = true;
+    c.size.settleFrames = 6;
+    c.filter.perFingerDraws = share;
+    return track(model, c, clip);
+  };
+  const auto joint = run(0.0), drawn = run(0.5);
+  ASSERT_EQ(joint.size(), 16u);
+  size_t settled = joint.size();
+  for (size_t f = 0; f < joint.size() && settled == joint.size(); ++f)
+    if (joint[f].extra.at("size_settled").get<bool>()) settled = f;
+  ASSERT_LT(settled, 12u) << "the size did not settle";
+  // The frame it settles on still resamples as the paper does, and so its next frame's estimate
+  // is the paper's too.
+  for (size_t f = 0; f <= settled + 1; ++f) EXPECT_EQ(drawn[f].state, joint[f].state) << "frame " << f;
+  bool differs = false;
+  for (size_t f = settled + 2; f < joint.size(); ++f) differs = differs || drawn[f].state != joint[f].state;
+  EXPECT_TRUE(differs) << "per-finger draws never started";
+}
+
 // A moving thumb (the sweep moves all 17 DOF) is tracked: its tip about as well as the index
 // tip, and the Gifu thumb joints, driven by the thumb DOF, follow the truth's.
 TEST(Tracking, AMovingThumbIsTrackedAndDrivesTheGifuThumb) {

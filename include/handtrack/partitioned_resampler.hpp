@@ -20,13 +20,14 @@ struct ResampledSet {
 class PartitionedResampler {
  public:
   // thumbShare: the share of set 2 that searches the thumb (Explore::kThumb) while the rest
-  // search the fingers; 0 when the thumb is fixed. perFinger: set 2 draws each finger (and
-  // the thumb it searches) from a particle of its own, by weight (partitioned sampling down
-  // to the fingers): where the fingers are seen apart the weight is nearly a product over
-  // them, so a good finger is kept though its particle's others were poor.
+  // search the fingers; 0 when the thumb is fixed. perFingerShare: the share of set 2 that
+  // draws each finger (and the thumb it searches) from a particle of its own, by weight
+  // (partitioned sampling down to the fingers): where the fingers are seen apart the weight
+  // is nearly a product over them, so a good finger is kept though its particle's others
+  // were poor. The rest draw them all from one particle, as the paper.
   PartitionedResampler(ResamplingMode mode, double poseFraction, double thumbShare = 0.0,
-                       bool perFinger = false)
-      : mode_(mode), poseFraction_(poseFraction), thumbShare_(thumbShare), perFinger_(perFinger) {}
+                       double perFingerShare = 0.0)
+      : mode_(mode), poseFraction_(poseFraction), thumbShare_(thumbShare), perFingerShare_(perFingerShare) {}
 
   // `mean` is the estimate of this iteration (eq. 6). Size factors, where the set has them,
   // go with the global pose: set 1 draws them with it, set 2 takes their weighted mean.
@@ -38,7 +39,7 @@ class PartitionedResampler {
   ResamplingMode mode_;
   double poseFraction_;  // share of particles in set 1 (pose)
   double thumbShare_;
-  bool perFinger_;
+  double perFingerShare_;
 };
 
 // Systematic (low-variance) resampling: `count` indices drawn in proportion to `weights`.

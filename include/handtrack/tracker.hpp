@@ -104,6 +104,7 @@ class Tracker {
   TrackerConfig config_;
   RatingBackend& backend_;
   PartitionedResampler resampler_;
+  PartitionedResampler jointResampler_;  // the paper's draw, while a size is being fitted
   PartitionedResampler initResampler_;
   std::mt19937_64 rng_;
   ParticleSet set_;

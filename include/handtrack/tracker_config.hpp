@@ -21,7 +21,7 @@ struct FilterParams {
   ResamplingMode resampling = ResamplingMode::kPartitioned;
   double poseFraction = 0.5;  // share of set 1 (pose) in partitioned resampling
   double thumbShare = 0.0;    // share of set 2 that searches the tracked thumb alone (a set 3)
-  bool perFingerDraws = false;  // set 2 draws each finger and the thumb from its own particle
+  double perFingerDraws = 0.0;  // share of set 2 drawing each finger and the thumb from its own particle
   double thumbMoveShare = 1.0;  // share of particles whose thumb moves in an iteration while tracking
   double thumbRestJump = 0.0;   // share of finger-set particles whose thumb jumps to rest while tracking
   double thumbReturn = 0.1;   // share of its way back to rest the tracked thumb goes per iteration

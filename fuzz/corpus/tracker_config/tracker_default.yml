@@ -17,13 +17,14 @@ filter:
   # its own (that share of set 2, the fingers and thumb each drawn by weight with the rest at
   # the mean): measured worse on the sweep (perf/RESULTS.md).
   thumb_share: 0.
-  # 1: set 2 draws each finger and the thumb from a particle of its own, by weight; 0: all
-  # five from one particle (the paper's). Where the fingers are seen apart the weight is
-  # nearly a product over them, so a finger that fits is kept though its particle's others did
-  # not. Over filter seeds 1-4 it was 0.2-0.9 mm better on six synthetic sequences (S7c 8.28
-  # -> 7.34) at the same frame rate, but 0.15-0.26 mm worse on two and the STB frame, and it
-  # fits a hand's size less well (a hand 0.85 of the model to 0.818): off (perf/RESULTS.md).
-  per_finger_draws: 0
+  # Share of set 2 that draws each finger and the thumb from a particle of its own, by
+  # weight; the rest draw all five from one particle (the paper's). Where the fingers are seen
+  # apart the weight is nearly a product over them, so a finger that fits is kept though its
+  # particle's others did not; on a fist, where they hide one another, it is not. While a size
+  # is being fitted all draw as the paper. 0.5 was 0.1-0.6 mm better on five synthetic
+  # sequences (S7c 8.28 -> 7.70, T1n 6.15 -> 5.62) and 0.1-0.3 mm worse on three, at the same
+  # frame rate, but a hand found again after a loss was tracked worse: off (perf/RESULTS.md).
+  per_finger_draws: 0.
   # Share of its way back to rest the tracked thumb's particles go each iteration before
   # diffusion: in front of the palm the thumb barely changes the silhouette, and a free random
   # walk there drifts until it explains the fingers' pixels (perf/RESULTS.md).
