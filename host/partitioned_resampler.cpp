@@ -64,12 +64,12 @@ ResampledSet PartitionedResampler::resample(const ParticleSet& rated, const Hand
     o = systematicResample(rated.weights, nOwn, rng);
     std::shuffle(o.begin(), o.end(), rng);
   }
+  const size_t firstOwn = nFingers - nOwn;
   for (size_t k = 0; k < drawn.size(); ++k) {
     HandState s = rated.states[drawn[k]];
     s.head<kIndexFlex>() = mean.head<kIndexFlex>();
-    const size_t j = k + nOwn;  // k's place among the per-finger draws, where it is one
-    for (int c = 1; c < chains && j >= nFingers; ++c) {
-      const HandState& from = rated.states[own[static_cast<size_t>(c - 1)][j - nFingers]];
+    for (int c = 1; c < chains && k >= firstOwn; ++c) {
+      const HandState& from = rated.states[own[static_cast<size_t>(c - 1)][k - firstOwn]];
       if (c < kNumFingers) s.segment<2>(flexIndex(c)) = from.segment<2>(flexIndex(c));
       else s.tail<kNumThumbDof>() = from.tail<kNumThumbDof>();
     }

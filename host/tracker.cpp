@@ -32,6 +32,15 @@ constexpr double kShapeGainMemory = 0.75;
 // DOF k at share q in [0, 1] of its range.
 double atShare(const JointLimits& lim, int k, double q) { return lim.lo[k] + q * (lim.hi[k] - lim.lo[k]); }
 
+// The thumb's DOF moved toward its rest angles, keeping `keep` of their way from them (0: at
+// rest).
+void thumbTowardRest(HandState& s, const std::array<double, kNumThumbDof>& rest, double keep) {
+  for (int d = 0; d < kNumThumbDof; ++d) {
+    const double r = rest[static_cast<size_t>(d)];
+    s[kThumbCmcAbd + d] = r + keep * (s[kThumbCmcAbd + d] - r);
+  }
+}
+
 }  // namespace
 
 Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBackend& backend)
@@ -41,8 +50,7 @@ Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBack
       backend_(backend),
       resampler_(config.filter.resampling, config.filter.poseFraction,
                  model_.tracksThumb() ? config.filter.thumbShare : 0.0, config.filter.perFingerDraws),
-      jointResampler_(config.filter.resampling, config.filter.poseFraction,
-                      model_.tracksThumb() ? config.filter.thumbShare : 0.0),
+      jointResampler_(resampler_.joint()),
       // While the pose is still uncertain, searching fingers at the mean pose is futile:
       // the first iterations after (re)initialisation resample whole states.
       initResampler_(ResamplingMode::kFactored, 0.5),
@@ -164,21 +172,15 @@ void Tracker::predictParticle(size_t i, const HandState& sigma) {
     // The thumb drifts back toward rest unless the images hold it away: in front of the palm
     // it changes the silhouette little, and a free random walk there ends up explaining the
     // fingers' pixels.
-    const double keep = 1.0 - config_.filter.thumbReturn;
-    for (int d = kThumbCmcAbd; d < kStateDim; ++d) {
-      const double rest = model_.geometry().thumb.rest[static_cast<size_t>(d - kThumbCmcAbd)];
-      s[d] = rest + keep * (s[d] - rest);
-    }
+    thumbTowardRest(s, model_.geometry().thumb.rest, 1.0 - config_.filter.thumbReturn);
   }
   diffuse(s, *spread, what, lim, rng_);
   if (what == Explore::kPose) return;
   // A share put back at rest: a thumb come to rest is then rated there at once, not only
   // after thumb_return's slow pull (filter.thumb_rest_jump; the finger jumps still follow).
   if (model_.tracksThumb() && !thumbHeld_ && tracking_ && config_.filter.thumbRestJump > 0 &&
-      u(rng_) < config_.filter.thumbRestJump) {
-    for (int d = kThumbCmcAbd; d < kStateDim; ++d)
-      s[d] = model_.geometry().thumb.rest[static_cast<size_t>(d - kThumbCmcAbd)];
-  }
+      u(rng_) < config_.filter.thumbRestJump)
+    thumbTowardRest(s, model_.geometry().thumb.rest, 0.0);
   const double jump = u(rng_);
   if (what == Explore::kThumb) {
     if (jump < config_.filter.fingerJumpFraction) s[kThumbMcpFlex] = atShare(lim, kThumbMcpFlex, u(rng_));

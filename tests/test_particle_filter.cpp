@@ -589,7 +589,9 @@ TEST(Resampler, PerFingerDrawsTakeEachFingerFromItsOwnParticle) {
     std::mt19937_64 rng(5);
     const auto out = resampler.resample(rated, mean, rng);
     ASSERT_EQ(out.set.states.size(), n);
-    size_t mixed = 0, mixedFirstHalf = 0;
+    // The first of set 2 draw as the paper, the last `share` of it per finger.
+    const size_t firstOwn = n / 2 + (n / 2 - static_cast<size_t>(std::lround(share * static_cast<double>(n / 2))));
+    size_t mixed = 0, mixedJoint = 0;
     std::vector<std::vector<int>> drawn(kNumFingers + 1, std::vector<int>(n + 1, 0));
     for (size_t i = n / 2; i < n; ++i) {
       const HandState& s = out.set.states[i];
@@ -608,13 +610,13 @@ TEST(Resampler, PerFingerDrawsTakeEachFingerFromItsOwnParticle) {
       }
       const bool mixes = std::any_of(src.begin(), src.end(), [&](size_t k) { return k != src[0]; });
       mixed += mixes;
-      mixedFirstHalf += mixes && i < 3 * n / 4;
+      mixedJoint += mixes && i < firstOwn;
     }
     // Of 500, the share draws per finger (nearly all of those mix: the heavy particle pairs
-    // with itself now and then), the rest as the paper, first.
+    // with itself now and then), the rest as the paper (none mixes).
+    EXPECT_EQ(mixedJoint, 0u);
     EXPECT_LE(mixed, static_cast<size_t>(share * 500));
     EXPECT_GE(mixed, static_cast<size_t>(share * 450));
-    EXPECT_EQ(mixedFirstHalf, share < 1.0 ? 0u : mixedFirstHalf);
     // Every chain draws by weight: the heavy particle (0.2) about 100 times in 500.
     for (size_t c = 0; c < drawn.size(); ++c) {
       EXPECT_GT(drawn[c][kHeavy], 80) << "chain " << c;

@@ -34,6 +34,8 @@ class PartitionedResampler {
   ResampledSet resample(const ParticleSet& rated, const HandState& mean, std::mt19937_64& rng) const;
 
   ResamplingMode mode() const { return mode_; }
+  // The same with every finger-set particle drawing its fingers from one particle (the paper's).
+  PartitionedResampler joint() const { return PartitionedResampler(mode_, poseFraction_, thumbShare_); }
 
  private:
   ResamplingMode mode_;
