@@ -380,6 +380,7 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
   const bool noEdges = r.quality.bestEdge < config_.init.minEdge;
   const bool poor = poorMix || noEdges;
   lowQualityRun_ = poor ? lowQualityRun_ + 1 : 0;
+  fitRun_ = poor ? 0 : fitRun_ + 1;
   fittedSinceFound_ += poor ? 0 : 1;
   if (!poor && fittedSinceFound_ >= config_.init.lossFrames) {
     // Tracked well for a while: a hand, and where it is.
@@ -508,6 +509,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     tracking_ = true;
     lowQualityRun_ = 0;
     fittedSinceFound_ = 0;
+    fitRun_ = 0;
     recentMix_ = -1.0;
     sizeSamples_.clear();
     largerRun_ = 0;
@@ -546,8 +548,12 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     predict();
     timings_.diffuseMs += clock.lap();
     // While a size is being fitted the fingers are drawn together (the paper's draw): a
-    // finger's weight then tells more of the size than of that finger.
-    const PartitionedResampler& resampler = fitting_ && !sizeSettled_ ? jointResampler_ : resampler_;
+    // finger's weight then tells more of the size than of that finger. So they are until the
+    // images have been explained for a while: a pose still settling after the hand was found
+    // is not yet near enough for the weight to be a product over the fingers. (Fitted, not
+    // valid: the depth and size checks withhold frames, they do not steer the filter.)
+    const bool drawWhole = (fitting_ && !sizeSettled_) || fitRun_ < config_.filter.perFingerAfterFitted;
+    const PartitionedResampler& resampler = drawWhole ? jointResampler_ : resampler_;
     const auto step = [&] {
       lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler);
     };

@@ -75,6 +75,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["filter.pose_fraction"] = [&](auto& n, auto& k) { f.poseFraction = p.fraction(n, k); };
   s["filter.thumb_share"] = [&](auto& n, auto& k) { f.thumbShare = p.fraction(n, k); };
   s["filter.per_finger_draws"] = [&](auto& n, auto& k) { f.perFingerDraws = p.fraction(n, k); };
+  s["filter.per_finger_after_fitted"] = [&](auto& n, auto& k) { f.perFingerAfterFitted = p.integer(n, k, 0); };
   s["filter.thumb_move_share"] = [&](auto& n, auto& k) { f.thumbMoveShare = p.fraction(n, k); };
   s["filter.thumb_rest_jump"] = [&](auto& n, auto& k) { f.thumbRestJump = p.fraction(n, k); };
   s["filter.thumb_return"] = [&](auto& n, auto& k) { f.thumbReturn = p.fraction(n, k); };

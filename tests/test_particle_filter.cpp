@@ -729,6 +729,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.pose_fraction", [](const TrackerConfig& c) { return c.filter.poseFraction; }},
       {"filter.thumb_share", [](const TrackerConfig& c) { return c.filter.thumbShare; }},
       {"filter.per_finger_draws", [](const TrackerConfig& c) { return c.filter.perFingerDraws; }},
+      {"filter.per_finger_after_fitted", [](const TrackerConfig& c) { return double(c.filter.perFingerAfterFitted); }},
       {"filter.thumb_return", [](const TrackerConfig& c) { return c.filter.thumbReturn; }},
       {"filter.thumb_move_share", [](const TrackerConfig& c) { return c.filter.thumbMoveShare; }},
       {"filter.thumb_rest_jump", [](const TrackerConfig& c) { return c.filter.thumbRestJump; }},
@@ -858,6 +859,8 @@ TEST(TrackerConfig, DefaultsMatchTheConfigFile) {
   EXPECT_FLOAT_EQ(c.rating.lambda, 150.f);
   EXPECT_EQ(c.filter.resampling, handtrack::ResamplingMode::kPartitioned);
   EXPECT_DOUBLE_EQ(c.filter.poseFraction, 0.5);
+  EXPECT_DOUBLE_EQ(c.filter.perFingerDraws, 0.5);
+  EXPECT_EQ(c.filter.perFingerAfterFitted, 10);
   EXPECT_DOUBLE_EQ(c.filter.sigma[kTz], 8.0);
   EXPECT_DOUBLE_EQ(c.filter.sigma[kIndexFlex], 0.2);
 

@@ -1082,6 +1082,7 @@ TEST(Tracking, PerFingerDrawsWaitWhileASizeIsFitted) {
     c.size.fit = true;
     c.size.settleFrames = 6;
     c.filter.perFingerDraws = share;
+    c.filter.perFingerAfterFitted = 0;  // the size alone holds them back here
     return track(model, c, clip);
   };
   const auto joint = run(0.0), drawn = run(0.5);
@@ -1096,6 +1097,42 @@ TEST(Tracking, PerFingerDrawsWaitWhileASizeIsFitted) {
   bool differs = false;
   for (size_t f = settled + 2; f < joint.size(); ++f) differs = differs || drawn[f].state != joint[f].state;
   EXPECT_TRUE(differs) << "per-finger draws never started";
+}
+
+// Per-finger draws wait until the track has been fitted well (no poor fit) for
+// filter.per_finger_after_fitted frames in a row: a pose still settling after the hand is
+// found is drawn whole, as the paper's. Until then the estimates are the paper's draw's.
+TEST(Tracking, PerFingerDrawsWaitForATrackFittedWell) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  const Clip clip = renderClip(model, motion, 0, 16, RenderOptions{});
+  constexpr int kAfter = 6;
+  auto run = [&](double share, int after, std::vector<std::string>* reasons = nullptr) {
+    TrackerConfig c = smallConfig(500);
+    c.init.iterations = 2;
+    c.init.sizeCheck.frames = 0;  // 500 particles fit too roughly for the size check
+    c.filter.perFingerDraws = share;
+    c.filter.perFingerAfterFitted = after;
+    return track(model, c, clip, reasons);
+  };
+  std::vector<std::string> reasons;
+  const auto joint = run(0.0, kAfter, &reasons), drawn = run(0.5, kAfter), atOnce = run(0.5, 0);
+  ASSERT_EQ(joint.size(), 16u);
+  // The frame on which the run of frames fitted well reaches kAfter.
+  size_t due = joint.size();
+  for (size_t f = 0, run = 0; f < joint.size() && due == joint.size(); ++f) {
+    const bool fitted = reasons[f].rfind("poor fit", 0) != 0;
+    run = fitted ? run + 1 : 0;
+    if (run == static_cast<size_t>(kAfter)) due = f;
+  }
+  ASSERT_LT(due, 12u) << "the track was not fitted well for " << kAfter << " frames in a row";
+  // Its next frame resamples apart, so the one after that is the first whose estimate may differ.
+  for (size_t f = 0; f <= due + 1; ++f) EXPECT_EQ(drawn[f].state, joint[f].state) << "frame " << f;
+  bool differs = false;
+  for (size_t f = due + 2; f < joint.size(); ++f) differs = differs || drawn[f].state != joint[f].state;
+  EXPECT_TRUE(differs) << "per-finger draws never started";
+  // Without the wait they start on the first tracked frame.
+  EXPECT_NE(atOnce[2].state, joint[2].state);
 }
 
 // A moving thumb (the sweep moves all 17 DOF) is tracked: its tip about as well as the index

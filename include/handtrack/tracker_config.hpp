@@ -21,7 +21,10 @@ struct FilterParams {
   ResamplingMode resampling = ResamplingMode::kPartitioned;
   double poseFraction = 0.5;  // share of set 1 (pose) in partitioned resampling
   double thumbShare = 0.0;    // share of set 2 that searches the tracked thumb alone (a set 3)
-  double perFingerDraws = 0.0;  // share of set 2 drawing each finger and the thumb from its own particle
+  double perFingerDraws = 0.5;  // share of set 2 drawing each finger and the thumb from its own particle
+  // Frames fitted well in a row (no poor fit: init.loss_quality, init.min_edge) before those
+  // draws begin: a pose still settling after the hand is found is drawn whole, as the paper's.
+  int perFingerAfterFitted = 10;
   double thumbMoveShare = 1.0;  // share of particles whose thumb moves in an iteration while tracking
   double thumbRestJump = 0.0;   // share of finger-set particles whose thumb jumps to rest while tracking
   double thumbReturn = 0.1;   // share of its way back to rest the tracked thumb goes per iteration

@@ -21,10 +21,15 @@ filter:
   # weight; the rest draw all five from one particle (the paper's). Where the fingers are seen
   # apart the weight is nearly a product over them, so a finger that fits is kept though its
   # particle's others did not; on a fist, where they hide one another, it is not. While a size
-  # is being fitted all draw as the paper. 0.5 was 0.1-0.6 mm better on five synthetic
-  # sequences (S7c 8.28 -> 7.70, T1n 6.15 -> 5.62) and 0.1-0.3 mm worse on three, at the same
-  # frame rate, but a hand found again after a loss was tracked worse: off (perf/RESULTS.md).
-  per_finger_draws: 0.
+  # is being fitted all draw as the paper. Over filter seeds 1-4, 0.5 (with the wait below) was
+  # 0.04-0.78 mm better on six of eight synthetic sequences (T1n 6.15 -> 5.37, S7c 8.28 ->
+  # 7.71), the same on D2n, 0.6 worse on the moving sweep S7cn, at the same frame rate; 0 is
+  # the paper's filter (perf/RESULTS.md).
+  per_finger_draws: 0.5
+  # Frames fitted well in a row (no poor fit) before those draws begin, after the hand is
+  # found or a poor fit: a pose still settling is drawn whole. 3 failed a test of a hand found
+  # again after a loss (perf/RESULTS.md).
+  per_finger_after_fitted: 10
   # Share of its way back to rest the tracked thumb's particles go each iteration before
   # diffusion: in front of the palm the thumb barely changes the silhouette, and a free random
   # walk there drifts until it explains the fingers' pixels (perf/RESULTS.md).
