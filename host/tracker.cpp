@@ -547,12 +547,13 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     }
     predict();
     timings_.diffuseMs += clock.lap();
-    // While a size is being fitted the fingers are drawn together (the paper's draw): a
-    // finger's weight then tells more of the size than of that finger. So they are until the
-    // images have been explained for a while: a pose still settling after the hand was found
-    // is not yet near enough for the weight to be a product over the fingers. (Fitted, not
-    // valid: the depth and size checks withhold frames, they do not steer the filter.)
-    const bool drawWhole = (fitting_ && !sizeSettled_) || fitRun_ < config_.filter.perFingerAfterFitted;
+    // The fingers are drawn together (the paper's draw) while a size is being fitted, where a
+    // finger's weight tells more of the size than of that finger, and until the images have
+    // been fitted well for a while, since a pose still settling after the hand was found is
+    // not near enough for the weight to be a product over the fingers. (Fitted, not valid: the
+    // depth and size checks withhold frames, they do not steer the filter.)
+    const bool sizing = fitting_ && !sizeSettled_;
+    const bool drawWhole = sizing || fitRun_ < config_.filter.perFingerAfterFitted;
     const PartitionedResampler& resampler = drawWhole ? jointResampler_ : resampler_;
     const auto step = [&] {
       lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler);
@@ -562,7 +563,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     for (int k = 0; k < config_.filter.iterationsPerFrame; ++k) step();
     // One more where this frame's best fit fell behind the recent frames'.
     double drop = config_.filter.extraIterationDrop;
-    if (fitting_ && !sizeSettled_) drop = std::max(drop, config_.size.fittingExtraIterationDrop);
+    if (sizing) drop = std::max(drop, config_.size.fittingExtraIterationDrop);
     if (drop > 0 && recentMix_ >= 0 && lastQuality_.bestMix < recentMix_ - drop) {
       step();
       ++timings_.extraIterations;

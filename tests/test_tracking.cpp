@@ -1069,6 +1069,22 @@ TEST(Tracking, ThumbRestJumpPutsThatShareOfThumbsAtRest) {
   }
 }
 
+namespace {
+
+// Per-finger draws held back until frame `last`: the estimates are the paper's draw's up to
+// the frame after it (its resampling shows in the next frame's estimate), and differ later.
+void expectPapersDrawUntil(const std::vector<FrameRecord>& joint, const std::vector<FrameRecord>& drawn,
+                           size_t last) {
+  ASSERT_EQ(drawn.size(), joint.size());
+  for (size_t f = 0; f <= last + 1 && f < joint.size(); ++f)
+    EXPECT_EQ(drawn[f].state, joint[f].state) << "frame " << f;
+  bool differs = false;
+  for (size_t f = last + 2; f < joint.size(); ++f) differs = differs || drawn[f].state != joint[f].state;
+  EXPECT_TRUE(differs) << "per-finger draws never started";
+}
+
+}  // namespace
+
 // Per-finger draws (filter.per_finger_draws) wait while a size is being fitted: until it
 // settles the estimates are those of the paper's draw, after that they are not.
 TEST(Tracking, PerFingerDrawsWaitWhileASizeIsFitted) {
@@ -1091,12 +1107,8 @@ TEST(Tracking, PerFingerDrawsWaitWhileASizeIsFitted) {
   for (size_t f = 0; f < joint.size() && settled == joint.size(); ++f)
     if (joint[f].extra.at("size_settled").get<bool>()) settled = f;
   ASSERT_LT(settled, 12u) << "the size did not settle";
-  // The frame it settles on still resamples as the paper does, and so its next frame's estimate
-  // is the paper's too.
-  for (size_t f = 0; f <= settled + 1; ++f) EXPECT_EQ(drawn[f].state, joint[f].state) << "frame " << f;
-  bool differs = false;
-  for (size_t f = settled + 2; f < joint.size(); ++f) differs = differs || drawn[f].state != joint[f].state;
-  EXPECT_TRUE(differs) << "per-finger draws never started";
+  // The frame it settles on still resamples as the paper does.
+  expectPapersDrawUntil(joint, drawn, settled);
 }
 
 // Per-finger draws wait until the track has been fitted well (no poor fit) for
@@ -1126,11 +1138,8 @@ TEST(Tracking, PerFingerDrawsWaitForATrackFittedWell) {
     if (run == static_cast<size_t>(kAfter)) due = f;
   }
   ASSERT_LT(due, 12u) << "the track was not fitted well for " << kAfter << " frames in a row";
-  // Its next frame resamples apart, so the one after that is the first whose estimate may differ.
-  for (size_t f = 0; f <= due + 1; ++f) EXPECT_EQ(drawn[f].state, joint[f].state) << "frame " << f;
-  bool differs = false;
-  for (size_t f = due + 2; f < joint.size(); ++f) differs = differs || drawn[f].state != joint[f].state;
-  EXPECT_TRUE(differs) << "per-finger draws never started";
+  // That frame still resamples as the paper does; the next draws per finger.
+  expectPapersDrawUntil(joint, drawn, due);
   // Without the wait they start on the first tracked frame.
   EXPECT_NE(atOnce[2].state, joint[2].state);
 }

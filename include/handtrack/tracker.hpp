@@ -104,7 +104,8 @@ class Tracker {
   TrackerConfig config_;
   RatingBackend& backend_;
   PartitionedResampler resampler_;
-  PartitionedResampler jointResampler_;  // the paper's draw, while a size is being fitted
+  // The paper's draw, while a size is fitted or the track not yet fitted well for long.
+  PartitionedResampler jointResampler_;
   PartitionedResampler initResampler_;
   std::mt19937_64 rng_;
   ParticleSet set_;
