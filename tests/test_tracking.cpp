@@ -100,13 +100,15 @@ TrackResult trackFrame(Tracker& tracker, const Clip& clip, size_t i) {
 
 // reasons, if given, gets each frame's TrackResult::reason; rater, if given, rates.
 std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& config, const Clip& clip,
-                               std::vector<std::string>* reasons = nullptr, RatingBackend* rater = nullptr) {
+                               std::vector<std::string>* reasons = nullptr, RatingBackend* rater = nullptr,
+                               std::vector<FrameQuality>* qualities = nullptr) {
   ParallelCpuBackend backend(model, config.rating);
   Tracker tracker(model, config, rater ? *rater : backend);
   std::vector<FrameRecord> out;
   for (size_t i = 0; i < clip.cues.size(); ++i) {
     const TrackResult r = trackFrame(tracker, clip, i);
     if (reasons) reasons->push_back(r.reason);
+    if (qualities) qualities->push_back(r.quality);
     FrameRecord e;
     e.frame = static_cast<int>(i);
     e.state = r.estimate;
@@ -1119,24 +1121,30 @@ TEST(Tracking, PerFingerDrawsWaitForATrackFittedWell) {
   const auto motion = makeMotion("transitions", model, 300, 1);
   const Clip clip = renderClip(model, motion, 0, 16, RenderOptions{});
   constexpr int kAfter = 6;
-  auto run = [&](double share, int after, std::vector<std::string>* reasons = nullptr) {
-    TrackerConfig c = smallConfig(500);
-    c.init.iterations = 2;
-    c.init.sizeCheck.frames = 0;  // 500 particles fit too roughly for the size check
-    c.filter.perFingerDraws = share;
-    c.filter.perFingerAfterFitted = after;
-    return track(model, c, clip, reasons);
+  TrackerConfig c = smallConfig(500);
+  c.init.iterations = 2;
+  c.init.sizeCheck.frames = 0;  // 500 particles fit too roughly for the size check
+  auto run = [&](double share, int after, std::vector<FrameQuality>* qualities = nullptr) {
+    TrackerConfig k = c;
+    k.filter.perFingerDraws = share;
+    k.filter.perFingerAfterFitted = after;
+    return track(model, k, clip, nullptr, nullptr, qualities);
   };
-  std::vector<std::string> reasons;
-  const auto joint = run(0.0, kAfter, &reasons), drawn = run(0.5, kAfter), atOnce = run(0.5, 0);
+  std::vector<FrameQuality> quality;
+  const auto joint = run(0.0, kAfter, &quality), drawn = run(0.5, kAfter), atOnce = run(0.5, 0);
   ASSERT_EQ(joint.size(), 16u);
-  // The frame on which the run of frames fitted well reaches kAfter.
-  size_t due = joint.size();
+  ASSERT_EQ(quality.size(), 16u);
+  // The frame on which the run of frames fitted well (judged as the tracker does, from the
+  // frame's quality, not from its reason's wording) reaches kAfter.
+  size_t due = joint.size(), poor = 0;
   for (size_t f = 0, run = 0; f < joint.size() && due == joint.size(); ++f) {
-    const bool fitted = reasons[f].rfind("poor fit", 0) != 0;
+    const bool fitted = quality[f].bestMix >= c.init.lossQuality && quality[f].bestEdge >= c.init.minEdge;
+    poor += fitted ? 0 : 1;
     run = fitted ? run + 1 : 0;
     if (run == static_cast<size_t>(kAfter)) due = f;
   }
+  std::printf("per-finger wait: %zu poorly fitted frames before frame %zu, the sixth fitted well in a row\n",
+              poor, due);
   ASSERT_LT(due, 12u) << "the track was not fitted well for " << kAfter << " frames in a row";
   // That frame still resamples as the paper does; the next draws per finger.
   expectPapersDrawUntil(joint, drawn, due);
