@@ -100,6 +100,8 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   LapClock clock;
   HandState sigma = config_.filter.sigma * sigmaScale;
   if (thumbHeld_) sigma.tail<kNumThumbDof>().setZero();
+  // While tracking only: the annealing after a find searches at its own scale.
+  if (tracking_ && sigmaScale == 1.0) sigma.tail<kNumThumbDof>() *= thumbPace_;
   for (size_t i = 0; i < set_.size(); ++i) predictParticle(i, sigma);
   diffuseSizes(sigmaScale);
 
@@ -201,6 +203,20 @@ void Tracker::predictParticle(size_t i, const HandState& sigma) {
     for (int f = 0; f < kNumFingers; ++f) s[flexIndex(f)] = atShare(lim, flexIndex(f), q);
     if (withThumb) s[kThumbMcpFlex] = atShare(lim, kThumbMcpFlex, q);
   }
+}
+
+// A thumb at rest needs little search, and a thumb searched at its full sigma while it rests
+// shakes every finger's selection: set 2's weights carry its three diffused DOF. A moving
+// thumb's estimate moves steadily, one at rest only jitters about its place, so the pace of
+// the last estimates (from the first to the last, not summed steps) tells them apart.
+void Tracker::followThumbPace() {
+  const int frames = config_.filter.thumbPaceFrames;
+  if (frames <= 0 || !model_.tracksThumb()) return;
+  thumbTrail_.push_back(lastEstimate_);
+  if (static_cast<int>(thumbTrail_.size()) <= frames) return;  // the window not yet full
+  thumbTrail_.erase(thumbTrail_.begin());
+  thumbPace_ = thumbPaceScale(thumbTrail_, config_.filter.sigma, config_.filter.thumbPaceFull,
+                              config_.filter.thumbPaceFloor);
 }
 
 void Tracker::rateCascade(const ViewCues& left, const ViewCues& right, double share) {
@@ -502,6 +518,8 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
       r.reason = "no hand found in both views";
       return r;
     }
+    thumbTrail_.clear();  // a hand found afresh: the thumb searched at its full sigma
+    thumbPace_ = 1.0;
     initialise(*d, left, right);
     lastFound_ = d->palmCentre;
     timings_.initialiseMs += detectMs + clock.lap();
@@ -578,6 +596,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     }
     previousEstimate_ = before;
     hasMotion_ = true;
+    followThumbPace();
     if (config_.filter.refineRounds > 0) refined = refine(*rated[0], *rated[1]);
   }
   r.estimate = refined.value_or(lastEstimate_);

@@ -79,6 +79,9 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["filter.thumb_move_share"] = [&](auto& n, auto& k) { f.thumbMoveShare = p.fraction(n, k); };
   s["filter.thumb_rest_jump"] = [&](auto& n, auto& k) { f.thumbRestJump = p.fraction(n, k); };
   s["filter.thumb_return"] = [&](auto& n, auto& k) { f.thumbReturn = p.fraction(n, k); };
+  s["filter.thumb_pace_frames"] = [&](auto& n, auto& k) { f.thumbPaceFrames = p.integer(n, k, 0); };
+  s["filter.thumb_pace_full"] = [&](auto& n, auto& k) { f.thumbPaceFull = p.positive(n, k); };
+  s["filter.thumb_pace_floor"] = [&](auto& n, auto& k) { f.thumbPaceFloor = p.fraction(n, k); };
   s["filter.finger_jump_fraction"] = [&](auto& n, auto& k) { f.fingerJumpFraction = p.fraction(n, k); };
   s["filter.hand_jump_fraction"] = [&](auto& n, auto& k) { f.handJumpFraction = p.fraction(n, k); };
   s["filter.velocity_fraction"] = [&](auto& n, auto& k) { f.velocityFraction = p.fraction(n, k); };

@@ -166,6 +166,37 @@ TEST(ParticleSet, EffectiveSampleSize) {
   EXPECT_NEAR(handtrack::effectiveSampleSize({0.25, 0.75}), 1.0 / (0.0625 + 0.5625), 1e-12);
 }
 
+// filter.thumb_pace_*: the thumb's sigma scale is its net move over the trail, in sigmas
+// per entry (RMS over the thumb's three DOF), over `full`, within [floor, 1].
+TEST(ParticleSet, ThumbPaceScaleFollowsHowFarTheThumbMoved) {
+  using handtrack::HandState;
+  using handtrack::thumbPaceScale;
+  const HandState sigma = HandState::Constant(0.1);
+  std::vector<HandState> trail(10, HandState::Zero());
+  // Jitter that ends where it began: at rest, the floor.
+  for (size_t i = 1; i + 1 < trail.size(); ++i) trail[i][handtrack::kThumbMcpFlex] = i % 2 ? 0.3 : -0.3;
+  EXPECT_DOUBLE_EQ(thumbPaceScale(trail, sigma, 0.1, 0.35), 0.35);
+  // All three DOF 0.5 sigma further over 10 entries: a pace of 0.05, half of `full`.
+  for (int i = handtrack::kThumbCmcAbd; i <= handtrack::kThumbMcpFlex; ++i) trail.back()[i] = 0.05;
+  EXPECT_NEAR(thumbPaceScale(trail, sigma, 0.1, 0.35), 0.5, 1e-12);
+  // One DOF alone that far: RMS over the three.
+  HandState one = HandState::Zero();
+  one[handtrack::kThumbCmcFlex] = 0.05;
+  std::vector<HandState> single = {HandState::Zero(), one};
+  single.resize(10, one);
+  EXPECT_NEAR(thumbPaceScale(single, sigma, 0.1, 0.1), 0.5 / std::sqrt(3.0), 1e-12);
+  EXPECT_DOUBLE_EQ(thumbPaceScale(single, sigma, 0.1, 0.35), 0.35);
+  // Faster than `full`: the whole sigma; the pose and fingers do not count.
+  trail.back()[handtrack::kThumbMcpFlex] = 1.0;
+  EXPECT_DOUBLE_EQ(thumbPaceScale(trail, sigma, 0.1, 0.35), 1.0);
+  std::vector<HandState> still(10, HandState::Zero());
+  still.back()[handtrack::kTx] = 50.0;
+  still.back()[handtrack::kIndexFlex] = 1.0;
+  EXPECT_DOUBLE_EQ(thumbPaceScale(still, sigma, 0.1, 0.35), 0.35);
+  // Too short a trail to tell: the whole sigma.
+  EXPECT_DOUBLE_EQ(thumbPaceScale({HandState::Zero()}, sigma, 0.1, 0.35), 1.0);
+}
+
 // ---------------------------------------------------------------------------------------
 // ParticleSet: weighted mean (eq. 6)
 
@@ -731,6 +762,9 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.per_finger_draws", [](const TrackerConfig& c) { return c.filter.perFingerDraws; }},
       {"filter.per_finger_after_fitted", [](const TrackerConfig& c) { return double(c.filter.perFingerAfterFitted); }},
       {"filter.thumb_return", [](const TrackerConfig& c) { return c.filter.thumbReturn; }},
+      {"filter.thumb_pace_frames", [](const TrackerConfig& c) { return double(c.filter.thumbPaceFrames); }},
+      {"filter.thumb_pace_full", [](const TrackerConfig& c) { return c.filter.thumbPaceFull; }},
+      {"filter.thumb_pace_floor", [](const TrackerConfig& c) { return c.filter.thumbPaceFloor; }},
       {"filter.thumb_move_share", [](const TrackerConfig& c) { return c.filter.thumbMoveShare; }},
       {"filter.thumb_rest_jump", [](const TrackerConfig& c) { return c.filter.thumbRestJump; }},
       {"init.thumb_from", [](const TrackerConfig& c) { return c.init.thumbFrom; }},
@@ -861,6 +895,9 @@ TEST(TrackerConfig, DefaultsMatchTheConfigFile) {
   EXPECT_DOUBLE_EQ(c.filter.poseFraction, 0.5);
   EXPECT_DOUBLE_EQ(c.filter.perFingerDraws, 0.5);
   EXPECT_EQ(c.filter.perFingerAfterFitted, 10);
+  EXPECT_EQ(c.filter.thumbPaceFrames, 0);
+  EXPECT_DOUBLE_EQ(c.filter.thumbPaceFull, 0.1);
+  EXPECT_DOUBLE_EQ(c.filter.thumbPaceFloor, 0.35);
   EXPECT_DOUBLE_EQ(c.filter.sigma[kTz], 8.0);
   EXPECT_DOUBLE_EQ(c.filter.sigma[kIndexFlex], 0.2);
 

@@ -487,8 +487,8 @@ TEST(Tracking, AModelOfAnotherSizeIsNotCalledValid) {
     int wrongValid = 0, wrongValidUnchecked = 0, bySize = 0;
     for (size_t i = 0; i < checked.size(); ++i) {
       double sum = 0;
-      for (int k = 0; k < kNumKeypoints; ++k)
-        sum += (checked[i].keypoints[static_cast<size_t>(k)] - clip.truth[i].keypoints[static_cast<size_t>(k)]).norm();
+      for (int kp = 0; kp < kNumKeypoints; ++kp)
+        sum += (checked[i].keypoints[static_cast<size_t>(kp)] - clip.truth[i].keypoints[static_cast<size_t>(kp)]).norm();
       const bool wrong = sum / kNumKeypoints > 25.0;
       wrongValid += wrong && checked[i].valid;
       wrongValidUnchecked += wrong && unchecked[i].valid;
@@ -1071,6 +1071,53 @@ TEST(Tracking, ThumbRestJumpPutsThatShareOfThumbsAtRest) {
   }
 }
 
+// filter.thumb_pace_*: once the window of estimates is full, a thumb at rest is searched with
+// less than its full sigma; until then the run is the same as with the pace off.
+TEST(Tracking, AThumbAtRestIsSearchedLessOnceItsPaceIsKnown) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);  // the open hand held first
+  constexpr size_t kFrames = 14;
+  constexpr int kWindow = 4;
+  const Clip clip = renderClip(model, motion, 0, kFrames, RenderOptions{});
+  auto run = [&](int window) {
+    TrackerConfig c = smallConfig(300);
+    c.init.iterations = 2;
+    c.filter.thumbPaceFrames = window;
+    c.filter.secondViewShare = 1.0;  // one rating a frame: batches are frames
+    RecordingBackend backend(model, c.rating);
+    Tracker tracker(model, c, backend);
+    for (size_t f = 0; f < kFrames; ++f) tracker.track(clip.cues[f][0], clip.cues[f][1]);
+    return backend.batches;
+  };
+  const auto off = run(0), on = run(kWindow);
+  ASSERT_EQ(off.size(), on.size());
+  // The first tracked frame whose particles differ comes after the window has been filled
+  // (kWindow + 1 estimates), and later while the estimate still settles after the find (a pace
+  // of full or more keeps the whole sigma).
+  const size_t initBatches = off.size() - (kFrames - 1);  // frame 0's, then one a frame
+  size_t first = 0;
+  while (first < off.size() && off[first] == on[first]) ++first;
+  std::printf("first batch searched with the thumb's pace: %zu (frame %zu)\n", first, first - initBatches + 1);
+  EXPECT_GT(first, initBatches + kWindow);
+  EXPECT_LT(first, off.size());
+  // The last frame's particles: the thumb spread less (the truth's thumb has not moved).
+  auto spread = [](const std::vector<HandState>& batch) {
+    double s = 0;
+    for (int d = kThumbCmcAbd; d <= kThumbMcpFlex; ++d) {
+      double m = 0, m2 = 0;
+      for (const HandState& x : batch) m += x[d], m2 += x[d] * x[d];
+      m /= double(batch.size());
+      s += m2 / double(batch.size()) - m * m;
+    }
+    return std::sqrt(s);
+  };
+  for (int d = kThumbCmcAbd; d <= kThumbMcpFlex; ++d)
+    ASSERT_EQ(motion[0].state[d], motion[kFrames - 1].state[d]) << "the truth's thumb moved";
+  std::printf("thumb spread on the last frame: %.4f rad with its pace, %.4f without\n", spread(on.back()),
+              spread(off.back()));
+  EXPECT_LT(spread(on.back()), 0.75 * spread(off.back()));
+}
+
 namespace {
 
 // Per-finger draws held back until frame `last`: the estimates are the paper's draw's up to
@@ -1137,11 +1184,11 @@ TEST(Tracking, PerFingerDrawsWaitForATrackFittedWell) {
   // The frame on which the run of frames fitted well (judged as the tracker does, from the
   // frame's quality, not from its reason's wording) reaches kAfter.
   size_t due = joint.size(), poor = 0;
-  for (size_t f = 0, run = 0; f < joint.size() && due == joint.size(); ++f) {
+  for (size_t f = 0, inRow = 0; f < joint.size() && due == joint.size(); ++f) {
     const bool fitted = quality[f].bestMix >= c.init.lossQuality && quality[f].bestEdge >= c.init.minEdge;
     poor += fitted ? 0 : 1;
-    run = fitted ? run + 1 : 0;
-    if (run == static_cast<size_t>(kAfter)) due = f;
+    inRow = fitted ? inRow + 1 : 0;
+    if (inRow == static_cast<size_t>(kAfter)) due = f;
   }
   std::printf("per-finger wait: %zu poorly fitted frames before frame %zu, the sixth fitted well in a row\n",
               poor, due);

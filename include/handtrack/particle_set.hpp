@@ -28,6 +28,13 @@ enum class Explore { kAll, kPose, kFingers, kThumb, kHand };
 void diffuse(HandState& s, const HandState& sigma, Explore what, const JointLimits& limits,
              std::mt19937_64& rng);
 
+// The tracked thumb's diffusion scale from its pace (filter.thumb_pace_*): how far the
+// estimate's thumb moved from the first to the last of `trail` (the last estimates, oldest
+// first), in sigmas per entry of the trail and RMS over its three DOF, over `full`, clamped to
+// [floor, 1]. 1 for a trail of fewer than two estimates.
+double thumbPaceScale(const std::vector<HandState>& trail, const HandState& sigma, double full,
+                      double floor);
+
 // pi_n -> weights summing to 1. All-zero ratings give uniform weights.
 void normaliseWeights(const std::vector<float>& pi, std::vector<double>& weights);
 

@@ -81,6 +81,7 @@ class Tracker {
   // Rates every particle in one view and the best share of them also in the other.
   void rateCascade(const ViewCues& left, const ViewCues& right, double share);
   void predictParticle(size_t i, const HandState& sigma);
+  void followThumbPace();  // after a tracked frame: thumbPace_ from the last estimates
   // Moves the velocity share of the particles by the last frame's motion.
   void predict();
   // Sets r.valid and r.reason from this frame's evidence; counts and declares a loss.
@@ -128,6 +129,9 @@ class Tracker {
   std::vector<uint32_t> pairs_;
   std::vector<float> firstMix_;
   std::vector<char> fullyRated_;
+  // The last filter.thumb_pace_frames estimates, and the thumb's sigma scale from them.
+  std::vector<HandState> thumbTrail_;
+  double thumbPace_ = 1.0;
   std::vector<float> pi_;
   ViewCues cutLeft_, cutRight_;  // this frame's cues cut at the wrist
   FrameQuality lastQuality_;

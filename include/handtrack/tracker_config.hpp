@@ -28,6 +28,12 @@ struct FilterParams {
   double thumbMoveShare = 1.0;  // share of particles whose thumb moves in an iteration while tracking
   double thumbRestJump = 0.0;   // share of finger-set particles whose thumb jumps to rest while tracking
   double thumbReturn = 0.1;   // share of its way back to rest the tracked thumb goes per iteration
+  // The tracked thumb's sigma follows its pace (thumbPaceScale): over the last
+  // thumbPaceFrames estimates (0: off, the default), a pace of thumbPaceFull sigmas a frame or
+  // more keeps the full sigma, a thumb at rest goes down to thumbPaceFloor of it.
+  int thumbPaceFrames = 0;
+  double thumbPaceFull = 0.1;
+  double thumbPaceFloor = 0.35;
   int iterationsPerFrame = 1;
   // A second iteration on a frame whose best cue mix fell more than this below the recent
   // frames' (their exponential average): the search catches up where one iteration fell

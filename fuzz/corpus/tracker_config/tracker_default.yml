@@ -34,6 +34,17 @@ filter:
   # diffusion: in front of the palm the thumb barely changes the silhouette, and a free random
   # walk there drifts until it explains the fingers' pixels (perf/RESULTS.md).
   thumb_return: 0.1
+  # The tracked thumb's sigma may follow its pace: how far its estimate moved from the first to
+  # the last of the last thumb_pace_frames frames, in sigmas a frame (RMS over its three DOF),
+  # over thumb_pace_full, between thumb_pace_floor and 1. A thumb searched at its full sigma
+  # while it rests shakes every finger's selection. Over filter seeds 1-4, 20 frames made the
+  # four synthetic sequences with a thumb at rest 0.59-0.76 mm better (T1 4.39 -> 3.69) and the
+  # four with a moving one 0.04 better to 0.18 worse (their thumbs up to 1.3 worse), but the
+  # real STB frame 0.55 worse on every seed (a thumb the model fits badly, held where it is):
+  # 0, off (perf/RESULTS.md). 20 suits a user whose thumb mostly rests.
+  thumb_pace_frames: 0
+  thumb_pace_full: 0.1
+  thumb_pace_floor: 0.35
   # Share of the particles whose thumb moves (diffused, drawn toward rest) in an iteration
   # while tracking; the others keep theirs. 0.6 was 0.6-0.9 mm better on the transitions and
   # 0.3-0.6 mm worse on the sweep, whose thumb never rests (perf/RESULTS.md): 1 by default.
