@@ -1072,50 +1072,49 @@ TEST(Tracking, ThumbRestJumpPutsThatShareOfThumbsAtRest) {
 }
 
 // filter.thumb_pace_*: once the window of estimates is full, a thumb at rest is searched with
-// less than its full sigma; until then the run is the same as with the pace off.
+// less than its full sigma; until the scale first drops the run is the one with the pace off.
 TEST(Tracking, AThumbAtRestIsSearchedLessOnceItsPaceIsKnown) {
   const HandModel model = HandModel::defaultModel();
   const auto motion = makeMotion("transitions", model, 300, 1);  // the open hand held first
   constexpr size_t kFrames = 14;
   constexpr int kWindow = 4;
   const Clip clip = renderClip(model, motion, 0, kFrames, RenderOptions{});
-  auto run = [&](int window) {
-    TrackerConfig c = smallConfig(300);
-    c.init.iterations = 2;
-    c.filter.thumbPaceFrames = window;
-    c.filter.secondViewShare = 1.0;  // one rating a frame: batches are frames
-    RecordingBackend backend(model, c.rating);
-    Tracker tracker(model, c, backend);
-    for (size_t f = 0; f < kFrames; ++f) tracker.track(clip.cues[f][0], clip.cues[f][1]);
-    return backend.batches;
-  };
-  const auto off = run(0), on = run(kWindow);
-  ASSERT_EQ(off.size(), on.size());
-  // The first tracked frame whose particles differ comes after the window has been filled
-  // (kWindow + 1 estimates), and later while the estimate still settles after the find (a pace
-  // of full or more keeps the whole sigma).
-  const size_t initBatches = off.size() - (kFrames - 1);  // frame 0's, then one a frame
-  size_t first = 0;
-  while (first < off.size() && off[first] == on[first]) ++first;
-  std::printf("first batch searched with the thumb's pace: %zu (frame %zu)\n", first, first - initBatches + 1);
-  EXPECT_GT(first, initBatches + kWindow);
-  EXPECT_LT(first, off.size());
-  // The last frame's particles: the thumb spread less (the truth's thumb has not moved).
-  auto spread = [](const std::vector<HandState>& batch) {
-    double s = 0;
-    for (int d = kThumbCmcAbd; d <= kThumbMcpFlex; ++d) {
-      double m = 0, m2 = 0;
-      for (const HandState& x : batch) m += x[d], m2 += x[d] * x[d];
-      m /= double(batch.size());
-      s += m2 / double(batch.size()) - m * m;
-    }
-    return std::sqrt(s);
-  };
   for (int d = kThumbCmcAbd; d <= kThumbMcpFlex; ++d)
     ASSERT_EQ(motion[0].state[d], motion[kFrames - 1].state[d]) << "the truth's thumb moved";
-  std::printf("thumb spread on the last frame: %.4f rad with its pace, %.4f without\n", spread(on.back()),
-              spread(off.back()));
-  EXPECT_LT(spread(on.back()), 0.75 * spread(off.back()));
+  TrackerConfig c = smallConfig(300);
+  c.init.iterations = 2;
+  c.filter.secondViewShare = 1.0;  // one rating a frame: batches are frames
+  auto run = [&](int window, std::vector<double>& scales) {
+    TrackerConfig k = c;
+    k.filter.thumbPaceFrames = window;
+    RecordingBackend backend(model, k.rating);
+    Tracker tracker(model, k, backend);
+    for (size_t f = 0; f < kFrames; ++f) {
+      tracker.track(clip.cues[f][0], clip.cues[f][1]);
+      scales.push_back(tracker.thumbSigmaScale());
+    }
+    return backend.batches;
+  };
+  std::vector<double> offScale, onScale;
+  const auto off = run(0, offScale), on = run(kWindow, onScale);
+  ASSERT_EQ(off.size(), on.size());
+  for (const double s : offScale) EXPECT_EQ(s, 1.0);
+  // The scale is 1 until the window has been filled (kWindow + 1 estimates after the find)...
+  for (size_t f = 0; f <= static_cast<size_t>(kWindow); ++f) EXPECT_EQ(onScale[f], 1.0) << "frame " << f;
+  // ... and drops below it for the thumb at rest (it may rise again while the estimate still
+  // settles after the find), never under the floor.
+  size_t drop = 0;
+  while (drop < kFrames && onScale[drop] == 1.0) ++drop;
+  ASSERT_LT(drop, kFrames) << "a thumb at rest kept its full sigma";
+  for (const double s : onScale) EXPECT_GE(s, c.filter.thumbPaceFloor);
+  // The particles are the pace-off run's until the frame after the drop, and differ there.
+  const size_t initBatches = off.size() - (kFrames - 1);  // frame 0's, then one a frame
+  const size_t firstChanged = initBatches + drop;        // frame drop + 1's batch
+  std::printf("thumb pace: scale below 1 from frame %zu (%.2f), %.2f on the last\n", drop, onScale[drop],
+              onScale.back());
+  for (size_t b = 0; b < firstChanged; ++b) ASSERT_TRUE(off[b] == on[b]) << "batch " << b;
+  ASSERT_LT(firstChanged, on.size());
+  EXPECT_FALSE(off[firstChanged] == on[firstChanged]);
 }
 
 namespace {

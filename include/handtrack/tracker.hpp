@@ -57,6 +57,8 @@ class Tracker {
   // The fitted size of the user's hand, as a factor of the model's (1 when not fitted), and
   // whether it has settled (is frozen). Keypoints are model.keypoints(estimate(), handSize()).
   double handSize() const { return size_; }
+  // The tracked thumb's sigma scale from its pace (filter.thumb_pace_*): 1 with it off.
+  double thumbSigmaScale() const { return thumbPace_; }
   bool handSizeSettled() const { return sizeSettled_; }
   // The hand model as it stands: the given one with the fitted shape (shape_fit.hpp), and
   // whether the shape is fitted: a fit ran and froze, or the hand file's shape was fitted
