@@ -63,6 +63,10 @@ Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBack
       sizeLo_(config.size.lo),
       sizeHi_(config.size.hi) {}
 
+bool fittedWell(const FrameQuality& q, const InitParams& init) {
+  return q.bestMix >= init.lossQuality && q.bestEdge >= init.minEdge;
+}
+
 void Tracker::initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right) {
   const HandState start = initialState(model_, d, config_.init.palmCentreDepthMm);
   const size_t n = static_cast<size_t>(config_.filter.particles);
@@ -79,6 +83,8 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& left, const Vie
     }
   }
   explore_.assign(n, Explore::kAll);
+  thumbTrail_.clear();  // a hand found afresh: the thumb searched at its full sigma
+  thumbPace_ = 1.0;
   const int iters = std::max(1, config_.init.iterations);
   // Anneal the spread from sigmaScale and the likelihood from lambdaScale down to 1 over the
   // initial iterations.
@@ -100,8 +106,7 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   LapClock clock;
   HandState sigma = config_.filter.sigma * sigmaScale;
   if (thumbHeld_) sigma.tail<kNumThumbDof>().setZero();
-  // While tracking only: the annealing after a find searches at its own scale.
-  if (tracking_ && sigmaScale == 1.0) sigma.tail<kNumThumbDof>() *= thumbPace_;
+  sigma.tail<kNumThumbDof>() *= thumbPace_;  // 1 while a hand is being found (initialise)
   for (size_t i = 0; i < set_.size(); ++i) predictParticle(i, sigma);
   diffuseSizes(sigmaScale);
 
@@ -393,8 +398,7 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
   if (const auto gap = stereoDepthGap(model_.segments(r.estimate, size_), left, right))
     r.quality.depthGapMm = gap->gapMm();
   const bool poorMix = r.quality.bestMix < config_.init.lossQuality;
-  const bool noEdges = r.quality.bestEdge < config_.init.minEdge;
-  const bool poor = poorMix || noEdges;
+  const bool poor = !fittedWell(r.quality, config_.init);
   lowQualityRun_ = poor ? lowQualityRun_ + 1 : 0;
   fitRun_ = poor ? 0 : fitRun_ + 1;
   fittedSinceFound_ += poor ? 0 : 1;
@@ -518,8 +522,6 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
       r.reason = "no hand found in both views";
       return r;
     }
-    thumbTrail_.clear();  // a hand found afresh: the thumb searched at its full sigma
-    thumbPace_ = 1.0;
     initialise(*d, left, right);
     lastFound_ = d->palmCentre;
     timings_.initialiseMs += detectMs + clock.lap();

@@ -1180,11 +1180,11 @@ TEST(Tracking, PerFingerDrawsWaitForATrackFittedWell) {
   const auto joint = run(0.0, kAfter, &quality), drawn = run(0.5, kAfter), atOnce = run(0.5, 0);
   ASSERT_EQ(joint.size(), 16u);
   ASSERT_EQ(quality.size(), 16u);
-  // The frame on which the run of frames fitted well (judged as the tracker does, from the
-  // frame's quality, not from its reason's wording) reaches kAfter.
+  // The frame on which the run of frames fitted well (by the tracker's own judgement of the
+  // frame's quality, not its reason's wording) reaches kAfter.
   size_t due = joint.size(), poor = 0;
   for (size_t f = 0, inRow = 0; f < joint.size() && due == joint.size(); ++f) {
-    const bool fitted = quality[f].bestMix >= c.init.lossQuality && quality[f].bestEdge >= c.init.minEdge;
+    const bool fitted = fittedWell(quality[f], c.init);
     poor += fitted ? 0 : 1;
     inRow = fitted ? inRow + 1 : 0;
     if (inRow == static_cast<size_t>(kAfter)) due = f;

@@ -33,6 +33,11 @@ struct FrameQuality {
   double skinBeyond = std::numeric_limits<double>::quiet_NaN();
 };
 
+// Whether a frame's estimate explains its images (no poor fit): its best cue mix reaches
+// init.loss_quality and its edge cue init.min_edge. What counts towards a loss, and what the
+// per-finger draws wait for.
+bool fittedWell(const FrameQuality& q, const InitParams& init);
+
 struct TrackResult {
   HandState estimate = HandState::Zero();
   // False while no hand is found, when the estimate does not explain this frame's images
