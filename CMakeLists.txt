@@ -58,6 +58,7 @@ add_library(handtrack_core STATIC
   host/stereo_camera.cpp
   host/stereo_calibration.cpp
   host/stereo_depth_check.cpp
+  host/stereo_matching.cpp
   host/size_check.cpp
   host/refinement.cpp
   host/shape_fit.cpp

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 
 #include <opencv2/imgproc.hpp>
 
@@ -19,7 +20,7 @@ namespace {
 enum Command : int64_t { kStop = 0, kRate = 1, kHello = 2, kModel = 3 };
 constexpr int kSlots = 4;          // cue images the workers keep (two views, two sizes)
 constexpr int kNameChars = 160;    // "host: backend" of a rank
-constexpr int kRatingWordsFixed = 5;  // collision, area, edge, mix, pi
+constexpr int kRatingWordsFixed = 6;  // collision, area, edge, depth, mix, pi
 
 bool launchedByMpi() {
   for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS"})
@@ -108,8 +109,9 @@ void sendName(const RatingBackend& local) {
   check(MPI_Send(mine.data(), kNameChars / 4, MPI_UINT32_T, 0, kTagHello, MPI_COMM_WORLD), "sending this rank's name");
 }
 // A view's images and projection, as broadcast: 16 doubles, 4 ints, the sequence, then the
-// skin mask as bits (a byte a pixel should it hold other values than 0 and 1) and the edge
-// image within the box of its non-zero pixels. Returns the images' bytes.
+// skin mask as bits (a byte a pixel should it hold other values than 0 and 1), the edge
+// image within the box of its non-zero pixels and the measured depth within the box of its
+// measured pixels (if it has one). Returns the images' bytes.
 double bcastView(ViewCues& v, const Link& link) {
   const bool root = link.root;
   std::array<double, 16> d{v.view.fx, v.view.fy, v.view.cx, v.view.cy};
@@ -130,13 +132,18 @@ double bcastView(ViewCues& v, const Link& link) {
   if (v.skin.size() != size || !v.skin.isContinuous()) v.skin = cv::Mat1b(size);
   if (v.edge.size() != size || !v.edge.isContinuous()) v.edge = cv::Mat1b(size);
   const size_t area = static_cast<size_t>(size.area());
-  std::array<int64_t, 5> layout{1, 0, 0, 0, 0};  // skin as bits; the edge box x, y, w, h
+  // Skin as bits; the edge box x, y, w, h; whether there is depth, its box x, y, w, h.
+  std::array<int64_t, 10> layout{1, 0, 0, 0, 0, 0, 0, 0, 0, 0};
   if (root) {
     layout[0] = std::all_of(v.skin.data, v.skin.data + area, [](uchar c) { return c <= 1; }) ? 1 : 0;
     const cv::Rect box = cv::boundingRect(v.edge);
     layout[1] = box.x, layout[2] = box.y, layout[3] = box.width, layout[4] = box.height;
+    if (!v.depth.empty()) {
+      const cv::Rect at = cv::boundingRect(cv::Mat1b(v.depth == v.depth));  // NaN is unequal
+      layout[5] = 1, layout[6] = at.x, layout[7] = at.y, layout[8] = at.width, layout[9] = at.height;
+    }
   }
-  bcast(layout.data(), 5, MPI_INT64_T, link, "sending a view's layout");
+  bcast(layout.data(), 10, MPI_INT64_T, link, "sending a view's layout");
   double bytes = 0;
   if (layout[0]) {
     std::vector<uchar> bits((area + 7) / 8, 0);
@@ -158,6 +165,19 @@ double bcastView(ViewCues& v, const Link& link) {
     bcast(inside.data, box.area(), MPI_BYTE, link, "sending a view's edge image");
     if (!root) inside.copyTo(v.edge(box));
     bytes += box.area();
+  }
+  if (!layout[5]) {
+    v.depth.release();
+    return bytes;
+  }
+  if (!root) v.depth.create(size), v.depth.setTo(std::numeric_limits<float>::quiet_NaN());
+  const cv::Rect at(static_cast<int>(layout[6]), static_cast<int>(layout[7]), static_cast<int>(layout[8]),
+                    static_cast<int>(layout[9]));
+  if (at.area() > 0) {
+    cv::Mat1f inside = root ? cv::Mat1f(v.depth(at).clone()) : cv::Mat1f(at.size());
+    bcast(inside.data, at.area(), MPI_FLOAT, link, "sending a view's depth");
+    if (!root) inside.copyTo(v.depth(at));
+    bytes += 4.0 * at.area();
   }
   return bytes;
 }
@@ -188,31 +208,37 @@ std::vector<int> splitBySpeed(size_t n, const std::vector<double>& speed) {
   return counts;
 }
 
+constexpr size_t kSumWords = 6;  // CueSums' fields
 std::vector<uint32_t> packRatings(const std::vector<ParticleRating>& r, size_t views) {
-  const size_t w = 4 * views + kRatingWordsFixed;
+  const size_t w = kSumWords * views + kRatingWordsFixed;
   std::vector<uint32_t> out(r.size() * w);
   for (size_t i = 0; i < r.size(); ++i) {
     uint32_t* o = out.data() + i * w;
     for (size_t v = 0; v < views; ++v) {
       const CueSums& s = r[i].views[v];
-      o[4 * v] = s.areaPixels, o[4 * v + 1] = s.skinHits, o[4 * v + 2] = s.edgePixels, o[4 * v + 3] = s.edgeEnergy;
+      uint32_t* q = o + kSumWords * v;
+      q[0] = s.areaPixels, q[1] = s.skinHits, q[2] = s.edgePixels, q[3] = s.edgeEnergy;
+      q[4] = s.depthPixels, q[5] = s.depthResidual;
     }
-    const float f[kRatingWordsFixed] = {r[i].collision, r[i].area, r[i].edge, r[i].mix, r[i].pi};
-    std::memcpy(o + 4 * views, f, sizeof f);
+    const float f[kRatingWordsFixed] = {r[i].collision, r[i].area, r[i].edge, r[i].depth, r[i].mix, r[i].pi};
+    std::memcpy(o + kSumWords * views, f, sizeof f);
   }
   return out;
 }
 
 void unpackRatings(const uint32_t* in, size_t count, size_t views, ParticleRating* out) {
-  const size_t w = 4 * views + kRatingWordsFixed;
+  const size_t w = kSumWords * views + kRatingWordsFixed;
   for (size_t i = 0; i < count; ++i) {
     const uint32_t* o = in + i * w;
     ParticleRating& r = out[i];
     r.views.resize(views);
-    for (size_t v = 0; v < views; ++v) r.views[v] = {o[4 * v], o[4 * v + 1], o[4 * v + 2], o[4 * v + 3]};
+    for (size_t v = 0; v < views; ++v) {
+      const uint32_t* q = o + kSumWords * v;
+      r.views[v] = {q[0], q[1], q[2], q[3], q[4], q[5]};
+    }
     float f[kRatingWordsFixed];
-    std::memcpy(f, o + 4 * views, sizeof f);
-    r.collision = f[0], r.area = f[1], r.edge = f[2], r.mix = f[3], r.pi = f[4];
+    std::memcpy(f, o + kSumWords * views, sizeof f);
+    r.collision = f[0], r.area = f[1], r.edge = f[2], r.depth = f[3], r.mix = f[4], r.pi = f[5];
   }
 }
 
@@ -483,7 +509,7 @@ void MpiRatingBackend::rate(const std::vector<HandState>& particles, const std::
     slot[2 + v] = 1;
   }
   x->counts = splitBySpeed(particles.size(), speed_);
-  const size_t w = 4 * views.size() + kRatingWordsFixed;
+  const size_t w = kSumWords * views.size() + kRatingWordsFixed;
   std::vector<size_t> answerWords;
   for (int c : x->counts) answerWords.push_back(2 + static_cast<size_t>(c) * w);
   postAnswers(*x, answerWords, kTagRatings);

@@ -182,7 +182,7 @@ struct OpenClBackend::Impl {
   int wg = 64;
   int bandRows = 0;  // 0: the image height, one work-item per (particle, view)
   int maskWords = 16;  // words a row mask holds in the kernels (HT_MAX_WORDS)
-  cl::Buffer geometry, views, particles, outlines, collision, cueBits, edgeEnergy, sums, pairs;
+  cl::Buffer geometry, views, particles, outlines, collision, cueBits, edgeEnergy, depth, sums, pairs;
   size_t capacityParticles = 0, capacityViews = 0;
   cv::Size imageSize;
   // Which cue images are on the device: re-uploaded only when they change.
@@ -285,8 +285,10 @@ struct OpenClBackend::Impl {
       collision = cl::Buffer(context, CL_MEM_WRITE_ONLY, capacityParticles * sizeof(float));
       const size_t rows = static_cast<size_t>(size.height);
       cueBits = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * rows * kCueRowWords * sizeof(uint64_t));
-      edgeEnergy = cl::Buffer(context, CL_MEM_READ_ONLY, capacityViews * rows * static_cast<size_t>(size.width) * sizeof(uint16_t));
-      sums = cl::Buffer(context, CL_MEM_WRITE_ONLY, pv * 4 * sizeof(uint32_t));
+      const size_t pixels = capacityViews * rows * static_cast<size_t>(size.width);
+      edgeEnergy = cl::Buffer(context, CL_MEM_READ_ONLY, pixels * sizeof(uint16_t));
+      depth = cl::Buffer(context, CL_MEM_READ_ONLY, pixels * sizeof(float));
+      sums = cl::Buffer(context, CL_MEM_WRITE_ONLY, pv * kCueSums * sizeof(uint32_t));
       pairs = cl::Buffer(context, CL_MEM_READ_ONLY, pv * sizeof(uint32_t));
       return 0;
     });
@@ -307,9 +309,12 @@ struct OpenClBackend::Impl {
       RowCues& r = hostRowCues[v];
       computeRowCues(c, r);
       const size_t bits = r.cueBits.size() * sizeof(uint64_t), e2 = r.edgeEnergy.size() * sizeof(uint16_t);
+      const size_t d = r.depth.size() * sizeof(float);
       checked([&] {
         queue.enqueueWriteBuffer(cueBits, CL_FALSE, v * bits, bits, r.cueBits.data());
         queue.enqueueWriteBuffer(edgeEnergy, CL_FALSE, v * e2, e2, r.edgeEnergy.data());
+        // Read only where the cue bits mark a measured depth: a view without stays unsent.
+        if (!c.depth.empty()) queue.enqueueWriteBuffer(depth, CL_FALSE, v * d, d, r.depth.data());
         return 0;
       });
       uploadedSkin[v] = c.skin.data;
@@ -375,7 +380,7 @@ struct OpenClBackend::Impl {
     reserve(ps.size(), vs.size(), vs[0]->skin.size());
     const int numViews = static_cast<int>(vs.size());
     const int numPV = static_cast<int>(ps.size()) * numViews;
-    hostSums.resize(static_cast<size_t>(numPV) * 4);
+    hostSums.resize(static_cast<size_t>(numPV) * kCueSums);
     hostCollision.resize(ps.size());
     hostPairs = list;
     uploadCues(vs);
@@ -388,15 +393,17 @@ struct OpenClBackend::Impl {
       raster.setArg(0, outlines);
       raster.setArg(1, cueBits);
       raster.setArg(2, edgeEnergy);
-      raster.setArg(3, imageSize.width);
-      raster.setArg(4, imageSize.height);
-      raster.setArg(5, numViews);
-      raster.setArg(6, pairs);
-      raster.setArg(7, static_cast<int>(hostPairs.size()));
-      raster.setArg(8, params.zbuffer.edgeDepthGapMm);
-      raster.setArg(9, rowShift(params.zbuffer));
-      raster.setArg(10, band);
-      raster.setArg(11, sums);
+      raster.setArg(3, depth);
+      raster.setArg(4, imageSize.width);
+      raster.setArg(5, imageSize.height);
+      raster.setArg(6, numViews);
+      raster.setArg(7, pairs);
+      raster.setArg(8, static_cast<int>(hostPairs.size()));
+      raster.setArg(9, params.zbuffer.edgeDepthGapMm);
+      raster.setArg(10, params.zbuffer.depthCapMm);
+      raster.setArg(11, rowShift(params.zbuffer));
+      raster.setArg(12, band);
+      raster.setArg(13, sums);
       const size_t items = hostPairs.size() * bands;
       const size_t local = static_cast<size_t>(wg);
       queue.enqueueNDRangeKernel(raster, cl::NullRange, cl::NDRange((items + local - 1) / local * local),
@@ -410,8 +417,8 @@ struct OpenClBackend::Impl {
       ParticleRating& r = out[n];
       for (size_t v = 0; v < vs.size(); ++v) {
         if (!((listed[n] >> v) & 1u)) continue;
-        const uint32_t* s = &hostSums[(n * vs.size() + v) * 4];
-        r.views[v] = {s[0], s[1], s[2], s[3]};
+        const uint32_t* s = &hostSums[(n * vs.size() + v) * kCueSums];
+        r.views[v] = {s[0], s[1], s[2], s[3], s[4], s[5]};
       }
       r.collision = hostCollision[n];
     }

@@ -34,11 +34,30 @@ void combineRating(const std::vector<const ViewCues*>& views, const RatingParams
   const double n = views.empty() ? 1.0 : double(views.size());
   r.area = static_cast<float>(a / n);
   r.edge = static_cast<float>(e / n);
-  const double wsum = double(p.weightEdge) + p.weightArea + p.weightCollision;
+  const std::optional<float> depth =
+      p.weightDepth > 0.f ? depthCue(r.views, views, p.zbuffer.depthCapMm) : std::nullopt;
+  r.depth = depth.value_or(0.f);
+  const double wd = depth ? double(p.weightDepth) : 0.0;
+  const double wsum = double(p.weightEdge) + p.weightArea + p.weightCollision + wd;
   const double mix = (p.weightEdge * r.edge + p.weightArea * r.area +
-                      p.weightCollision * r.collision) / wsum;
+                      p.weightCollision * r.collision + wd * r.depth) / wsum;
   r.mix = static_cast<float>(mix);
   r.pi = static_cast<float>(std::exp(-double(p.lambda) * (1.0 - mix)));  // eq. 5
+}
+
+std::optional<float> depthCue(const std::vector<CueSums>& sums,
+                              const std::vector<const ViewCues*>& views, float capMm) {
+  bool measured = false;
+  uint64_t pixels = 0, residual = 0;
+  for (size_t i = 0; i < views.size(); ++i) {
+    if (views[i]->depth.empty()) continue;
+    measured = true;
+    pixels += sums[i].depthPixels;
+    residual += sums[i].depthResidual;
+  }
+  if (!measured) return std::nullopt;
+  if (pixels == 0) return 0.f;
+  return static_cast<float>(1.0 - 0.1 * double(residual) / (double(pixels) * double(capMm)));
 }
 
 void checkSizes(const std::vector<double>& sizes, size_t particles) {
@@ -96,7 +115,8 @@ ReferenceBackend::ReferenceBackend(HandModel model, RatingParams params)
     : model_(std::move(model)), params_(params) {}
 
 CueSums ReferenceBackend::rateView(const Segments& segs, const ViewCues& v, ZBuffer& zbuf) const {
-  rasterise(projectSegments(segs, v.view), v.skin.cols, v.skin.rows, params_.zbuffer, zbuf);
+  const ProjectedSegments projected = projectSegments(segs, v.view);
+  rasterise(projected, v.skin.cols, v.skin.rows, params_.zbuffer, zbuf);
   CueSums s;
   for (int y = 0; y < zbuf.roi.height; ++y) {
     for (int x = 0; x < zbuf.roi.width; ++x) {
@@ -109,6 +129,11 @@ CueSums ReferenceBackend::rateView(const Segments& segs, const ViewCues& v, ZBuf
         const uint32_t e = v.edge(gy, gx);
         ++s.edgePixels;
         s.edgeEnergy += e * e;
+      }
+      if (!v.depth.empty() && std::isfinite(v.depth(gy, gx))) {
+        ++s.depthPixels;
+        s.depthResidual += surfaceDepthResidual(projected[zbuf.segment(y, x)], gx, gy, v.depth(gy, gx),
+                                                params_.zbuffer.depthCapMm, v.skin.rows);
       }
     }
   }

@@ -17,9 +17,10 @@ double median(std::vector<double> v) {
 }  // namespace
 
 SizeSample sizeSample(const std::vector<CueSums>& atSize, const std::vector<CueSums>& grown,
-                      double gapMm) {
+                      double gapMm, bool depthHeld) {
   SizeSample s;
   s.gapMm = gapMm;
+  s.depthHeld = depthHeld;
   s.onSkin = 1.0;
   s.skinBeyond = 1.0;
   const size_t views = std::min(atSize.size(), grown.size());
@@ -42,13 +43,37 @@ std::optional<SizeMismatch> sizeMismatch(const std::vector<SizeSample>& recent,
   if (p.frames <= 0 || recent.empty()) return std::nullopt;
   const size_t n = std::min(recent.size(), static_cast<size_t>(p.frames));
   std::vector<double> on, beyond, gap;
+  size_t held = 0;
   for (size_t i = recent.size() - n; i < recent.size(); ++i) {
     on.push_back(recent[i].onSkin);
     beyond.push_back(recent[i].skinBeyond);
     gap.push_back(recent[i].gapMm);
+    held += recent[i].depthHeld ? 1 : 0;
   }
   const double o = median(on), b = median(beyond), g = median(gap);
   char text[240];
+  std::vector<double> pixels;
+  for (size_t i = recent.size() - n; i < recent.size(); ++i) pixels.push_back(recent[i].modelPixels);
+  if (2 * held > n) {
+    // Held at the skin's depth by the depth cue: the outline alone, where it is large enough.
+    if (median(pixels) < p.heldMinPixels) return std::nullopt;
+    if (o < p.heldMinOnSkin) {
+      std::snprintf(text, sizeof text,
+                    "model larger than the hand: %.1f %% of it on skin (init.held_min_on_skin "
+                    "%.1f %%) at the skin's stereo depth (track --fit-hand)",
+                    100 * o, 100 * p.heldMinOnSkin);
+      return SizeMismatch{true, text};
+    }
+    if (b > p.heldMaxSkinBeyond) {
+      std::snprintf(text, sizeof text,
+                    "model smaller than the hand: the skin goes on past its outline (%.0f %% of "
+                    "the shell %.0f %% out, init.held_max_skin_beyond %.0f %%) at the skin's "
+                    "stereo depth (track --fit-hand)",
+                    100 * b, 100 * (kShellGrowth - 1), 100 * p.heldMaxSkinBeyond);
+      return SizeMismatch{false, text};
+    }
+    return std::nullopt;
+  }
   if (o < p.minOnSkin && g < -p.farGapMm) {
     std::snprintf(text, sizeof text,
                   "model larger than the hand: %.1f %% of it on skin (init.min_on_skin "

@@ -182,6 +182,8 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   std::unique_ptr<Tracker> tracker;
   std::unique_ptr<CueExtractor> cues[2];
   ViewCues views[2];
+  StereoMatcher matcher(config.cues.stereo);
+  bool matching = config.rating.weightDepth > 0.f;  // off for a rig the matcher cannot rectify
   HandState last = HandState::Zero();
   double lastSize = 1.0;  // the fitted hand size at the last valid estimate
   std::vector<double> robotDeg, gifuDeg;  // empty until the first valid estimate
@@ -243,6 +245,19 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     const cv::Size processing = sizeAtStep(config.cues.processing, budgetStepNow);
     cues[0]->extract(frame.left, views[0], processing);
     cues[1]->extract(frame.right, views[1], processing);
+    // The depth cue's stereo depth, about a tracked hand only: a hand being found is searched
+    // for with the paper's cues.
+    views[0].depth.release();
+    if (matching && tracker) {
+      const std::optional<DepthWindow> window = tracker->depthWindow(views[0].view);
+      try {
+        if (window) matcher.match(cues[0]->undistorted(), cues[1]->undistorted(), views[0], views[1], *window);
+      } catch (const Error& e) {
+        std::fprintf(stderr, "\nhandtrack: warning: %s; tracking without the depth cue\n", e.what());
+        matching = false;
+        views[0].depth.release();
+      }
+    }
     times.processingPixels += static_cast<double>(processing.area());
     times.cuesMs += clock.lap();
     if (!tracker) {

@@ -299,6 +299,11 @@ void Tracker::keepProbes() {
   }
 }
 
+std::optional<DepthWindow> Tracker::depthWindow(const PinholeView& left) const {
+  if (!tracking_ || config_.rating.weightDepth <= 0.f) return std::nullopt;
+  return handWindow(model_.keypoints(lastEstimate_, size_), left, config_.cues.stereo);
+}
+
 void Tracker::fitShape(const ViewCues& left, const ViewCues& right) {
   const ShapeFitParams& p = config_.shape;
   // A frame the estimate does not explain says nothing of the shape.
@@ -383,7 +388,11 @@ void Tracker::sampleSize(const ViewCues& left, const ViewCues& right, TrackResul
     atSize.push_back(checker_.rateView(at, *v, checkBuffer_));
     grown.push_back(checker_.rateView(larger, *v, checkBuffer_));
   }
-  const SizeSample s = sizeSample(atSize, grown, r.quality.depthGapMm);
+  const bool depthHeld = config_.rating.weightDepth > 0.f && (!left.depth.empty() || !right.depth.empty());
+  SizeSample s = sizeSample(atSize, grown, r.quality.depthGapMm, depthHeld);
+  s.modelPixels = 1e18;
+  for (const CueSums& a : atSize)
+    s.modelPixels = std::min(s.modelPixels, double(a.areaPixels) * config_.rating.zbuffer.rowStep);
   r.quality.onSkin = s.onSkin;
   r.quality.skinBeyond = s.skinBeyond;
   sizeSamples_.push_back(s);

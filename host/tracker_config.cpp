@@ -108,12 +108,17 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["init.far_gap_mm"] = [&](auto& n, auto& k) { sc.farGapMm = p.nonNegative(n, k); };
   s["init.max_skin_beyond"] = [&](auto& n, auto& k) { sc.maxSkinBeyond = p.fraction(n, k); };
   s["init.near_gap_mm"] = [&](auto& n, auto& k) { sc.nearGapMm = p.nonNegative(n, k); };
+  s["init.held_min_on_skin"] = [&](auto& n, auto& k) { sc.heldMinOnSkin = p.fraction(n, k); };
+  s["init.held_max_skin_beyond"] = [&](auto& n, auto& k) { sc.heldMaxSkinBeyond = p.fraction(n, k); };
+  s["init.held_min_pixels"] = [&](auto& n, auto& k) { sc.heldMinPixels = p.nonNegative(n, k); };
   s["init.loss_frames"] = [&](auto& n, auto& k) { i.lossFrames = p.integer(n, k, 1); };
   RatingParams& r = c.rating;
   s["rating.lambda"] = [&](auto& n, auto& k) { r.lambda = static_cast<float>(p.positive(n, k)); };
   s["rating.weight_edge"] = [&](auto& n, auto& k) { r.weightEdge = static_cast<float>(p.fraction(n, k)); };
   s["rating.weight_area"] = [&](auto& n, auto& k) { r.weightArea = static_cast<float>(p.fraction(n, k)); };
   s["rating.weight_collision"] = [&](auto& n, auto& k) { r.weightCollision = static_cast<float>(p.fraction(n, k)); };
+  s["rating.weight_depth"] = [&](auto& n, auto& k) { r.weightDepth = static_cast<float>(p.fraction(n, k)); };
+  s["rating.depth_cap_mm"] = [&](auto& n, auto& k) { r.zbuffer.depthCapMm = static_cast<float>(p.positive(n, k)); };
   s["rating.edge_depth_gap_mm"] = [&](auto& n, auto& k) { r.zbuffer.edgeDepthGapMm = static_cast<float>(p.positive(n, k)); };
   s["rating.row_step"] = [&](auto& n, auto& k) {
     r.zbuffer.rowStep = p.integer(n, k, 1);
@@ -152,6 +157,14 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   };
   s["cues.morphology_radius"] = [&](auto& n, auto& k) { q.morphologyRadius = p.integer(n, k, 0); };
   s["cues.edge_mask_dilation"] = [&](auto& n, auto& k) { q.edgeMaskDilation = p.integer(n, k, 0); };
+  StereoMatchParams& m = q.stereo;
+  s["cues.stereo_block_size"] = [&](auto& n, auto& k) {
+    m.blockSize = p.integer(n, k, 1);
+    if (m.blockSize % 2 == 0) throwFileError(p.source, k, "must be odd");
+  };
+  s["cues.stereo_uniqueness"] = [&](auto& n, auto& k) { m.uniqueness = p.integer(n, k, 0); };
+  s["cues.stereo_stride"] = [&](auto& n, auto& k) { m.stride = p.integer(n, k, 1); };
+  s["cues.stereo_margin_mm"] = [&](auto& n, auto& k) { m.marginMm = p.nonNegative(n, k); };
   WristCutParams& w = c.wristCut;
   s["cues.wrist_cut_mm"] = [&](auto& n, auto& k) {
     w.marginMm = p.number(n, k);

@@ -27,9 +27,15 @@ Workload makeWorkload(const WorkloadSpec& spec) {
   ro.seed = spec.seed;
   const Renderer renderer(w.camera, ro);
   const Segments segs = w.model.segments(w.truth);
+  CueExtractor ex[2] = {CueExtractor(w.camera, kLeft, w.config.cues), CueExtractor(w.camera, kRight, w.config.cues)};
   for (int v = 0; v < 2; ++v) {
     w.frames[v] = renderer.render(segs, v, 0).colour;
-    CueExtractor(w.camera, v, w.config.cues).extract(w.frames[v], w.cues[v]);
+    ex[v].extract(w.frames[v], w.cues[v]);
+  }
+  if (spec.stereoDepth) {
+    // As the tracker would ask for it with its estimate at the truth.
+    const auto window = handWindow(w.model.keypoints(w.truth), w.cues[0].view, w.config.cues.stereo);
+    if (window) StereoMatcher(w.config.cues.stereo).match(ex[0].undistorted(), ex[1].undistorted(), w.cues[0], w.cues[1], *window);
   }
   std::mt19937_64 rng(spec.seed);
   w.particles.assign(static_cast<size_t>(spec.particles), w.truth);

@@ -42,6 +42,12 @@ ProjectedSegments projectSegments(const Segments& segs, const PinholeView& view)
   return out;
 }
 
+uint32_t surfaceDepthResidual(const ProjectedSegment& s, int x, int y, float measured, float capMm,
+                              int height) {
+  const rows::HtShape h = rows::shapeOf(s, height);
+  return rows::ht_depth_residual(&h, x, y, measured, capMm);
+}
+
 int rowShift(const ZBufferParams& p) {
   switch (p.rowStep) {
     case 1: return 0;

@@ -17,8 +17,8 @@ namespace handtrack::rows {
 inline HtShape shapeOf(const ProjectedSegment& s, int height) {
   const RoundCone2D& c = s.shape;
   HtShape h;
-  ht_make_shape(c.ax, c.ay, c.ra, c.bx, c.by, c.rb, c.ex, c.ey, c.sinA, c.cosA,
-                c.degenerate ? 1 : 0, s.za, s.zb, s.inFront ? 1 : 0, height, &h);
+  ht_make_shape(c.ax, c.ay, c.ra, c.bx, c.by, c.rb, c.ex, c.ey, c.len, c.sinA, c.cosA,
+                c.degenerate ? 1 : 0, s.za, s.zb, s.ra, s.rb, s.inFront ? 1 : 0, height, &h);
   return h;
 }
 

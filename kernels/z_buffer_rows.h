@@ -43,9 +43,13 @@ typedef std::uint64_t HtBits;
 #define HT_NUM_SEGMENTS 19
 #define HT_NONE 255
 // Words of a row of skin bits in the cue buffers: rows of up to 1024 pixels. A cue row holds
-// the skin bits, then as many words of bits marking where Phi^e is not zero.
+// the skin bits, then as many words of bits marking where Phi^e is not zero, then as many
+// marking where the stereo depth of the skin was measured (the depth cue).
 #define HT_SKIN_WORDS 16
-#define HT_CUE_ROW_WORDS (2 * HT_SKIN_WORDS)
+#define HT_CUE_ROW_WORDS (3 * HT_SKIN_WORDS)
+// Cue sums of one (particle, view): area pixels, skin hits, edge pixels, edge energy, depth
+// pixels, depth residual (0.1 mm).
+#define HT_NUM_SUMS 6
 // Words a row mask holds: a device that knows its images are narrower may define fewer
 // (less private memory). At most HT_SKIN_WORDS.
 #ifndef HT_MAX_WORDS
@@ -64,6 +68,8 @@ typedef struct {
   float l1x, l1y, l1s, l1y1;     // tangent line 1
   float xlo, xhi;                // columns it may cover (pixels)
   float zc;                      // mm: depth of the axis midpoint, the painter's sort key
+  float ex, ey, len;             // unit axis a -> b and its length (pixels), for surface depth
+  float za, zb, ma, mb;          // mm: axis depth and radius at a and b
   int hasLines;                  // 0: one circle contains the other; the outline is circle a
   int y0, y1;                    // image rows it may cover, inclusive (y0 > y1: none)
 } HtShape;
@@ -118,13 +124,15 @@ static void ht_tangent(float ax, float ay, float ra, float bx, float by, float r
   }
 }
 
-// From a projected round cone (the fields of RoundCone2D: circles, unit axis, side-line
-// angle, degenerate) and its axis end depths. Not drawn: no rows.
+// From a projected round cone (the fields of RoundCone2D: circles, unit axis, length,
+// side-line angle, degenerate), its axis end depths and radii (mm). Not drawn: no rows.
 static void ht_make_shape(float ax, float ay, float ra, float bx, float by, float rb, float ex,
-                          float ey, float sinA, float cosA, int degenerate, float za, float zb,
-                          int drawn, int height, HtShape* s) {
+                          float ey, float len, float sinA, float cosA, int degenerate, float za,
+                          float zb, float ma, float mb, int drawn, int height, HtShape* s) {
   s->ax = ax; s->ay = ay; s->ra = ra; s->bx = bx; s->by = by; s->rb = rb;
   s->zc = 0.5f * (za + zb);
+  s->ex = ex; s->ey = ey; s->len = len;
+  s->za = za; s->zb = zb; s->ma = ma; s->mb = mb;
   s->hasLines = degenerate ? 0 : 1;
   float top = ay - ra, bottom = ay + ra;
   s->xlo = ax - ra;
@@ -147,6 +155,13 @@ static void ht_make_shape(float ax, float ay, float ra, float bx, float by, floa
     s->bx = ax;
     s->by = ay;
     s->rb = ra;
+    // Seen end-on: the surface is the nearer end's.
+    if (zb - mb < za - ma) {
+      s->za = zb;
+      s->ma = mb;
+    }
+    s->zb = s->za;
+    s->mb = s->ma;
   }
   const float limit = (float)height;
   s->y0 = ht_ceili(ht_clampf(top, -1.f, limit));
@@ -194,6 +209,22 @@ HT_INLINE int ht_row_span(const HtShape* s, int y, int width, int* l, int* r) {
 
 // The segments that cover any row, farthest first (equal depths: lower index first, so
 // drawn under). Returns how many.
+// The depth cue at pixel (x, y), drawn by segment s: |measured - the model's surface depth
+// there|, capped at `cap` mm, in 0.1 mm. The surface is the round cone's front: the depth of
+// the axis point nearest the pixel (along the projected axis) less the radius there, the
+// radius falling off as a sphere's toward the outline.
+HT_INLINE unsigned int ht_depth_residual(const HtShape* s, int x, int y, float measured, float cap) {
+  const float px = (float)x, py = (float)y;
+  float t = 0.f;
+  if (s->hasLines && s->len > 0.f) t = ht_clampf(((px - s->ax) * s->ex + (py - s->ay) * s->ey) / s->len, 0.f, 1.f);
+  const float cx = s->ax + t * (s->bx - s->ax), cy = s->ay + t * (s->by - s->ay);
+  const float rp = s->ra + t * (s->rb - s->ra);
+  const float dx = cx - px, dy = cy - py;
+  const float q = rp > 0.f ? ht_minf((dx * dx + dy * dy) / (rp * rp), 1.f) : 1.f;
+  const float z = s->za + t * (s->zb - s->za) - (s->ma + t * (s->mb - s->ma)) * HT_SQRT(1.f - q);
+  return (unsigned int)(10.f * ht_minf(HT_FABS(measured - z), cap));
+}
+
 static int ht_draw_order(const HtShape* s, int* order) {
   int n = 0;
   for (int i = 0; i < HT_NUM_SEGMENTS; ++i) {
@@ -290,10 +321,22 @@ HT_INLINE int ht_top_bit(unsigned int v) {
 // rows include y; nearest first, each shows what nearer ones left uncovered (the same pixels
 // as drawing far to near and overwriting); only segments in `contoured` are listed with
 // their pixels, the others only cover. cover and open span words [w0, w1].
+// The depth cue of the pixels `shown` in word w of row y, drawn by segment s.
+HT_INLINE void ht_depth_word(const HtShape* s, HtBits shown, int w, int y,
+                             HT_GLOBAL const float* measured, float cap, unsigned int* sums) {
+  while (shown != (HtBits)0) {
+    const int x = 64 * w + HT_CTZ(shown);
+    sums[4] += 1u;
+    sums[5] += ht_depth_residual(s, x, y, measured[x], cap);
+    shown &= shown - (HtBits)1;
+  }
+}
+
 HT_INLINE void ht_paint_row(const HtShape* s, const int* order, unsigned int active,
                          unsigned int contoured, int y, int shift, int width, int height, int w0,
                          int w1, const short* spanL, const short* spanR, unsigned int tabled,
-                         const int* base, HtRow* row) {
+                         const int* base, HT_GLOBAL const HtBits* depthBits,
+                         HT_GLOBAL const float* measured, float cap, unsigned int* sums, HtRow* row) {
   row->n = 0;
   row->present = 0u;
   for (int w = w0; w <= w1; ++w) row->cover[w] = row->contour[w] = (HtBits)0;
@@ -310,8 +353,12 @@ HT_INLINE void ht_paint_row(const HtShape* s, const int* order, unsigned int act
       continue;
     }
     if (!((contoured >> i) & 1u)) {
-      // No contour partner anywhere: only its coverage matters, not which pixels it shows.
-      for (int w = l >> 6; w <= r >> 6; ++w) row->cover[w] |= ht_word_bits(l, r, w);
+      // No contour partner anywhere: only its coverage matters, and its depth.
+      for (int w = l >> 6; w <= r >> 6; ++w) {
+        const HtBits b = ht_word_bits(l, r, w);
+        if (depthBits) ht_depth_word(&s[i], b & ~row->cover[w] & depthBits[w], w, y, measured, cap, sums);
+        row->cover[w] |= b;
+      }
       continue;
     }
     HtBits any = (HtBits)0;
@@ -319,6 +366,7 @@ HT_INLINE void ht_paint_row(const HtShape* s, const int* order, unsigned int act
     for (int w = l >> 6; w <= r >> 6; ++w) {
       const HtBits b = ht_word_bits(l, r, w);
       const HtBits v = b & ~row->cover[w];
+      if (depthBits) ht_depth_word(&s[i], v & depthBits[w], w, y, measured, cap, sums);
       row->vis[n][w] = v;
       row->cover[w] |= b;
       any |= v;
@@ -542,11 +590,12 @@ HT_INLINE int ht_slot(int y, int shift) { return ((y >> shift) + 3) % 3; }
 // exceed 64 HT_MAX_WORDS.
 static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width, int height,
                          int yBegin, int yEnd, HT_GLOBAL const HtBits* cues,
-                         HT_GLOBAL const unsigned short* e2, unsigned int* sums) {
+                         HT_GLOBAL const unsigned short* e2, HT_GLOBAL const float* depth,
+                         float depthCap, unsigned int* sums) {
   int order[HT_NUM_SEGMENTS], byStart[HT_NUM_SEGMENTS], byEnd[HT_NUM_SEGMENTS];
   unsigned int mask[HT_NUM_SEGMENTS];
   HtRow rows[3];
-  sums[0] = sums[1] = sums[2] = sums[3] = 0u;
+  for (int k = 0; k < HT_NUM_SUMS; ++k) sums[k] = 0u;
   const int n = ht_draw_order(shapes, order);
   if (n == 0) return;
   // Ranks by first and by last row (insertion sorts of at most 19).
@@ -580,14 +629,17 @@ static void ht_rate_rows(const HtShape* shapes, float gap, int shift, int width,
   for (int y = ymin - step; y <= ymax + step; y += step) {
     HtRow* painted = &rows[ht_slot(y, shift)];
     active = ht_active(shapes, order, byStart, byEnd, n, y, &si, &ei, active);
+    // The depth cue is summed as a row is painted, on the rows that are rated.
+    const int rated = y >= ymin && y <= ymax;
     ht_paint_row(shapes, order, active, contoured, y, shift, width, height, w0, w1, spanL, spanR, tabled, base,
-                 painted);
+                 rated ? cues + (size_t)y * HT_CUE_ROW_WORDS + 2 * HT_SKIN_WORDS : 0,
+                 depth + (size_t)(rated ? y : 0) * width, depthCap, sums, painted);
     ht_contours_beside(painted, mask);
     if (y == ymin - step) continue;
     ht_contours_between(&rows[ht_slot(y - step, shift)], painted, mask);
     if (y == ymin) continue;
-    const int rated = y - step;  // its row below is now complete
-    ht_rate_row(&rows[ht_slot(rated - step, shift)], &rows[ht_slot(rated, shift)], painted, w0, w1,
-                cues + (size_t)rated * HT_CUE_ROW_WORDS, e2 + (size_t)rated * width, sums);
+    const int above = y - step;  // its row below is now complete
+    ht_rate_row(&rows[ht_slot(above - step, shift)], &rows[ht_slot(above, shift)], painted, w0, w1,
+                cues + (size_t)above * HT_CUE_ROW_WORDS, e2 + (size_t)above * width, sums);
   }
 }

@@ -13,6 +13,7 @@
 #include "handtrack/parallel_backend.hpp"
 #include "handtrack/pixel_budget.hpp"
 #include "handtrack/track_session.hpp"
+#include "handtrack/stereo_matching.hpp"
 #include "handtrack/tracker.hpp"
 #include "handtrack/stereo_depth_check.hpp"
 #include "handtrack/workload.hpp"
@@ -161,6 +162,7 @@ BENCHMARK(BM_TrackerFrame_OpenCl)
 struct MovingClip {
   HandModel model = HandModel::defaultModel();
   std::vector<std::array<ViewCues, 2>> cues;
+  std::vector<std::array<cv::Mat, 2>> images;  // undistorted, processing size: the stereo matching's
 };
 
 const MovingClip& movingClip() {
@@ -174,8 +176,13 @@ const MovingClip& movingClip() {
     for (int i = 0; i <= 60; ++i) {
       const Segments segs = c.model.segments(motion[static_cast<size_t>(i)].state);
       std::array<ViewCues, 2> v;
-      for (int k = 0; k < 2; ++k) ex[k].extract(renderer.render(segs, k, i).colour, v[static_cast<size_t>(k)]);
+      std::array<cv::Mat, 2> images;
+      for (int k = 0; k < 2; ++k) {
+        ex[k].extract(renderer.render(segs, k, i).colour, v[static_cast<size_t>(k)]);
+        images[static_cast<size_t>(k)] = ex[k].undistorted().clone();
+      }
       c.cues.push_back(v);
+      c.images.push_back(images);
     }
     return c;
   }();
@@ -187,21 +194,30 @@ void BM_TrackerSequence_OpenCl(benchmark::State& state) {
   TrackerConfig c = defaultTrackerConfig();
   c.filter.iterationsPerFrame = static_cast<int>(state.range(0));
   c.rating.zbuffer.rowStep = static_cast<int>(state.range(1));
+  if (state.range(2) == 0) c.rating.weightDepth = 0.f;
   OpenClBackend b(clip.model, c.rating, benchDevice());
+  StereoMatcher matcher(c.cues.stereo);
   state.SetLabel(b.name());
   for (auto _ : state) {
     state.PauseTiming();
     Tracker t(clip.model, c, b);
     t.track(clip.cues[0][0], clip.cues[0][1]);
     state.ResumeTiming();
-    for (size_t i = 1; i < clip.cues.size(); ++i) benchmark::DoNotOptimize(t.track(clip.cues[i][0], clip.cues[i][1]));
+    for (size_t i = 1; i < clip.cues.size(); ++i) {
+      // The depth cue's matching is part of a frame's cost, as in `handtrack track`.
+      std::array<ViewCues, 2> v = clip.cues[i];
+      if (const auto window = t.depthWindow(v[0].view))
+        matcher.match(clip.images[i][0], clip.images[i][1], v[0], v[1], *window);
+      benchmark::DoNotOptimize(t.track(v[0], v[1]));
+    }
   }
   state.counters["frames/s"] = benchmark::Counter(static_cast<double>(clip.cues.size() - 1),
                                                   benchmark::Counter::kIsIterationInvariantRate);
 }
-// (1, 2): the default config; (2, 1): config/tracker_accurate.yml.
+// (1, 2, 1): the default config; (1, 2, 0) without the depth cue (rating.weight_depth: 0);
+// (2, 1, 1): config/tracker_accurate.yml.
 BENCHMARK(BM_TrackerSequence_OpenCl)
-    ->ArgNames({"iterations", "step"})->Args({1, 2})->Args({2, 1})
+    ->ArgNames({"iterations", "step", "depth"})->Args({1, 2, 1})->Args({1, 2, 0})->Args({2, 1, 1})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_CueImages(benchmark::State& state) {
@@ -224,6 +240,54 @@ void BM_StereoDepthGap(benchmark::State& state) {
   state.counters["frames/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_StereoDepthGap)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The depth cue's stereo matching of one frame, about the hand (both views' images, the
+// left view's depth).
+void BM_StereoMatching(benchmark::State& state) {
+  const Workload& w = workload();
+  CueExtractor ex[2] = {CueExtractor(w.camera, kLeft, w.config.cues), CueExtractor(w.camera, kRight, w.config.cues)};
+  ViewCues v[2];
+  for (int k = 0; k < 2; ++k) ex[k].extract(w.frames[k], v[k]);
+  const auto window = handWindow(w.model.keypoints(w.truth), v[0].view, w.config.cues.stereo);
+  StereoMatcher m(w.config.cues.stereo);
+  for (auto _ : state) {
+    m.match(ex[0].undistorted(), ex[1].undistorted(), v[0], v[1], *window);
+    benchmark::DoNotOptimize(v[0].depth.data);
+  }
+  state.counters["frames/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_StereoMatching)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Rating with the left view's stereo depth (the depth cue's sums too), on the C++ rows
+// (all threads) and on OpenCL, row step 2: against BM_Rating_CpuRows/0/2 and
+// BM_Rating_OpenCl/8/0/2 without it.
+const Workload& workloadWithDepth() {
+  static const Workload w = makeWorkload(WorkloadSpec{.stereoDepth = true});
+  return w;
+}
+void rateBatchWithDepth(benchmark::State& state, RatingBackend& backend) {
+  const Workload& w = workloadWithDepth();
+  std::vector<ParticleRating> out;
+  backend.rate(w.particles, w.views(), out);
+  for (auto _ : state) {
+    backend.rate(w.particles, w.views(), out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.counters["stereo_frames/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
+}
+void BM_Rating_CpuRows_Depth(benchmark::State& state) {
+  ParallelCpuBackend b(workload().model, ratingOnRows(2), 0);
+  rateBatchWithDepth(state, b);
+}
+BENCHMARK(BM_Rating_CpuRows_Depth)->Unit(benchmark::kMillisecond)->UseRealTime();
+void BM_Rating_OpenCl_Depth(benchmark::State& state) {
+  OpenClOptions o = benchDevice();
+  o.workGroupSize = 8;
+  OpenClBackend b(workload().model, ratingOnRows(2), o);
+  state.SetLabel(b.name());
+  rateBatchWithDepth(state, b);
+}
+BENCHMARK(BM_Rating_OpenCl_Depth)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

@@ -17,6 +17,7 @@ add_executable(handtrack_tests
   test_opencl.cpp
   test_pixel_budget.cpp
   test_wrist_cut.cpp
+  test_stereo_matching.cpp
   test_fuzz_regressions.cpp
   ../fuzz/fuzz_targets.cpp
 )

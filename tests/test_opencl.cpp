@@ -5,9 +5,11 @@
 // HANDTRACK_TEST_DEVICE names (PoCL by default).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <thread>
 
@@ -65,7 +67,9 @@ void expectSameRatings(const Workload& w, const HandModel& model, const std::vec
                       << a[n].views[v].areaPixels << " hits " << a[n].views[v].skinHits << " edges "
                       << a[n].views[v].edgePixels << " energy " << a[n].views[v].edgeEnergy << ", got "
                       << b[n].views[v].areaPixels << " " << b[n].views[v].skinHits << " "
-                      << b[n].views[v].edgePixels << " " << b[n].views[v].edgeEnergy;
+                      << b[n].views[v].edgePixels << " " << b[n].views[v].edgeEnergy << "; depth pixels "
+                      << a[n].views[v].depthPixels << " residual " << a[n].views[v].depthResidual << ", got "
+                      << b[n].views[v].depthPixels << " " << b[n].views[v].depthResidual;
       }
       EXPECT_NEAR(a[n].collision, b[n].collision, 1e-4 * std::max(1.f, a[n].collision)) << name << " " << n;
       EXPECT_NEAR(a[n].pi, b[n].pi, 1e-4 * a[n].pi + 1e-30) << name << " " << n;
@@ -251,6 +255,36 @@ TEST(OpenCl, SameSumsOnRowLattices) {
     spec.seed = static_cast<uint64_t>(10 + step);
     Workload w = makeWorkload(spec);
     w.config.rating.zbuffer.rowStep = step;
+    SCOPED_TRACE("row step " + std::to_string(step));
+    expectSameRatings(w, w.model, w.particles);
+  }
+}
+
+// The depth cue's sums too, exactly: the stereo depth of the left view, and in the right a
+// made-up depth field with holes, whose residuals run past the cap in places.
+TEST(OpenCl, SameSumsWithAMeasuredDepth) {
+  for (int step : {1, 2}) {
+    WorkloadSpec spec;
+    spec.particles = 300;
+    spec.spread = 2.0;
+    spec.seed = static_cast<uint64_t>(20 + step);
+    spec.stereoDepth = true;
+    Workload w = makeWorkload(spec);
+    w.config.rating.zbuffer.rowStep = step;
+    ViewCues& r = w.cues[1];
+    r.depth.create(r.skin.size());
+    r.depth.setTo(std::numeric_limits<float>::quiet_NaN());
+    for (int y = 0; y < r.depth.rows; ++y)
+      for (int x = 0; x < r.depth.cols; ++x)
+        if (r.skin(y, x) && (x + 2 * y) % 5 != 0) r.depth(y, x) = static_cast<float>(440 + 25 * std::sin(x / 9.0) + 0.2 * y);
+    ReferenceBackend ref(w.model, w.config.rating);
+    std::vector<ParticleRating> a;
+    ref.rate(w.particles, w.views(), a);
+    int withDepth[2] = {0, 0};
+    for (const ParticleRating& p : a)
+      for (int v = 0; v < 2; ++v) withDepth[v] += p.views[static_cast<size_t>(v)].depthPixels > 0 ? 1 : 0;
+    EXPECT_GT(withDepth[0], 100);
+    EXPECT_GT(withDepth[1], 100);
     SCOPED_TRACE("row step " + std::to_string(step));
     expectSameRatings(w, w.model, w.particles);
   }

@@ -796,6 +796,11 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"rating.weight_edge", [](const TrackerConfig& c) { return double(c.rating.weightEdge); }},
       {"rating.weight_area", [](const TrackerConfig& c) { return double(c.rating.weightArea); }},
       {"rating.weight_collision", [](const TrackerConfig& c) { return double(c.rating.weightCollision); }},
+      {"init.held_min_on_skin", [](const TrackerConfig& c) { return c.init.sizeCheck.heldMinOnSkin; }},
+      {"init.held_max_skin_beyond", [](const TrackerConfig& c) { return c.init.sizeCheck.heldMaxSkinBeyond; }},
+      {"init.held_min_pixels", [](const TrackerConfig& c) { return c.init.sizeCheck.heldMinPixels; }},
+      {"rating.weight_depth", [](const TrackerConfig& c) { return double(c.rating.weightDepth); }},
+      {"rating.depth_cap_mm", [](const TrackerConfig& c) { return double(c.rating.zbuffer.depthCapMm); }},
       {"rating.edge_depth_gap_mm", [](const TrackerConfig& c) { return double(c.rating.zbuffer.edgeDepthGapMm); }},
       {"rating.row_step", [](const TrackerConfig& c) { return double(c.rating.zbuffer.rowStep); }},
       {"rating.collision_tolerance_mm", [](const TrackerConfig& c) { return double(c.rating.collision.toleranceMm); }},
@@ -814,6 +819,10 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"cues.val_hi", [](const TrackerConfig& c) { return double(c.cues.skin.valHi); }},
       {"cues.morphology_radius", [](const TrackerConfig& c) { return double(c.cues.morphologyRadius); }},
       {"cues.edge_mask_dilation", [](const TrackerConfig& c) { return double(c.cues.edgeMaskDilation); }},
+      {"cues.stereo_block_size", [](const TrackerConfig& c) { return double(c.cues.stereo.blockSize); }},
+      {"cues.stereo_uniqueness", [](const TrackerConfig& c) { return double(c.cues.stereo.uniqueness); }},
+      {"cues.stereo_stride", [](const TrackerConfig& c) { return double(c.cues.stereo.stride); }},
+      {"cues.stereo_margin_mm", [](const TrackerConfig& c) { return c.cues.stereo.marginMm; }},
       {"cues.wrist_cut_mm", [](const TrackerConfig& c) { return c.wristCut.marginMm; }},
       {"cues.wrist_cut_min_foreshortening", [](const TrackerConfig& c) { return c.wristCut.minForeshortening; }},
       {"cues.wrist_cut_min_forearm_mm", [](const TrackerConfig& c) { return c.wristCut.minForearmMm; }},
@@ -966,7 +975,8 @@ TEST(TrackerConfig, EveryKeyOfTheFileReachesItsField) {
         const int v = static_cast<int>(value);
         // row_step 2 -> 1: 3 is not a valid step; the size switches flip (1 -> 0).
         const bool sw = key == "size.fit" || key == "size.auto_fit_larger" || key == "shape.fit";
-        const int w = sw ? 1 - v : v > 1 ? v - 1 : v + 1;
+        // The stereo block must stay odd: 5 -> 3.
+        const int w = sw ? 1 - v : key == "cues.stereo_block_size" ? v - 2 : v > 1 ? v - 1 : v + 1;
         text << w;
         changed = w;
       } else {
@@ -1079,6 +1089,10 @@ TEST(TrackerConfig, ErrorsNameTheSourceAndTheKey) {
   expectError("filter:\n  finger_jump_fraction: 0.6\n  hand_jump_fraction: 0.5\n",
               {"finger_jump_fraction", "hand_jump_fraction", "above 1"});
   expectError("cues:\n  wrist_cut_mm: -5\n", {"cues.wrist_cut_mm"});
+  expectError("cues:\n  stereo_block_size: 4\n", {"cues.stereo_block_size", "odd"});
+  expectError("cues:\n  stereo_stride: 0\n", {"cues.stereo_stride"});
+  expectError("rating:\n  depth_cap_mm: 0\n", {"rating.depth_cap_mm"});
+  expectError("rating:\n  weight_depth: 1.5\n", {"rating.weight_depth"});
   expectError("cues:\n  wrist_cut_min_foreshortening: 1.5\n", {"cues.wrist_cut_min_foreshortening"});
   expectError("cues:\n  wrist_cut_min_forearm_mm: -1\n", {"cues.wrist_cut_min_forearm_mm"});
   expectError("init:\n  size_check_frames: -1\n", {"init.size_check_frames"});

@@ -296,6 +296,10 @@ TEST(PixelBudget, TrackingRunChoosesSmallerImagesAndReportsWhereTimeWent) {
   TrackerConfig c = defaultTrackerConfig();
   c.filter.particles = 300;
   c.init.iterations = 3;
+  // Off: 300 particles fit the hand roughly, skin left past the outline, which the size
+  // check reads as a smaller hand and finds it again at the search scale (a pixel count this
+  // test does not mean to count).
+  c.init.sizeCheck.frames = 0;
   TrackOptions o;
   o.backend = "cpu";
   o.progress = false;

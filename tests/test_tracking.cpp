@@ -36,6 +36,7 @@
 #include "handtrack/size_check.hpp"
 #include "handtrack/stereo_depth_check.hpp"
 #include "handtrack/synthetic_sequence.hpp"
+#include "handtrack/stereo_matching.hpp"
 #include "handtrack/tracker.hpp"
 #include "cli_run.hpp"
 
@@ -255,6 +256,52 @@ TEST(Tracking, RealStbFrameFromAutomaticInitialisation) {
   EXPECT_LT(sum / 16, 20.0) << "mean error over keypoints 5-20, mm";
 }
 
+// The depth cue on the real frame: the paper's cues put the fingers 12-15 mm too near the
+// cameras there (a tilted palm with fingers bent back draws nearly the outline of the true,
+// flat one), the skin's stereo depth does not. Frames 20-39 of the frame repeated, keypoints
+// 5-20, with the cue and without (rating.weight_depth: 0); at the time of writing 6.7 and
+// 9.3 mm.
+TEST(Tracking, TheDepthCueBringsTheRealFrameCloser) {
+  const std::string dir = std::string(HANDTRACK_TEST_DATA_DIR) + "/stb_b1counting_frame0";
+  const StereoCamera cam = StereoCamera::load(dir + "/calib.yml");
+  const HandModel model = HandModel::defaultModel().withSide(HandSide::kLeft);
+  const auto truth = readJsonLines(dir + "/truth.jsonl");
+  ASSERT_EQ(truth.size(), 1u);
+  const auto errorOver = [&](float weightDepth) {
+    TrackerConfig config = defaultTrackerConfig();
+    config.rating.weightDepth = weightDepth;
+    CueExtractor ex[2] = {CueExtractor(cam, kLeft, config.cues), CueExtractor(cam, kRight, config.cues)};
+    const cv::Mat frames[2] = {cv::imread(framePath(dir, kLeft, 0)), cv::imread(framePath(dir, kRight, 0))};
+    ParallelCpuBackend backend(model, config.rating);
+    Tracker tracker(model, config, backend);
+    StereoMatcher matcher(config.cues.stereo);
+    double sum = 0;
+    int depthFrames = 0;
+    for (int i = 0; i < 40; ++i) {
+      ViewCues v[2];
+      // As `handtrack track` gives them: at the search scale while the hand is found.
+      const cv::Size size = tracker.tracking() ? config.cues.processing
+                                               : sizeAtStep(config.cues.processing, searchStep(config.cues.budget));
+      for (int k = 0; k < 2; ++k) ex[k].extract(frames[k], v[k], size);
+      if (const auto window = tracker.depthWindow(v[0].view)) {
+        matcher.match(ex[0].undistorted(), ex[1].undistorted(), v[0], v[1], *window);
+        ++depthFrames;
+      }
+      const TrackResult r = tracker.track(v[0], v[1]);
+      if (i < 20) continue;
+      EXPECT_TRUE(r.valid) << "frame " << i;
+      const Keypoints k = model.keypoints(r.estimate);
+      for (size_t j = 5; j < kNumKeypoints; ++j) sum += (k[j] - truth[0].keypoints[j]).norm() / 16.0 / 20.0;
+    }
+    EXPECT_EQ(depthFrames, weightDepth > 0 ? 39 : 0) << "the depth is matched on every tracked frame";
+    return sum;
+  };
+  const double with = errorOver(defaultTrackerConfig().rating.weightDepth), without = errorOver(0.f);
+  std::cout << "STB frame, keypoints 5-20: " << with << " mm with the depth cue, " << without << " without\n";
+  EXPECT_LT(with, 8.5);
+  EXPECT_LT(with, without - 1.0);
+}
+
 // The hand leaves the view (cue images with no skin) and comes back: the frames without it
 // are marked invalid, and the tracker finds the hand again by itself. At the time of writing
 // the last frame's keypoint error was 4.1 mm (8 annealing iterations: 17.5 mm, 16: 4.3 mm).
@@ -425,6 +472,35 @@ TEST(SizeCheck, BothSignsTogetherOverTheRecentFrames) {
   SizeCheckParams off = p;
   off.frames = 0;
   EXPECT_FALSE(sizeMismatch({larger, larger, larger}, off));
+}
+
+// Where the depth cue held the model at the skin's stereo depth, the gap says nothing of the
+// size and the outline alone does, where the model's image is large enough (init.held_*).
+// The depth-held samples of a model 15 % too large lie 0.73-0.79 on skin, of one 15 % too
+// small 0.28-0.82 beyond; at the right size at least 0.88 and at most 0.31, on a small image
+// up to 0.5 (perf/RESULTS.md).
+TEST(SizeCheck, TheOutlineAloneWhereTheDepthCueHeldTheModel) {
+  const SizeCheckParams p;
+  const SizeSample fine{0.93, 0.08, -4.0, true, 3000}, larger{0.76, 0.03, 1.0, true, 3000},
+      smaller{0.97, 0.5, -6.0, true, 3000};
+  EXPECT_FALSE(sizeMismatch({fine, fine, fine}, p));
+  SizeSample tiny = smaller;
+  tiny.modelPixels = 900;
+  EXPECT_FALSE(sizeMismatch({tiny, tiny, tiny}, p)) << "too small an image to tell";
+  ASSERT_TRUE(sizeMismatch({larger, larger, larger}, p));
+  EXPECT_TRUE(sizeMismatch({larger, larger, larger}, p)->modelLarger);
+  EXPECT_NE(sizeMismatch({larger}, p)->reason.find("at the skin's stereo depth"), std::string::npos);
+  ASSERT_TRUE(sizeMismatch({smaller, smaller}, p));
+  EXPECT_FALSE(sizeMismatch({smaller, smaller}, p)->modelLarger);
+  // The same outlines without the depth cue need the gap's sign too.
+  SizeSample l = larger, m = smaller;
+  l.depthHeld = m.depthHeld = false;
+  EXPECT_FALSE(sizeMismatch({l, l, l}, p));
+  EXPECT_FALSE(sizeMismatch({m, m, m}, p));
+  // Most of the recent frames decide which rule: one depth-held among three is not.
+  EXPECT_FALSE(sizeMismatch({l, larger, l}, p));
+  EXPECT_TRUE(sizeMismatch({larger, l, larger}, p));
+  EXPECT_FALSE(sizeMismatch({fine, larger, fine}, p));
 }
 
 // The evidence on a rendered frame: the true pose rated with the model of the hand's size,

@@ -10,6 +10,7 @@
 #include "handtrack/pixel_budget.hpp"
 #include "handtrack/rating_backend.hpp"
 #include "handtrack/stereo_camera.hpp"
+#include "handtrack/stereo_matching.hpp"
 
 namespace handtrack {
 
@@ -30,6 +31,7 @@ struct CueParams {
   int morphologyRadius = 1;  // opening then closing of the skin mask, pixels
   int edgeMaskDilation = 2;  // the edge image keeps gradients this close to skin, pixels
   PixelBudget budget{9000, 0.25, 1.0, 0.5};  // per-frame processing size (pixel_budget.hpp)
+  StereoMatchParams stereo;  // the depth cue's stereo matching (stereo_matching.hpp)
 };
 
 // Thresholds learnt from a region of a frame that shows only skin (--skin-sample X,Y,W,H):

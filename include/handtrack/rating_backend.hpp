@@ -4,6 +4,7 @@
 #pragma once
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -25,6 +26,9 @@ struct ViewCues {
   // Changes whenever the images do (CueExtractor counts its frames); -1 = unknown. Lets a
   // device backend upload a frame's images once however often it rates them.
   int64_t sequence = -1;
+  // The depth cue's evidence: the stereo depth (mm, along this view's axis) of the skin
+  // where it was measured (stereo_matching.hpp), NaN elsewhere; empty: no depth cue.
+  cv::Mat1f depth;
 };
 
 // Integer sums of one particle in one view. Integers, so that every backend must agree
@@ -34,6 +38,8 @@ struct CueSums {
   uint32_t skinHits = 0;    // mu^a: those of them that are skin (eq. 1)
   uint32_t edgePixels = 0;  // |Pi^e|: visible outline pixels
   uint32_t edgeEnergy = 0;  // sum of Phi^e[i]^2 over the outline (eq. 4 numerator)
+  uint32_t depthPixels = 0;    // visible model pixels with a measured depth
+  uint32_t depthResidual = 0;  // sum of their |measured - model| depth, capped (0.1 mm)
   bool operator==(const CueSums&) const = default;
 };
 
@@ -42,6 +48,9 @@ struct RatingParams {
   float weightEdge = 0.35f;      // omega[0]
   float weightArea = 0.55f;      // omega[1]
   float weightCollision = 0.10f; // omega[2]
+  // The depth cue's weight, beside the paper's three: it counts only where a rated view has
+  // a measured depth (ViewCues::depth), and the weights are normalised over those in play.
+  float weightDepth = 0.2f;
   ZBufferParams zbuffer;
   CollisionParams collision;
 };
@@ -51,6 +60,7 @@ struct ParticleRating {
   float collision = 1.f;       // pi^coll
   float area = 0.f;            // pi^a, mean over the rated views
   float edge = 0.f;            // pi^e, mean over the rated views
+  float depth = 0.f;           // the depth cue over the rated views with depth (0 without)
   float mix = 0.f;             // omega-weighted cue mix in [0, 1], the exponent of eq. 5
   float pi = 0.f;              // eq. 5 (not normalised)
 };
@@ -59,6 +69,10 @@ struct ParticleRating {
 // rowStep: that of the z-buffer lattice the sums were counted on.
 float areaCue(const CueSums& s, const ViewCues& v, int rowStep = 1);
 float edgeCue(const CueSums& s, const ViewCues& v);
+// The depth cue: 1 - the mean capped depth residual over the cap, summed over the views
+// with a measured depth; 0 where the model shows none of them. nullopt: no view has depth.
+std::optional<float> depthCue(const std::vector<CueSums>& sums,
+                              const std::vector<const ViewCues*>& views, float capMm);
 // Fills area, edge and pi of r from its sums and collision (eq. 3-5), weights normalised.
 void combineRating(const std::vector<const ViewCues*>& views, const RatingParams& p,
                    ParticleRating& r);

@@ -14,16 +14,21 @@ namespace handtrack {
 
 // Widest processing image the row masks hold (64 pixels x 16 words).
 inline constexpr int kMaxRowMaskWidth = 1024;
-// 64-bit words a cue row holds (RowCues::cueBits): skin bits, then edge bits, 16 each.
-inline constexpr int kCueRowWords = 2 * kMaxRowMaskWidth / 64;
+// 64-bit words a cue row holds (RowCues::cueBits): skin bits, edge bits, depth bits, 16 each.
+inline constexpr int kCueRowWords = 3 * kMaxRowMaskWidth / 64;
+
+// Sums the row algorithm counts per (particle, view): CueSums' fields, in their order.
+inline constexpr int kCueSums = 6;
 
 // One view's cue images as the row algorithm reads them: per row 16 words of Phi^a as bits
-// (bit x % 64 of word x / 64), then 16 words of bits where Phi^e is not zero (the edge
-// energy is looked up only there); and Phi^e squared per pixel.
+// (bit x % 64 of word x / 64), 16 words of bits where Phi^e is not zero (the edge energy is
+// looked up only there), 16 words of bits where a depth was measured; Phi^e squared and
+// the measured depth (mm, 0 where none) per pixel.
 struct RowCues {
   int width = 0, height = 0;
   std::vector<uint64_t> cueBits;
   std::vector<uint16_t> edgeEnergy;
+  std::vector<float> depth;
 };
 
 // Throws handtrack::Error for images wider than kMaxRowMaskWidth.

@@ -9,6 +9,7 @@
 #include "handtrack/hand_detector.hpp"
 #include "handtrack/parallel_backend.hpp"
 #include "handtrack/shape_fit.hpp"
+#include "handtrack/stereo_matching.hpp"
 #include "handtrack/particle_set.hpp"
 #include "handtrack/partitioned_resampler.hpp"
 #include "handtrack/rating_backend.hpp"
@@ -57,6 +58,10 @@ class Tracker {
 
   const ParticleSet& particles() const { return set_; }
   bool tracking() const { return tracking_; }
+  // Where the next frame's stereo depth is to be matched (the depth cue): about the last
+  // estimate while a hand is tracked and the cue is weighted; nullopt otherwise (a hand
+  // being found is searched for with the paper's cues).
+  std::optional<DepthWindow> depthWindow(const PinholeView& left) const;
   // The last frame's estimate (meaningful while tracking()).
   const HandState& estimate() const { return lastEstimate_; }
   // The fitted size of the user's hand, as a factor of the model's (1 when not fitted), and

@@ -34,6 +34,7 @@ struct WorkloadSpec {
   double spread = 1.0;      // particle scatter in units of the filter's diffusion sigma
   double depthMm = 0;       // > 0: the hand moved along its viewing ray to this depth
   cv::Size processing{};    // non-empty: cue images at this size instead of the config's
+  bool stereoDepth = false; // the left view's stereo depth matched about the truth (the depth cue)
 };
 
 Workload makeWorkload(const WorkloadSpec& spec);

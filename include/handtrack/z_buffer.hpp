@@ -45,13 +45,22 @@ ProjectedSegments projectSegments(const Segments& segs, const PinholeView& view)
 // rowStep (1, 2 or 4): rate the lattice of every rowStep-th image row (y % rowStep == 0),
 // whose vertical neighbours are the lattice rows rowStep above and below. 1 rates every
 // pixel; 2 halves the rating's work for half the evidence.
+//
+// depthCapMm: the depth cue's residual at a pixel (|measured - model surface depth|) is
+// capped here, so a pixel matched wrongly by the stereo costs no more than one far off.
 struct ZBufferParams {
   float edgeDepthGapMm = 12.f;
   int rowStep = 1;
+  float depthCapMm = 15.f;
 };
 
 // log2 of rowStep; throws handtrack::Error unless it is 1, 2 or 4.
 int rowShift(const ZBufferParams& p);
+
+// The depth cue's residual (0.1 mm, capped at capMm) at pixel (x, y) of a view `height`
+// rows tall, where segment s is seen and the stereo measured `measured` mm.
+uint32_t surfaceDepthResidual(const ProjectedSegment& s, int x, int y, float measured, float capMm,
+                              int height);
 
 // Paints every segment far to near, pixel by pixel, then labels the pixels of the lattice
 // rows (others stay kNothing). Reuses `out`'s memory. roi is the bounding box of the drawn

@@ -122,11 +122,26 @@ init:
   far_gap_mm: 5.
   max_skin_beyond: 0.25
   near_gap_mm: 8.
+  # Where the depth cue rated the frame it holds the model at the skin's stereo depth, so the
+  # gap says nothing of the size there: the outline alone decides (a model 15 % too large
+  # lies 0.73-0.79 on skin, one too small leaves 0.28-0.82 of the shell skin; the right size
+  # 0.88-0.97 and up to 0.31, a poorly fitted pose less on skin), where the model's image
+  # has held_min_pixels (a small one's outline is too ragged: up to 0.5 of its shell on skin
+  # at the right size).
+  held_min_on_skin: 0.82
+  held_max_skin_beyond: 0.25
+  held_min_pixels: 1500.
 rating:
   lambda: 150.
   weight_edge: 0.35
   weight_area: 0.55
   weight_collision: 0.10
+  # The depth cue (beyond the paper; stereo_matching.hpp): the skin's stereo depth, matched
+  # about the tracked hand, against the model's surface depth where both are seen, each
+  # pixel's difference capped at depth_cap_mm. Weighted beside the three above while a hand
+  # is tracked. 0: off (the paper's rating; no matching is done).
+  weight_depth: 0.2
+  depth_cap_mm: 15.
   edge_depth_gap_mm: 12.
   # Rate every row_step-th image row (1, 2 or 4); the lattice's vertical neighbours are
   # row_step rows apart. 2 rates half the rows in about 2/3 of the time; with 3000
@@ -148,6 +163,14 @@ cues:
   budget_max_scale: 1.0
   # A hand being found (and the annealing after it) is seen at this share of the size.
   search_scale: 0.5
+  # The depth cue's stereo matching (OpenCV's semi-global block matching) about the
+  # tracked hand: its block (odd, pixels), uniqueness ratio (percent), the lattice the depth
+  # is kept on (every stride-th pixel and row), and how far (mm) beyond the hand's joints
+  # the depths searched reach.
+  stereo_block_size: 5
+  stereo_uniqueness: 5
+  stereo_stride: 4
+  stereo_margin_mm: 60.
   # OpenCV HSV: hue 0..179 (wraps through red when hue_lo > hue_hi), sat and val 0..255
   hue_lo: 172
   hue_hi: 25
