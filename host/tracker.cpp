@@ -67,6 +67,22 @@ bool fittedWell(const FrameQuality& q, const InitParams& init) {
   return q.bestMix >= init.lossQuality && q.bestEdge >= init.minEdge;
 }
 
+std::vector<double> initialSizes(size_t n, double size, double lo, double hi,
+                                 const SizeParams& p, std::mt19937_64& rng) {
+  std::vector<double> sizes(n, size);
+  // A fit the size check began to grow the model: every size above it alike. A spread about
+  // the model's size put half the particles at it (the bound) and most of the rest within a
+  // spread, and the fit found a hand 15 % larger at 1.065, then grew it for 50 frames with
+  // its poses 30-48 mm off. Not to shrink it: a right-sized model on a poorly fitted stretch
+  // looks larger than the hand, and drawn evenly such a fit settled at 0.91, not 0.99
+  // (perf/RESULTS.md).
+  const bool grow = lo > p.lo;
+  std::uniform_real_distribution<double> u(lo, hi);
+  std::normal_distribution<double> g(0.0, p.initialSpread);
+  for (size_t i = 1; i < n; ++i) sizes[i] = grow ? u(rng) : std::clamp(size * (1.0 + g(rng)), lo, hi);
+  return sizes;
+}
+
 void Tracker::initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right) {
   const HandState start = initialState(model_, d, config_.init.palmCentreDepthMm);
   const size_t n = static_cast<size_t>(config_.filter.particles);
@@ -75,12 +91,8 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& left, const Vie
   set_.sizes.clear();
   if (fitting_) {
     // A hand not seen before may be any size within the bounds; one seen before keeps its.
-    set_.sizes.assign(n, size_);
-    if (!sizeSettled_) {
-      std::normal_distribution<double> g(0.0, config_.size.initialSpread);
-      for (size_t i = 1; i < n; ++i)
-        set_.sizes[i] = std::clamp(size_ * (1.0 + g(rng_)), sizeLo_, sizeHi_);
-    }
+    set_.sizes = sizeSettled_ ? std::vector<double>(n, size_)
+                              : initialSizes(n, size_, sizeLo_, sizeHi_, config_.size, rng_);
   }
   explore_.assign(n, Explore::kAll);
   thumbTrail_.clear();  // a hand found afresh: the thumb searched at its full sigma

@@ -18,7 +18,9 @@
 #include <chrono>
 #include <thread>
 
+#include <array>
 #include <cmath>
+#include <random>
 #include <cstdlib>
 #include <iostream>
 #include <filesystem>
@@ -671,8 +673,10 @@ AutoFitRun autoFitClip(double scale, bool forearm) {
 // them the hand is found again with the size fit on (below the model's size or above it);
 // the fit settles near the hand's size and the frames after it are valid and accurate.
 // Measured at the time of writing (fit frozen after 30 frames here, 60 by default): 0.85
-// began after frame 4, settled at 0.828, frames 40-49 valid at 6.4 mm; 1.15 began after
-// frame 5, settled at 1.142, frames 40-49 valid at 6.2 mm (particles 1.000-1.350).
+// began after frame 4, settled at 0.828, frames 40-49 valid at 6.3 mm; 1.15 began after
+// frame 5, settled at 1.177, frames 40-49 valid at 7.8 mm (particles 1.000-1.350; with the
+// sizes spread about the model's instead of drawn evenly above it, 1.142 and 6.2 mm here,
+// but the 150-frame transitions at 1.15 8.45 mm against 7.00, perf/RESULTS.md).
 
 TEST(Tracking, AModelOfAnotherSizeIsFittedOfItself) {
   for (const double scale : {0.85, 1.15}) {
@@ -687,6 +691,39 @@ TEST(Tracking, AModelOfAnotherSizeIsFittedOfItself) {
     if (scale < 1.0) EXPECT_LE(run.hi, 1.0);
     else EXPECT_GE(run.lo, 1.0);
   }
+}
+
+// Where the size check began a fit to grow the model, the sizes are drawn evenly above its
+// size (a spread about it put half of them at the bound); one to shrink it, or a fit asked
+// for (--fit-hand), spreads them about the size.
+TEST(Tracking, AFitThatGrowsTheModelDrawsSizesEvenlyAboveIt) {
+  const SizeParams p = defaultTrackerConfig().size;  // lo 0.75, hi 1.35, spread 0.08
+  const auto stats = [](const std::vector<double>& v, double above) {
+    double sum = 0, sq = 0, lo = 1e9, hi = -1e9;
+    int over = 0;
+    for (double x : v) sum += x, sq += x * x, lo = std::min(lo, x), hi = std::max(hi, x), over += x > above;
+    const double n = static_cast<double>(v.size()), mean = sum / n;
+    return std::array<double, 5>{mean, std::sqrt(sq / n - mean * mean), lo, hi, over / n};
+  };
+  std::mt19937_64 rng(1);
+  const std::vector<double> larger = initialSizes(3000, 1.0, 1.0, p.hi, p, rng);  // the model smaller
+  ASSERT_EQ(larger.size(), 3000u);
+  EXPECT_EQ(larger[0], 1.0);
+  const auto l = stats(larger, 1.25);
+  EXPECT_NEAR(l[0], 0.5 * (1.0 + p.hi), 0.01);
+  EXPECT_GE(l[2], 1.0);
+  EXPECT_LE(l[3], p.hi);
+  EXPECT_NEAR(l[4], (p.hi - 1.25) / (p.hi - 1.0), 0.03) << "a hand 25 % larger is as likely as any";
+  const auto s = stats(initialSizes(3000, 1.0, p.lo, 1.0, p, rng), 0.95);  // the model larger
+  EXPECT_GE(s[2], p.lo);
+  EXPECT_LE(s[3], 1.0);
+  EXPECT_NEAR(s[4], 0.73, 0.03) << "spread 0.08 below the size, half of it at the bound";
+  const auto both = stats(initialSizes(3000, 1.0, p.lo, p.hi, p, rng), 1.25);  // --fit-hand
+  EXPECT_NEAR(both[0], 1.0, 0.01);
+  EXPECT_NEAR(both[1], p.initialSpread, 0.01);
+  EXPECT_LT(both[4], 0.01);
+  std::mt19937_64 again(1);
+  EXPECT_EQ(initialSizes(3000, 1.0, 1.0, p.hi, p, again), larger) << "seeded";
 }
 
 // A bare forearm past the wrist looks like a hand larger than the model: where one is seen,
@@ -1580,7 +1617,10 @@ TEST_F(TrackCommand, UnwritableOutputsAreRefusedBeforeTheFirstFrame) {
 // uses it as it is (no fit); --hand-scale fixes the size too.
 TEST_F(TrackCommand, SavesTheFittedHandForTheNextRun) {
   const fs::path cfg = dir_ / "settle.yml";
-  std::ofstream(cfg) << "%YAML:1.0\n---\nfilter:\n  particles: 60\ninit:\n  iterations: 2\nsize:\n  settle_frames: 4\n";
+  // No auto fit: with 60 particles a rough fit trips the size check now and then (a fit to
+  // 0.81-0.86 in the clang build); what is checked here is what the flags ask for.
+  std::ofstream(cfg) << "%YAML:1.0\n---\nfilter:\n  particles: 60\ninit:\n  iterations: 2\nsize:\n  settle_frames: 4\n"
+                        "  auto_fit_frames: 0\n";
   config_ = cfg;
   const fs::path saved = dir_ / "my_hand.yml";
   std::string err;

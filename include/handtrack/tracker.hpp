@@ -5,6 +5,7 @@
 #include <limits>
 #include <string>
 #include <random>
+#include <vector>
 
 #include "handtrack/hand_detector.hpp"
 #include "handtrack/parallel_backend.hpp"
@@ -38,6 +39,12 @@ struct FrameQuality {
 // init.loss_quality and its edge cue init.min_edge. What counts towards a loss, and what the
 // per-finger draws wait for.
 bool fittedWell(const FrameQuality& q, const InitParams& init);
+
+// The size factors of n particles where a size fit begins (the first one's is size): where
+// the size check saw a model smaller than the hand (lo above p.lo), drawn evenly over
+// [lo, hi]; else about size by p.initialSpread, within [lo, hi].
+std::vector<double> initialSizes(size_t n, double size, double lo, double hi,
+                                 const SizeParams& p, std::mt19937_64& rng);
 
 struct TrackResult {
   HandState estimate = HandState::Zero();

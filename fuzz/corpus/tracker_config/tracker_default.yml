@@ -200,6 +200,8 @@ size:
   # result and track with --hand.
   fit: 0
   sigma: 0.02
+  # The sizes a fit begins with: spread about the model's by initial_spread, except where
+  # the size check began the fit to grow the model: drawn evenly from its size up to hi.
   initial_spread: 0.08
   lo: 0.75
   hi: 1.35
