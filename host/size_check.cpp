@@ -17,12 +17,14 @@ double median(std::vector<double> v) {
 }  // namespace
 
 SizeSample sizeSample(const std::vector<CueSums>& atSize, const std::vector<CueSums>& grown,
-                      double gapMm, bool depthHeld) {
+                      double gapMm, bool depthHeld, int rowStep) {
   SizeSample s;
   s.gapMm = gapMm;
   s.depthHeld = depthHeld;
   s.onSkin = 1.0;
   s.skinBeyond = 1.0;
+  s.modelPixels = atSize.empty() ? 0.0 : 1e18;
+  for (const CueSums& a : atSize) s.modelPixels = std::min(s.modelPixels, double(a.areaPixels) * rowStep);
   const size_t views = std::min(atSize.size(), grown.size());
   for (size_t v = 0; v < views; ++v) {
     const CueSums& a = atSize[v];
@@ -42,18 +44,17 @@ std::optional<SizeMismatch> sizeMismatch(const std::vector<SizeSample>& recent,
                                          const SizeCheckParams& p) {
   if (p.frames <= 0 || recent.empty()) return std::nullopt;
   const size_t n = std::min(recent.size(), static_cast<size_t>(p.frames));
-  std::vector<double> on, beyond, gap;
+  std::vector<double> on, beyond, gap, pixels;
   size_t held = 0;
   for (size_t i = recent.size() - n; i < recent.size(); ++i) {
     on.push_back(recent[i].onSkin);
     beyond.push_back(recent[i].skinBeyond);
     gap.push_back(recent[i].gapMm);
+    pixels.push_back(recent[i].modelPixels);
     held += recent[i].depthHeld ? 1 : 0;
   }
   const double o = median(on), b = median(beyond), g = median(gap);
   char text[240];
-  std::vector<double> pixels;
-  for (size_t i = recent.size() - n; i < recent.size(); ++i) pixels.push_back(recent[i].modelPixels);
   if (2 * held > n) {
     // Held at the skin's depth by the depth cue: the outline alone, where it is large enough.
     if (median(pixels) < p.heldMinPixels) return std::nullopt;

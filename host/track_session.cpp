@@ -183,7 +183,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   std::unique_ptr<CueExtractor> cues[2];
   ViewCues views[2];
   StereoMatcher matcher(config.cues.stereo);
-  bool matching = config.rating.weightDepth > 0.f;  // off for a rig the matcher cannot rectify
+  bool matching = true;  // off for a rig the matcher cannot rectify (the cue's weight: depthWindow)
   HandState last = HandState::Zero();
   double lastSize = 1.0;  // the fitted hand size at the last valid estimate
   std::vector<double> robotDeg, gifuDeg;  // empty until the first valid estimate

@@ -401,10 +401,7 @@ void Tracker::sampleSize(const ViewCues& left, const ViewCues& right, TrackResul
     grown.push_back(checker_.rateView(larger, *v, checkBuffer_));
   }
   const bool depthHeld = config_.rating.weightDepth > 0.f && (!left.depth.empty() || !right.depth.empty());
-  SizeSample s = sizeSample(atSize, grown, r.quality.depthGapMm, depthHeld);
-  s.modelPixels = 1e18;
-  for (const CueSums& a : atSize)
-    s.modelPixels = std::min(s.modelPixels, double(a.areaPixels) * config_.rating.zbuffer.rowStep);
+  const SizeSample s = sizeSample(atSize, grown, r.quality.depthGapMm, depthHeld, config_.rating.zbuffer.rowStep);
   r.quality.onSkin = s.onSkin;
   r.quality.skinBeyond = s.skinBeyond;
   sizeSamples_.push_back(s);

@@ -207,8 +207,6 @@ HT_INLINE int ht_row_span(const HtShape* s, int y, int width, int* l, int* r) {
   return (lo <= hi) & (cl <= cr);
 }
 
-// The segments that cover any row, farthest first (equal depths: lower index first, so
-// drawn under). Returns how many.
 // The depth cue at pixel (x, y), drawn by segment s: |measured - the model's surface depth
 // there|, capped at `cap` mm, in 0.1 mm. The surface is the round cone's front: the depth of
 // the axis point nearest the pixel (along the projected axis) less the radius there, the
@@ -225,6 +223,8 @@ HT_INLINE unsigned int ht_depth_residual(const HtShape* s, int x, int y, float m
   return (unsigned int)(10.f * ht_minf(HT_FABS(measured - z), cap));
 }
 
+// The segments that cover any row, farthest first (equal depths: lower index first, so
+// drawn under). Returns how many.
 static int ht_draw_order(const HtShape* s, int* order) {
   int n = 0;
   for (int i = 0; i < HT_NUM_SEGMENTS; ++i) {

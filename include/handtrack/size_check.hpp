@@ -45,9 +45,10 @@ struct SizeSample {
   double modelPixels = 0; // the model's image in the view where it is smaller (all rows)
 };
 
-// atSize: the estimate's sums in each view; grown: the same pose kShellGrowth times the size.
+// atSize: the estimate's sums in each view; grown: the same pose kShellGrowth times the size;
+// rowStep: the z-buffer's (its sums count every rowStep-th row).
 SizeSample sizeSample(const std::vector<CueSums>& atSize, const std::vector<CueSums>& grown,
-                      double gapMm, bool depthHeld = false);
+                      double gapMm, bool depthHeld = false, int rowStep = 1);
 
 struct SizeMismatch {
   bool modelLarger = false;  // the model is larger than the hand (else smaller)
