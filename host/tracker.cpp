@@ -89,6 +89,7 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& left, const Vie
   set_.states.assign(n, start);
   set_.weights.assign(n, 1.0 / static_cast<double>(n));
   set_.sizes.clear();
+  thumbJumps_ = false;
   if (fitting_) {
     // A hand not seen before may be any size within the bounds; one seen before keeps its.
     set_.sizes = sizeSettled_ ? std::vector<double>(n, size_)
@@ -200,6 +201,12 @@ void Tracker::predictParticle(size_t i, const HandState& sigma) {
   if (model_.tracksThumb() && !thumbHeld_ && tracking_ && config_.filter.thumbRestJump > 0 &&
       u(rng_) < config_.filter.thumbRestJump)
     thumbTowardRest(s, model_.geometry().thumb.rest, 0.0);
+  // A share whose thumb is redrawn anywhere in its range, all three DOF at once: a thumb that
+  // swings across the palm in a few frames (CMC flexion) is otherwise followed by bending its
+  // MCP instead, a pose that fits nearly as well and that diffusion alone does not leave.
+  if (model_.tracksThumb() && !thumbHeld_ && thumbJumps_ && config_.filter.thumbJumpFraction > 0 &&
+      (what == Explore::kHand || what == Explore::kThumb) && u(rng_) < config_.filter.thumbJumpFraction)
+    for (int d = kThumbCmcAbd; d < kThumbCmcAbd + kNumThumbDof; ++d) s[d] = atShare(lim, d, u(rng_));
   const double jump = u(rng_);
   if (what == Explore::kThumb) {
     if (jump < config_.filter.fingerJumpFraction) s[kThumbMcpFlex] = atShare(lim, kThumbMcpFlex, u(rng_));
@@ -583,15 +590,17 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
       }
       timings_.cuesMs += clock.lap();  // the cut is part of the cue images
     }
-    predict();
-    timings_.diffuseMs += clock.lap();
     // The fingers are drawn together (the paper's draw) while a size is being fitted, where a
     // finger's weight tells more of the size than of that finger, and until the images have
     // been fitted well for a while, since a pose still settling after the hand was found is
     // not near enough for the weight to be a product over the fingers. (Fitted, not valid: the
-    // depth and size checks withhold frames, they do not steer the filter.)
+    // depth and size checks withhold frames, they do not steer the filter.) Thumbs are
+    // redrawn over their range only then too: a pose still settling needs every particle.
     const bool sizing = fitting_ && !sizeSettled_;
     const bool drawWhole = sizing || fitRun_ < config_.filter.perFingerAfterFitted;
+    thumbJumps_ = !drawWhole;
+    predict();
+    timings_.diffuseMs += clock.lap();
     const PartitionedResampler& resampler = drawWhole ? jointResampler_ : resampler_;
     const auto step = [&] {
       lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler);

@@ -78,6 +78,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["filter.per_finger_after_fitted"] = [&](auto& n, auto& k) { f.perFingerAfterFitted = p.integer(n, k, 0); };
   s["filter.thumb_move_share"] = [&](auto& n, auto& k) { f.thumbMoveShare = p.fraction(n, k); };
   s["filter.thumb_rest_jump"] = [&](auto& n, auto& k) { f.thumbRestJump = p.fraction(n, k); };
+  s["filter.thumb_jump_fraction"] = [&](auto& n, auto& k) { f.thumbJumpFraction = p.fraction(n, k); };
   s["filter.thumb_return"] = [&](auto& n, auto& k) { f.thumbReturn = p.fraction(n, k); };
   s["filter.thumb_pace_frames"] = [&](auto& n, auto& k) { f.thumbPaceFrames = p.integer(n, k, 0); };
   s["filter.thumb_pace_full"] = [&](auto& n, auto& k) { f.thumbPaceFull = p.positive(n, k); };

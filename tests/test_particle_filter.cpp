@@ -767,6 +767,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"filter.thumb_pace_floor", [](const TrackerConfig& c) { return c.filter.thumbPaceFloor; }},
       {"filter.thumb_move_share", [](const TrackerConfig& c) { return c.filter.thumbMoveShare; }},
       {"filter.thumb_rest_jump", [](const TrackerConfig& c) { return c.filter.thumbRestJump; }},
+      {"filter.thumb_jump_fraction", [](const TrackerConfig& c) { return c.filter.thumbJumpFraction; }},
       {"init.thumb_from", [](const TrackerConfig& c) { return c.init.thumbFrom; }},
       {"filter.iterations_per_frame", [](const TrackerConfig& c) { return double(c.filter.iterationsPerFrame); }},
       {"filter.extra_iteration_drop", [](const TrackerConfig& c) { return c.filter.extraIterationDrop; }},

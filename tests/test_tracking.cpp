@@ -1130,6 +1130,7 @@ TEST(Tracking, ThumbMoveShareHoldsTheOtherThumbsStill) {
     c.filter.velocityFraction = 0.0;
     c.filter.thumbMoveShare = share;
     c.filter.thumbRestJump = 0.0;  // thumbs put back at rest are "kept" ones too
+    c.filter.thumbJumpFraction = 0.0;  // and a thumb redrawn over its range moves whatever the share
     c.filter.secondViewShare = 1.0;  // one rating a frame: batches are frames
     RecordingBackend backend(model, c.rating);
     Tracker tracker(model, c, backend);
@@ -1180,6 +1181,55 @@ TEST(Tracking, ThumbRestJumpPutsThatShareOfThumbsAtRest) {
     } else {
       EXPECT_GT(atRest, 15);
       EXPECT_LT(atRest, 45);
+    }
+  }
+}
+
+// filter.thumb_jump_fraction: once the track has been fitted well for
+// filter.per_finger_after_fitted frames, that share of the finger-searching particles redraw
+// their thumb over its whole range; before, and without it, every thumb stays within the
+// diffusion of one rated the iteration before.
+TEST(Tracking, ThumbJumpRedrawsThatShareOfThumbsOverTheirRange) {
+  const HandModel model = HandModel::defaultModel();
+  const auto motion = makeMotion("transitions", model, 300, 1);
+  const Clip clip = renderClip(model, motion, 0, 3, RenderOptions{});
+  struct Case {
+    double share;
+    int afterFitted;
+  };
+  for (const Case k : {Case{0.0, 0}, Case{0.5, 0}, Case{0.5, 10}}) {
+    TrackerConfig c = smallConfig(200);
+    c.init.iterations = 2;
+    c.filter.velocityFraction = 0.0;
+    c.filter.thumbJumpFraction = k.share;
+    c.filter.perFingerAfterFitted = k.afterFitted;
+    c.filter.secondViewShare = 1.0;  // one rating a frame: batches are frames
+    RecordingBackend backend(model, c.rating);
+    Tracker tracker(model, c, backend);
+    for (size_t f = 0; f < 3; ++f) tracker.track(clip.cues[f][0], clip.cues[f][1]);
+    const std::vector<HandState>& before = backend.batches[backend.batches.size() - 2];
+    const std::vector<HandState>& last = backend.batches.back();
+    ASSERT_EQ(last.size(), 200u);
+    // Sigmas from the nearest thumb of the batch before, in the DOF where it is farthest.
+    auto sigmasAway = [&](const HandState& s) {
+      double nearest = 1e9;
+      for (const HandState& b : before) {
+        double far = 0;
+        for (int d = kThumbCmcAbd; d <= kThumbMcpFlex; ++d)
+          far = std::max(far, std::abs(s[d] - b[d]) / c.filter.sigma[d]);
+        nearest = std::min(nearest, far);
+      }
+      return nearest;
+    };
+    int jumped = 0;  // of the 100 searching the fingers and thumb (the second half)
+    for (size_t i = 100; i < last.size(); ++i) jumped += sigmasAway(last[i]) > 5.0;
+    std::printf("thumb jump %.1f, after %d frames fitted: %d of 100 thumbs over 5 sigmas from any before\n",
+                k.share, k.afterFitted, jumped);
+    if (k.share == 0.0 || k.afterFitted > 2) {
+      EXPECT_EQ(jumped, 0);
+    } else {
+      EXPECT_GT(jumped, 8);
+      EXPECT_LT(jumped, 50);
     }
   }
 }

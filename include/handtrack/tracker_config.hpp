@@ -27,6 +27,7 @@ struct FilterParams {
   int perFingerAfterFitted = 10;
   double thumbMoveShare = 1.0;  // share of particles whose thumb moves in an iteration while tracking
   double thumbRestJump = 0.0;   // share of finger-set particles whose thumb jumps to rest while tracking
+  double thumbJumpFraction = 0.0;  // share of them whose thumb is redrawn over its whole range
   double thumbReturn = 0.1;   // share of its way back to rest the tracked thumb goes per iteration
   // The tracked thumb's sigma follows its pace (thumbPaceScale): over the last
   // thumbPaceFrames estimates (0: off, the default), a pace of thumbPaceFull sigmas a frame or
