@@ -54,9 +54,11 @@ filter:
   # rest and T1n, but cost 0.5-1.3 mm on the moving sweep and D2n with more wrong poses
   # called valid (perf/RESULTS.md): 0, off.
   thumb_rest_jump: 0.
-  # Share of them whose thumb is redrawn anywhere in its range (all three DOF): a thumb
-  # swinging across the palm in a few frames is otherwise followed by bending its MCP, a pose
-  # that fits nearly as well and that diffusion does not leave. Over filter seeds 1-4, 0.1 took
+  # Share of them whose thumb is redrawn anywhere in its range (all three DOF), once
+  # per_finger_after_fitted frames have been fitted well since the hand was found and while no
+  # size is being fitted: a thumb swinging across the palm in a few frames is otherwise
+  # followed by bending its MCP, a pose that fits nearly as well and that diffusion does not
+  # leave. Over filter seeds 1-4, 0.1 took
   # the moving thumbs' tips from 2.32 / 1.69 / 1.38 / 1.15 to 1.81 / 1.10 / 1.04 / 0.97 times
   # the index tip's (T1n, T3n, D2n, S7cn), the eight synthetic sequences summed 36.16 -> 35.99
   # mm, the real STB frame the same, at the same frame rate (perf/RESULTS.md).

@@ -595,10 +595,12 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     // been fitted well for a while, since a pose still settling after the hand was found is
     // not near enough for the weight to be a product over the fingers. (Fitted, not valid: the
     // depth and size checks withhold frames, they do not steer the filter.) Thumbs are
-    // redrawn over their range only then too: a pose still settling needs every particle.
+    // redrawn over their range neither while a size is being fitted nor before as many frames
+    // have been fitted well since the hand was found: a pose still settling needs every
+    // particle. (Not frames in a row: a thumb in the wrong place makes poor fits.)
     const bool sizing = fitting_ && !sizeSettled_;
     const bool drawWhole = sizing || fitRun_ < config_.filter.perFingerAfterFitted;
-    thumbJumps_ = !drawWhole;
+    thumbJumps_ = !sizing && fittedSinceFound_ >= config_.filter.perFingerAfterFitted;
     predict();
     timings_.diffuseMs += clock.lap();
     const PartitionedResampler& resampler = drawWhole ? jointResampler_ : resampler_;

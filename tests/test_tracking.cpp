@@ -1185,10 +1185,10 @@ TEST(Tracking, ThumbRestJumpPutsThatShareOfThumbsAtRest) {
   }
 }
 
-// filter.thumb_jump_fraction: once the track has been fitted well for
-// filter.per_finger_after_fitted frames, that share of the finger-searching particles redraw
-// their thumb over its whole range; before, and without it, every thumb stays within the
-// diffusion of one rated the iteration before.
+// filter.thumb_jump_fraction: once filter.per_finger_after_fitted frames have been fitted
+// well since the hand was found, that share of the finger-searching particles redraw their
+// thumb over its whole range; before, and without it, every thumb stays within the diffusion
+// of one rated the iteration before.
 TEST(Tracking, ThumbJumpRedrawsThatShareOfThumbsOverTheirRange) {
   const HandModel model = HandModel::defaultModel();
   const auto motion = makeMotion("transitions", model, 300, 1);
