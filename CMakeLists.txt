@@ -4,7 +4,7 @@ project(handtrack VERSION 0.1.0 LANGUAGES CXX)
 option(HANDTRACK_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(HANDTRACK_BUILD_BENCHMARKS "Build the Google Benchmark perf harness" ON)
 option(HANDTRACK_FUZZ "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
-# MPI rating across ranks (host/mpi_rating.cpp): AUTO uses it when MPI is found.
+# MPI rating across ranks (host/rating/mpi_rating.cpp): AUTO uses it when MPI is found.
 set(HANDTRACK_MPI AUTO CACHE STRING "Rate across MPI ranks: ON, OFF or AUTO (when found)")
 
 set(CMAKE_CXX_STANDARD 20)
@@ -51,47 +51,63 @@ embed_files(handtrack_kernels
   FILES kernels/z_buffer_rows.h kernels/fk_project.cl kernels/rate_rows.cl)
 
 add_library(handtrack_core STATIC
-  host/errors.cpp
-  host/text_files.cpp
-  host/hand_state.cpp
-  host/hand_model.cpp
-  host/stereo_camera.cpp
-  host/stereo_calibration.cpp
-  host/stereo_depth_check.cpp
-  host/stereo_matching.cpp
-  host/size_check.cpp
-  host/refinement.cpp
-  host/shape_fit.cpp
-  host/round_cone.cpp
-  host/z_buffer.cpp
-  host/row_masks.cpp
-  host/collision.cpp
-  host/rating_backend.cpp
-  host/renderer.cpp
-  host/motion.cpp
-  host/sequence_io.cpp
-  host/tracker_config.cpp
-  host/evaluation.cpp
-  host/synthetic_sequence.cpp
-  host/cue_images.cpp
-  host/wrist_cut.cpp
-  host/particle_set.cpp
-  host/partitioned_resampler.cpp
-  host/hand_detector.cpp
-  host/tracker.cpp
-  host/stereo_source.cpp
-  host/parallel_backend.cpp
-  host/warm_start_backend.cpp
-  host/pixel_budget.cpp
-  host/stage_timings.cpp
-  host/stop_signal.cpp
-  host/track_session.cpp
-  host/workload.cpp
-  host/robot_hand.cpp
-  host/one_euro_filter.cpp
-  host/output_sinks.cpp
-  host/overlay.cpp
-  host/opencl_backend.cpp
+  # common/
+  host/common/errors.cpp
+  host/common/text_files.cpp
+  host/common/stage_timings.cpp
+  host/common/stop_signal.cpp
+  # camera/
+  host/camera/stereo_camera.cpp
+  host/camera/stereo_calibration.cpp
+  host/camera/sequence_io.cpp
+  host/camera/stereo_source.cpp
+  # cues/
+  host/cues/stereo_matching.cpp
+  host/cues/cue_images.cpp
+  host/cues/wrist_cut.cpp
+  host/cues/hand_detector.cpp
+  host/cues/pixel_budget.cpp
+  # model/
+  host/model/hand_state.cpp
+  host/model/hand_model.cpp
+  host/model/round_cone.cpp
+  host/model/collision.cpp
+  # rating/
+  host/rating/z_buffer.cpp
+  host/rating/row_masks.cpp
+  host/rating/rating_backend.cpp
+  host/rating/parallel_backend.cpp
+  host/rating/warm_start_backend.cpp
+  host/rating/opencl_backend.cpp
+  # filter/
+  host/filter/stereo_depth_check.cpp
+  host/filter/size_check.cpp
+  host/filter/refinement.cpp
+  host/filter/shape_fit.cpp
+  host/filter/tracker_config.cpp
+  host/filter/particle_set.cpp
+  host/filter/partitioned_resampler.cpp
+  host/filter/tracker.cpp
+  host/filter/tracker_prediction.cpp
+  host/filter/tracker_hand_size.cpp
+  # output/
+  host/output/robot_hand.cpp
+  host/output/one_euro_filter.cpp
+  host/output/output_sinks.cpp
+  host/output/overlay.cpp
+  # synth/
+  host/synth/renderer.cpp
+  host/synth/motion.cpp
+  host/synth/synthetic_sequence.cpp
+  host/synth/workload.cpp
+  # eval/
+  host/eval/evaluation.cpp
+  host/eval/error_statistics.cpp
+  host/eval/convergence.cpp
+  host/eval/report.cpp
+  host/eval/plots.cpp
+  # cli/
+  host/cli/track_session.cpp
 )
 target_include_directories(handtrack_core PUBLIC include PRIVATE kernels)
 target_link_libraries(handtrack_core
@@ -108,7 +124,7 @@ if(NOT HANDTRACK_MPI STREQUAL "OFF")
 endif()
 set(HANDTRACK_HAVE_MPI ${MPI_CXX_FOUND})
 if(HANDTRACK_HAVE_MPI)
-  target_sources(handtrack_core PRIVATE host/mpi_rating.cpp)
+  target_sources(handtrack_core PRIVATE host/rating/mpi_rating.cpp host/rating/mpi_wire.cpp)
   target_link_libraries(handtrack_core PUBLIC MPI::MPI_CXX)
   target_compile_definitions(handtrack_core PUBLIC HANDTRACK_HAVE_MPI=1)
   message(STATUS "handtrack: MPI rating enabled")
@@ -116,7 +132,7 @@ else()
   message(STATUS "handtrack: MPI rating disabled")
 endif()
 
-add_executable(handtrack host/main.cpp host/commands.cpp host/camera_commands.cpp)
+add_executable(handtrack host/cli/main.cpp host/cli/commands.cpp host/cli/camera_commands.cpp)
 target_link_libraries(handtrack PRIVATE handtrack_core CLI11::CLI11)
 handtrack_warnings(handtrack)
 

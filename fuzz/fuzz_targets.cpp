@@ -7,16 +7,16 @@
 #include <stdexcept>
 #include <unistd.h>
 
-#include "handtrack/cue_images.hpp"
-#include "handtrack/errors.hpp"
-#include "handtrack/hand_model.hpp"
-#include "handtrack/output_sinks.hpp"
-#include "handtrack/robot_hand.hpp"
-#include "handtrack/sequence_io.hpp"
-#include "handtrack/stereo_calibration.hpp"
-#include "handtrack/stereo_camera.hpp"
-#include "handtrack/stereo_source.hpp"
-#include "handtrack/tracker_config.hpp"
+#include "handtrack/cues/cue_images.hpp"
+#include "handtrack/common/errors.hpp"
+#include "handtrack/model/hand_model.hpp"
+#include "handtrack/output/output_sinks.hpp"
+#include "handtrack/output/robot_hand.hpp"
+#include "handtrack/camera/sequence_io.hpp"
+#include "handtrack/camera/stereo_calibration.hpp"
+#include "handtrack/camera/stereo_camera.hpp"
+#include "handtrack/camera/stereo_source.hpp"
+#include "handtrack/filter/tracker_config.hpp"
 
 namespace handtrack::fuzz {
 namespace {

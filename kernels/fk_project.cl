@@ -11,7 +11,7 @@
 #define PARTICLE_DOUBLES 18  // the 17 DOF of the state, then the hand's size factor
 #define S_THUMB 14           // thumb_cmc_abd, thumb_cmc_flex, thumb_mcp_flex
 
-// Hand geometry (see host/opencl_backend.cpp, packGeometry):
+// Hand geometry (see host/rating/opencl_backend.cpp, packGeometry):
 //  [0] scale, [1] mirror (-1 left hand, +1 right)
 //  [2 + 8f]  palm cone f: base xyz, mcp xyz, r0, r1            (f = 0..3)
 //  [34 + 3i] thumb point i xyz (i = 0..3), [46 + i] thumb radius i

@@ -1,6 +1,6 @@
 // The z-buffer of paper IV.C, one image row at a time. This file is plain C that is also
 // OpenCL C and C++: the OpenCL kernel (kernels/rate_rows.cl), the C++ row rater
-// (host/row_masks.cpp) and the per-pixel reference (host/z_buffer.cpp) all compile it, so
+// (host/rating/row_masks.cpp) and the per-pixel reference (host/rating/z_buffer.cpp) all compile it, so
 // coverage, draw order and edges are defined once, with the same float operations.
 //
 // The model as the paper draws it: every segment's outline is the convex hull of its two end

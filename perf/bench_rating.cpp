@@ -5,18 +5,18 @@
 
 #include <cstdlib>
 
-#include "handtrack/cue_images.hpp"
-#include "handtrack/motion.hpp"
-#include "handtrack/renderer.hpp"
-#include "handtrack/synthetic_sequence.hpp"
-#include "handtrack/opencl_backend.hpp"
-#include "handtrack/parallel_backend.hpp"
-#include "handtrack/pixel_budget.hpp"
-#include "handtrack/track_session.hpp"
-#include "handtrack/stereo_matching.hpp"
-#include "handtrack/tracker.hpp"
-#include "handtrack/stereo_depth_check.hpp"
-#include "handtrack/workload.hpp"
+#include "handtrack/cues/cue_images.hpp"
+#include "handtrack/synth/motion.hpp"
+#include "handtrack/synth/renderer.hpp"
+#include "handtrack/synth/synthetic_sequence.hpp"
+#include "handtrack/rating/opencl_backend.hpp"
+#include "handtrack/rating/parallel_backend.hpp"
+#include "handtrack/cues/pixel_budget.hpp"
+#include "handtrack/cli/track_session.hpp"
+#include "handtrack/cues/stereo_matching.hpp"
+#include "handtrack/filter/tracker.hpp"
+#include "handtrack/filter/stereo_depth_check.hpp"
+#include "handtrack/synth/workload.hpp"
 
 namespace {
 

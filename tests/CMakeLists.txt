@@ -2,27 +2,28 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_executable(handtrack_tests
-  test_hand_model.cpp
-  test_stereo_camera.cpp
-  test_calibration.cpp
-  test_sequence_io.cpp
-  test_z_buffer.cpp
-  test_rating.cpp
-  test_synthetic.cpp
-  test_evaluation.cpp
-  test_cue_images.cpp
-  test_particle_filter.cpp
-  test_tracking.cpp
-  test_robot_output.cpp
-  test_opencl.cpp
-  test_pixel_budget.cpp
-  test_wrist_cut.cpp
-  test_stereo_matching.cpp
+  model/test_hand_model.cpp
+  camera/test_stereo_camera.cpp
+  camera/test_calibration.cpp
+  camera/test_sequence_io.cpp
+  cues/test_cue_images.cpp
+  cues/test_wrist_cut.cpp
+  cues/test_pixel_budget.cpp
+  cues/test_stereo_matching.cpp
+  rating/test_z_buffer.cpp
+  rating/test_rating.cpp
+  rating/test_opencl.cpp
+  filter/test_particle_filter.cpp
+  filter/test_tracking.cpp
+  output/test_robot_output.cpp
+  synth/test_synthetic.cpp
+  eval/test_evaluation.cpp
   test_fuzz_regressions.cpp
   ../fuzz/fuzz_targets.cpp
 )
 target_link_libraries(handtrack_tests PRIVATE handtrack_core GTest::gtest GTest::gtest_main)
-target_include_directories(handtrack_tests PRIVATE ${PROJECT_SOURCE_DIR}/fuzz)
+# The shared helpers (temp_dir.hpp, cli_run.hpp) stand in tests/ beside the stage folders.
+target_include_directories(handtrack_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/fuzz)
 # Tests find the project's files (sample data in tests/data, configs) through these.
 target_compile_definitions(handtrack_tests PRIVATE
   HANDTRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -8,8 +8,8 @@
 #include <stdexcept>
 
 #include "fuzz_targets.hpp"
-#include "handtrack/errors.hpp"
-#include "handtrack/text_files.hpp"
+#include "handtrack/common/errors.hpp"
+#include "handtrack/common/text_files.hpp"
 
 namespace {
 

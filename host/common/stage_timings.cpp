@@ -1,0 +1,65 @@
+#include "handtrack/common/stage_timings.hpp"
+
+#include <cstdio>
+#include <utility>
+#include <vector>
+
+namespace handtrack {
+
+StageTimings& StageTimings::operator+=(const StageTimings& o) {
+  readMs += o.readMs;
+  cuesMs += o.cuesMs;
+  detectMs += o.detectMs;
+  diffuseMs += o.diffuseMs;
+  rateMs += o.rateMs;
+  estimateMs += o.estimateMs;
+  resampleMs += o.resampleMs;
+  refineMs += o.refineMs;
+  shapeMs += o.shapeMs;
+  outputMs += o.outputMs;
+  initialiseMs += o.initialiseMs;
+  frames += o.frames;
+  initialisations += o.initialisations;
+  iterations += o.iterations;
+  extraIterations += o.extraIterations;
+  processingPixels += o.processingPixels;
+  return *this;
+}
+
+std::string formatStageTimings(const StageTimings& t, double wallSeconds) {
+  const std::vector<std::pair<const char*, double>> stages = {
+      {"read (decode)", t.readMs},    {"cue images", t.cuesMs},     {"hand detection", t.detectMs},
+      {"diffusion", t.diffuseMs},     {"rating", t.rateMs},         {"weights and mean", t.estimateMs},
+      {"resampling", t.resampleMs},   {"refinement", t.refineMs},   {"shape fit", t.shapeMs},
+      {"output", t.outputMs}};
+  const double wallMs = wallSeconds * 1000.0;
+  const double frames = t.frames > 0 ? t.frames : 1;
+  std::string s;
+  char line[160];
+  std::snprintf(line, sizeof line, "stage timings over %d frames (%d filter iterations, %d of them extra):\n",
+                t.frames, t.iterations, t.extraIterations);
+  s += line;
+  std::snprintf(line, sizeof line, "  %-18s %10s %12s %7s\n", "stage", "total ms", "ms / frame", "share");
+  s += line;
+  double sum = 0;
+  for (const auto& [name, ms] : stages) {
+    sum += ms;
+    std::snprintf(line, sizeof line, "  %-18s %10.1f %12.2f %6.1f%%\n", name, ms, ms / frames,
+                  wallMs > 0 ? 100.0 * ms / wallMs : 0.0);
+    s += line;
+  }
+  std::snprintf(line, sizeof line, "  %-18s %10.1f %12.2f %6.1f%%\n", "other", wallMs - sum,
+                (wallMs - sum) / frames, wallMs > 0 ? 100.0 * (wallMs - sum) / wallMs : 0.0);
+  s += line;
+  std::snprintf(line, sizeof line,
+                "  of which initialising: %d frames, %.1f ms (%.1f ms each: detection and annealed iterations)\n",
+                t.initialisations, t.initialiseMs,
+                t.initialisations > 0 ? t.initialiseMs / t.initialisations : 0.0);
+  s += line;
+  std::snprintf(line, sizeof line, "  processing size: %.0f pixels a view on average (pixel budget)\n",
+                t.processingPixels / frames);
+  s += line;
+  return s;
+}
+
+}  // namespace handtrack

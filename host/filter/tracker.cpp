@@ -1,0 +1,446 @@
+#include "handtrack/filter/tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numeric>
+
+#include "handtrack/filter/refinement.hpp"
+#include "handtrack/filter/stereo_depth_check.hpp"
+
+namespace handtrack {
+namespace {
+
+// A blob refused for lack of edges is passed over for 5 s at 30 frames/s (then tried again:
+// what sat there may have become a hand), and at most this many places are remembered.
+constexpr int64_t kRefusedFrames = 150;
+constexpr size_t kMaxRefused = 8;
+// Radius of a refused place, in palm radii (HandDetector's excludedRadiusMm).
+constexpr double kRefusedPalmRadii = 1.5;
+// Half the width of the band that looks for a forearm past the wrist cut: a forearm is
+// 45-65 mm across, so half its width lies within it wherever the arm is.
+constexpr double kForearmHalfWidthMm = 20.0;
+
+// Weight of a frame in the recent frames' average cue mix (filter.extra_iteration_drop): a
+// few frames' memory, so a slow change of the cues is not taken for falling behind.
+constexpr double kRecentMixWeight = 0.2;
+
+}  // namespace
+
+Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBackend& backend)
+    : model_(withHandParams(model, config.hand)),
+      fileModel_(model_),
+      config_(config),
+      backend_(backend),
+      resampler_(config.filter.resampling, config.filter.poseFraction,
+                 model_.tracksThumb() ? config.filter.thumbShare : 0.0, config.filter.perFingerDraws),
+      jointResampler_(resampler_.joint()),
+      // While the pose is still uncertain, searching fingers at the mean pose is futile:
+      // the first iterations after (re)initialisation resample whole states.
+      initResampler_(ResamplingMode::kFactored, 0.5),
+      rng_(config.filter.seed),
+      checker_(model_, config.rating),
+      shapeRater_(model_, config.rating),
+      shape_{model_.geometry().fingerLength, model_.geometry().palmWidth},
+      shapeSettled_(!config.shape.fit || model_.geometry().shapeFitted),
+      fitting_(config.size.fit),
+      sizeLo_(config.size.lo),
+      sizeHi_(config.size.hi) {}
+
+bool fittedWell(const FrameQuality& q, const InitParams& init) {
+  return q.bestMix >= init.lossQuality && q.bestEdge >= init.minEdge;
+}
+
+void Tracker::initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right) {
+  const HandState start = initialState(model_, d, config_.init.palmCentreDepthMm);
+  const size_t n = static_cast<size_t>(config_.filter.particles);
+  set_.states.assign(n, start);
+  set_.weights.assign(n, 1.0 / static_cast<double>(n));
+  set_.sizes.clear();
+  thumbJumps_ = false;
+  if (fitting_) {
+    // A hand not seen before may be any size within the bounds; one seen before keeps its.
+    set_.sizes = sizeSettled_ ? std::vector<double>(n, size_)
+                              : initialSizes(n, size_, sizeLo_, sizeHi_, config_.size, rng_);
+  }
+  explore_.assign(n, Explore::kAll);
+  thumbTrail_.clear();  // a hand found afresh: the thumb searched at its full sigma
+  thumbPace_ = 1.0;
+  const int iters = std::max(1, config_.init.iterations);
+  // Anneal the spread from sigmaScale and the likelihood from lambdaScale down to 1 over the
+  // initial iterations.
+  for (int k = 0; k < iters; ++k) {
+    const double f = iters == 1 ? 1.0 : double(k) / (iters - 1);
+    const double sigmaScale = config_.init.sigmaScale * (1.0 - f) + f;
+    const double lambdaScale = config_.init.lambdaScale * (1.0 - f) + f;
+    // The thumb is held at rest until the pose has settled: searched from the start, its
+    // three DOF trade against the hand's orientation (perf/RESULTS.md).
+    thumbHeld_ = model_.tracksThumb() && k < config_.init.thumbFrom * iters;
+    lastEstimate_ = iterate(left, right, sigmaScale, lambdaScale, config_.init.secondViewShare, initResampler_);
+  }
+  thumbHeld_ = false;
+}
+
+HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
+                           double lambdaScale, double secondViewShare,
+                           const PartitionedResampler& resampler) {
+  LapClock clock;
+  HandState sigma = config_.filter.sigma * sigmaScale;
+  if (thumbHeld_) sigma.tail<kNumThumbDof>().setZero();
+  sigma.tail<kNumThumbDof>() *= thumbPace_;  // 1 while a hand is being found (initialise)
+  for (size_t i = 0; i < set_.size(); ++i) predictParticle(i, sigma);
+  diffuseSizes(sigmaScale);
+
+  std::vector<const ViewCues*> views = {&left, &right};
+  if (config_.filter.interleaveViews) views = {iteration_ % 2 == 0 ? &left : &right};
+  ++iteration_;
+  timings_.diffuseMs += clock.lap();
+  fullyRated_.clear();
+  if (views.size() == 2 && secondViewShare < 1.0) {
+    rateCascade(left, right, secondViewShare);
+  } else {
+    backend_.rate(set_.states, views, ratings_, set_.sizes);
+  }
+  timings_.rateMs += clock.lap();
+  ++timings_.iterations;
+
+  pi_.resize(ratings_.size());
+  const double lambda = lambdaScale * config_.rating.lambda;
+  for (size_t i = 0; i < ratings_.size(); ++i)
+    pi_[i] = lambdaScale == 1.0 ? ratings_[i].pi
+                                : static_cast<float>(std::exp(-lambda * (1.0 - ratings_[i].mix)));
+  normaliseWeights(pi_, set_.weights);
+  const HandState mean = weightedMean(set_);
+  if (!set_.sizes.empty() && !sizeSettled_) size_ = weightedMeanSize(set_);
+
+  // The quality is that of the best particle rated in every view: it is what says whether
+  // the estimate explains the images.
+  size_t best = pi_.size();
+  for (size_t i = 0; i < pi_.size(); ++i) {
+    if (!fullyRated_.empty() && !fullyRated_[i]) continue;
+    if (best == pi_.size() || pi_[i] > pi_[best]) best = i;
+  }
+  const ParticleRating& b = ratings_[best];
+  FrameQuality& q = lastQuality_;
+  q.ess = effectiveSampleSize(set_.weights);
+  q.bestPi = b.pi;
+  q.meanPi = pi_.empty() ? 0.f : static_cast<float>(std::accumulate(pi_.begin(), pi_.end(), 0.0) / pi_.size());
+  q.bestMix = b.mix;
+  q.bestArea = b.area;
+  q.bestEdge = b.edge;
+  q.bestCollision = b.collision;
+  if (wantProbes_) keepProbes();
+  timings_.estimateMs += clock.lap();
+
+  ResampledSet next = resampler.resample(set_, mean, rng_);
+  set_ = std::move(next.set);
+  explore_ = std::move(next.explore);
+  timings_.resampleMs += clock.lap();
+  return mean;
+}
+
+
+void Tracker::rateCascade(const ViewCues& left, const ViewCues& right, double share) {
+  const std::vector<const ViewCues*> both = {&left, &right};
+  // The view rated first alternates, so neither camera's errors decide every selection.
+  const uint32_t first = iteration_ % 2 == 0 ? 0u : 1u, second = 1u - first;
+  const size_t n = set_.size();
+  pairs_.resize(n);
+  for (size_t i = 0; i < n; ++i) pairs_[i] = static_cast<uint32_t>(2 * i) + first;
+  backend_.ratePairs(set_.states, both, pairs_, ratings_, set_.sizes);
+  // Each particle's rating by its first view alone: its cues stay those of the particles
+  // not rated again.
+  const std::vector<const ViewCues*> one = {both[first]};
+  ParticleRating single;
+  firstMix_.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    single.views.assign(1, ratings_[i].views[first]);
+    single.collision = ratings_[i].collision;
+    combineRating(one, config_.rating, single);
+    ratings_[i].area = single.area;
+    ratings_[i].edge = single.edge;
+    firstMix_[i] = single.mix;
+  }
+  // The best share by it (ties by index: deterministic) is rated in the second view too.
+  std::vector<uint32_t> order(n);
+  std::iota(order.begin(), order.end(), 0u);
+  const size_t k = std::clamp<size_t>(
+      static_cast<size_t>(std::lround(share * static_cast<double>(n))), 1, n);
+  std::nth_element(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k - 1), order.end(),
+                   [&](uint32_t a, uint32_t b) {
+                     return firstMix_[a] != firstMix_[b] ? firstMix_[a] > firstMix_[b] : a < b;
+                   });
+  order.resize(k);
+  std::sort(order.begin(), order.end());
+  pairs_.resize(k);
+  for (size_t j = 0; j < k; ++j) pairs_[j] = 2 * order[j] + second;
+  backend_.ratePairs(set_.states, both, pairs_, secondRatings_, set_.sizes);
+  std::vector<float> shift(k);
+  for (size_t j = 0; j < k; ++j) {
+    ParticleRating& r = ratings_[order[j]];
+    r.views[second] = secondRatings_[order[j]].views[second];
+    combineRating(both, config_.rating, r);
+    shift[j] = r.mix - firstMix_[order[j]];
+  }
+  // The rest are rated by their first view, moved by the median change the second view made
+  // to the selected: their weights stay on the scale of the fully rated ones.
+  std::nth_element(shift.begin(), shift.begin() + static_cast<std::ptrdiff_t>(k / 2), shift.end());
+  const float median = shift[k / 2];
+  fullyRated_.assign(n, 0);
+  for (const uint32_t i : order) fullyRated_[i] = 1;
+  for (size_t i = 0; i < n; ++i) {
+    if (fullyRated_[i]) continue;
+    ParticleRating& r = ratings_[i];
+    r.mix = std::clamp(firstMix_[i] + median, 0.f, 1.f);
+    r.pi = static_cast<float>(std::exp(-double(config_.rating.lambda) * (1.0 - r.mix)));
+  }
+}
+
+void Tracker::keepProbes() {
+  std::vector<uint32_t> order;
+  for (uint32_t i = 0; i < pi_.size(); ++i)
+    if (fullyRated_.empty() || fullyRated_[i]) order.push_back(i);
+  const size_t k = std::min(order.size(), static_cast<size_t>(config_.shape.particles));
+  // Ties by index: deterministic.
+  std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k), order.end(),
+                    [&](uint32_t a, uint32_t b) { return pi_[a] != pi_[b] ? pi_[a] > pi_[b] : a < b; });
+  order.resize(k);
+  probeStates_.clear();
+  probeSizes_.clear();
+  probeMixes_.clear();
+  for (const uint32_t i : order) {
+    probeStates_.push_back(set_.states[i]);
+    if (!set_.sizes.empty()) probeSizes_.push_back(set_.sizes[i]);
+    probeMixes_.push_back(ratings_[i].mix);
+  }
+}
+
+std::optional<DepthWindow> Tracker::depthWindow(const PinholeView& left) const {
+  if (!tracking_ || config_.rating.weightDepth <= 0.f) return std::nullopt;
+  return handWindow(model_.keypoints(lastEstimate_, size_), left, config_.cues.stereo);
+}
+
+
+
+
+// Whether this frame's estimate explains the images (r.valid, r.reason), and whether the
+// hand is lost: a poor cue mix or an outline on no edges counts towards the loss; a depth gap
+// between the estimate and the stereo skin withholds the frame only.
+void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r) {
+  if (const auto gap = stereoDepthGap(model_.segments(r.estimate, size_), left, right))
+    r.quality.depthGapMm = gap->gapMm();
+  const bool poorMix = r.quality.bestMix < config_.init.lossQuality;
+  const bool poor = !fittedWell(r.quality, config_.init);
+  lowQualityRun_ = poor ? lowQualityRun_ + 1 : 0;
+  fitRun_ = poor ? 0 : fitRun_ + 1;
+  fittedSinceFound_ += poor ? 0 : 1;
+  if (!poor && fittedSinceFound_ >= config_.init.lossFrames) {
+    // Tracked well for a while: a hand, and where it is.
+    const Keypoints k = model_.keypoints(lastEstimate_, size_);
+    handPlace_ = 0.5 * (k[0] + k[9]);  // halfway from the wrist to the middle knuckle
+    handPlaceFrame_ = frame_;
+  }
+  // A pose that does not explain the images is not given to a robot, even while the
+  // tracker still holds on to it for the frames until it calls the hand lost.
+  r.valid = !poor;
+  if (poor) {
+    char text[160];
+    if (poorMix)
+      std::snprintf(text, sizeof text, "poor fit: best cue mix %.3f below init.loss_quality %.3f",
+                    r.quality.bestMix, config_.init.lossQuality);
+    else
+      std::snprintf(text, sizeof text,
+                    "poor fit: edge cue %.3f below init.min_edge %.3f (the outline meets no "
+                    "image edges: a smooth skin blob, not a hand)",
+                    r.quality.bestEdge, config_.init.minEdge);
+    r.reason = text;
+  }
+  // The size fit counts the frame before the depth and size checks: an unfitted size is what
+  // opens a depth gap, and the fit is what closes it.
+  settleSize(r.valid);
+  // After settleSize: on the frame the size settles, the check sees the settled size.
+  sampleSize(left, right, r);
+  const double gap = r.quality.depthGapMm;
+  bool larger = false, smaller = false;
+  if (r.valid && config_.init.maxDepthGapMm > 0 && std::fabs(gap) > config_.init.maxDepthGapMm) {
+    // Not a loss: the hand is there, the model is not its size (or not at its depth).
+    r.valid = false;
+    larger = gap < 0;  // standing behind the skin
+    smaller = gap > 0;
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "stereo depth: the skin under the estimate is %.0f mm %s than the model, over "
+                  "init.max_depth_gap_mm %.0f (a hand of another size? track --fit-hand)",
+                  std::fabs(gap), gap > 0 ? "farther" : "nearer", config_.init.maxDepthGapMm);
+    r.reason = text;
+  }
+  if (r.valid) {
+    if (auto m = sizeMismatch(sizeSamples_, config_.init.sizeCheck)) {
+      r.valid = false;  // not a loss either: the hand is there, the model is not its size
+      r.reason = std::move(m->reason);
+      larger = m->modelLarger;
+      smaller = !m->modelLarger;
+    }
+  }
+  largerRun_ = larger ? largerRun_ + 1 : 0;
+  // A bare forearm looks like a hand larger than the model: such frames do not count.
+  smallerRun_ = smaller && !forearmSeen_ && config_.size.autoFitLarger ? smallerRun_ + 1 : 0;
+  const int due = config_.size.autoFitFrames;
+  if (!fitting_ && due > 0 && (largerRun_ >= due || smallerRun_ >= due)) {
+    // The model is not this hand's size, frame after frame: find the hand again, fitting its
+    // size on the side of the model's that the checks saw.
+    fitting_ = true;
+    if (largerRun_ >= due) sizeHi_ = std::max(size_, config_.size.lo);
+    else sizeLo_ = std::min(size_, config_.size.hi);
+    tracking_ = false;
+    r.reason += "; fitting the hand's size from the next frame";
+    return;
+  }
+  if (lowQualityRun_ >= config_.init.lossFrames) {
+    // Lost: say so for this frame, and search afresh from the next, passing over the blob
+    // just refused if fewer frames since it was found were fitted than make a loss (a face,
+    // whose fit meets no edges, or a skin-coloured pair of background blobs that
+    // triangulates to a palm: found again, either would be lost again, for ever) — unless
+    // it is where a hand was recently tracked well: a hand lost in a pose the model does not
+    // match (a fist of other proportions) is looked for again where it was.
+    tracking_ = false;
+    const double radius = kRefusedPalmRadii * palmRadiusMm(model_);
+    const bool handWasHere = handPlaceFrame_ >= 0 && frame_ - handPlaceFrame_ < kRefusedFrames &&
+                             (lastFound_ - handPlace_).norm() < radius;
+    if (fittedSinceFound_ < config_.init.lossFrames && !handWasHere) {
+      refused_.push_back({lastFound_, frame_ + kRefusedFrames});
+      if (refused_.size() > kMaxRefused) refused_.erase(refused_.begin());
+    }
+    r.reason = "hand lost: " + std::to_string(lowQualityRun_) + " poor fits in a row";
+  }
+}
+
+// The reported estimate refined from the weighted mean (refinement.hpp). The filter goes on
+// from its own mean: fed back, the refined state held the particles at a wrong local optimum
+// near a first estimate that was off (perf/RESULTS.md).
+HandState Tracker::refine(const ViewCues& left, const ViewCues& right) {
+  LapClock clock;
+  // A fixed thumb's limits hold it at rest, so the search leaves it there.
+  const HandState step = config_.filter.sigma * config_.filter.refineStep;
+  const std::optional<double> size = set_.sizes.empty() ? std::nullopt : std::optional<double>(size_);
+  const RefinedEstimate e = refineEstimate(lastEstimate_, step, config_.filter.refineRounds, model_.limits(),
+                                           backend_, {&left, &right}, size);
+  timings_.refineMs += clock.lap();
+  return e.state;
+}
+
+TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
+  ++frame_;
+  TrackResult r;
+  const ViewCues* rated[2] = {&left, &right};  // the views as rated: cut at the wrist or not
+  std::optional<HandState> refined;  // the estimate reported, where it is refined
+  if (!tracking_) {
+    LapClock clock;
+    DetectorParams dp;
+    // min_blob_pixels is counted at the configured processing size; the pixel budget may
+    // have chosen a coarser one for this frame.
+    const double share = static_cast<double>(left.view.width) / config_.cues.processing.width;
+    dp.minPixels = std::max(1, static_cast<int>(std::lround(config_.init.minBlobPixels * share * share)));
+    dp.palmRadiusMm = palmRadiusMm(model_);
+    dp.minDepthMm = model_.limits().lo[kTz];
+    dp.maxDepthMm = model_.limits().hi[kTz];
+    std::erase_if(refused_, [&](const Refused& x) { return x.untilFrame <= frame_; });
+    for (const Refused& x : refused_) dp.excluded.push_back(x.at);
+    dp.excludedRadiusMm = kRefusedPalmRadii * dp.palmRadiusMm;
+    const auto d = detectHand(left, right, dp);
+    const double detectMs = clock.lap();
+    timings_.detectMs += detectMs;
+    if (!d) {  // no hand yet: not valid, nothing estimated
+      r.reason = "no hand found in both views";
+      return r;
+    }
+    initialise(*d, left, right);
+    lastFound_ = d->palmCentre;
+    timings_.initialiseMs += detectMs + clock.lap();
+    ++timings_.initialisations;
+    tracking_ = true;
+    lowQualityRun_ = 0;
+    fittedSinceFound_ = 0;
+    fitRun_ = 0;
+    recentMix_ = -1.0;
+    sizeSamples_.clear();
+    largerRun_ = 0;
+    smallerRun_ = 0;
+    forearmSeen_ = true;  // the views of a frame the hand is found on are not looked at
+    r.initialised = true;
+    hasMotion_ = false;
+  } else {
+    const HandState before = lastEstimate_;
+    LapClock clock;
+    // The forearm cut off at the last estimate's wrist (wrist_cut.hpp; with the cut off, not
+    // even the estimate's segments are made).
+    if (config_.wristCut.marginMm > 0) {
+      const Segments segs = model_.segments(lastEstimate_, size_);
+      // Only where a forearm goes on past the line (WristCutParams::minForearmMm). Whether a
+      // view may show a forearm is noted on the way: where it is cut, and where it has no
+      // wrist line (the hand seen end-on), which cannot tell.
+      forearmSeen_ = config_.wristCut.minForearmMm <= 0;  // cut on every frame: not told
+      const auto cutHere = [&](const ViewCues& v) -> std::optional<WristLine> {
+        const auto line = wristLine(v.view, segs, config_.wristCut);
+        const double need = config_.wristCut.minForearmMm;
+        if (line && need > 0 && skinRunBeyondMm(v, *line, kForearmHalfWidthMm) < need) return std::nullopt;
+        forearmSeen_ = true;
+        return line;
+      };
+      if (const auto line = cutHere(left)) {
+        cutLeft_ = cutAtWrist(left, *line);
+        rated[0] = &cutLeft_;
+      }
+      if (const auto line = cutHere(right)) {
+        cutRight_ = cutAtWrist(right, *line);
+        rated[1] = &cutRight_;
+      }
+      timings_.cuesMs += clock.lap();  // the cut is part of the cue images
+    }
+    // The fingers are drawn together (the paper's draw) while a size is being fitted, where a
+    // finger's weight tells more of the size than of that finger, and until the images have
+    // been fitted well for a while, since a pose still settling after the hand was found is
+    // not near enough for the weight to be a product over the fingers. (Fitted, not valid: the
+    // depth and size checks withhold frames, they do not steer the filter.) Thumbs are
+    // redrawn over their range neither while a size is being fitted nor before as many frames
+    // have been fitted well since the hand was found: a pose still settling needs every
+    // particle. (Not frames in a row: a thumb in the wrong place makes poor fits.)
+    const bool sizing = fitting_ && !sizeSettled_;
+    const bool drawWhole = sizing || fitRun_ < config_.filter.perFingerAfterFitted;
+    thumbJumps_ = !sizing && fittedSinceFound_ >= config_.filter.perFingerAfterFitted;
+    predict();
+    timings_.diffuseMs += clock.lap();
+    const PartitionedResampler& resampler = drawWhole ? jointResampler_ : resampler_;
+    const auto step = [&] {
+      lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler);
+    };
+    // The shape fit probes with the particles of the frame's last iteration.
+    wantProbes_ = !shapeSettled_;
+    for (int k = 0; k < config_.filter.iterationsPerFrame; ++k) step();
+    // One more where this frame's best fit fell behind the recent frames'.
+    double drop = config_.filter.extraIterationDrop;
+    if (sizing) drop = std::max(drop, config_.size.fittingExtraIterationDrop);
+    if (drop > 0 && recentMix_ >= 0 && lastQuality_.bestMix < recentMix_ - drop) {
+      step();
+      ++timings_.extraIterations;
+    }
+    recentMix_ = recentMix_ < 0 ? lastQuality_.bestMix
+                                : (1.0 - kRecentMixWeight) * recentMix_ + kRecentMixWeight * lastQuality_.bestMix;
+    if (wantProbes_) {
+      wantProbes_ = false;
+      LapClock shapeClock;
+      fitShape(*rated[0], *rated[1]);
+      timings_.shapeMs += shapeClock.lap();
+    }
+    previousEstimate_ = before;
+    hasMotion_ = true;
+    followThumbPace();
+    if (config_.filter.refineRounds > 0) refined = refine(*rated[0], *rated[1]);
+  }
+  r.estimate = refined.value_or(lastEstimate_);
+  r.quality = lastQuality_;
+  judge(*rated[0], *rated[1], r);
+  return r;
+}
+
+}  // namespace handtrack

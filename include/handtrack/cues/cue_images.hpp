@@ -1,0 +1,71 @@
+// Image acquisition and preprocessing of paper IV.A, per camera: the frame is undistorted
+// and resized to the processing resolution, skin is found in HSV space (the area cue's
+// binary map Phi^a), and the gradient of the grey image inside the (dilated) skin mask gives
+// the mask-cut edge image Phi^e.
+#pragma once
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <string>
+
+#include "handtrack/cues/pixel_budget.hpp"
+#include "handtrack/rating/rating_backend.hpp"
+#include "handtrack/camera/stereo_camera.hpp"
+#include "handtrack/cues/stereo_matching.hpp"
+
+namespace handtrack {
+
+// OpenCV 8-bit HSV ranges: H in 0..179 (half degrees), S and V in 0..255. A hue range with
+// hueLo > hueHi wraps through red (e.g. 170..20).
+// Defaults: the literature's HSV skin box (H 0-50 deg, often with reds from 340 deg; S
+// 0.23-0.68), widened to S 0.16-0.78 and V from 0.1 so light and dark skin in shadow stay
+// in, and reds only from 344 deg: between the two lay mostly pink background (STB frame).
+struct SkinThresholds {
+  int hueLo = 172, hueHi = 25;
+  int satLo = 40, satHi = 200;
+  int valLo = 25, valHi = 255;
+};
+
+struct CueParams {
+  cv::Size processing{320, 240};
+  SkinThresholds skin;
+  int morphologyRadius = 1;  // opening then closing of the skin mask, pixels
+  int edgeMaskDilation = 2;  // the edge image keeps gradients this close to skin, pixels
+  PixelBudget budget{9000, 0.25, 1.0, 0.5};  // per-frame processing size (pixel_budget.hpp)
+  StereoMatchParams stereo;  // the depth cue's stereo matching (stereo_matching.hpp)
+};
+
+// Thresholds learnt from a region of a frame that shows only skin (--skin-sample X,Y,W,H):
+// the central range of its hue, saturation and value, widened by a margin.
+SkinThresholds learnSkinThresholds(const cv::Mat& frameBgr, const cv::Rect& region);
+
+// One camera's preprocessing. Maps and buffers are made once; extract() allocates nothing
+// after the first frame of a given size.
+class CueExtractor {
+ public:
+  CueExtractor(const StereoCamera& camera, int view, const CueParams& params);
+
+  // frameBgr: a full-resolution frame of this camera (size must match the calibration;
+  // throws handtrack::Error otherwise). Fills out.skin, out.edge, out.skinPixels,
+  // out.maxIntensity and out.view.
+  void extract(const cv::Mat& frameBgr, ViewCues& out);
+  // The same at another processing size (at most the frame's own), the pixel budget's choice.
+  void extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size processing);
+
+  // The undistorted processing-resolution colour image of the last extract() (overlays).
+  const cv::Mat& undistorted() const { return small_; }
+
+ private:
+  int index_;  // kLeft or kRight, for messages
+  int64_t frames_ = 0;
+  StereoCamera camera_;
+  PinholeView view_;     // at the size of the last extract()
+  bool distorted_ = true;  // false: the lens has no distortion and undistortion is skipped
+  CueParams params_;
+  cv::Size fullSize_;
+  cv::Mat map1_, map2_;
+  cv::Mat bgr_, undistortedFull_, small_, hsv_, grey_, gradX_, gradY_, magnitudeFull_, magnitude_,
+      dilated_;
+  cv::Mat openKernel_, edgeKernel_;
+};
+
+}  // namespace handtrack

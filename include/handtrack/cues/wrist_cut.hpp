@@ -1,0 +1,54 @@
+// The wrist cut: skin beyond the hand's wrist is not the hand. A bare forearm joins the
+// hand's skin blob (short sleeves, the common case), and the area cue (eq. 3) rewards a
+// model for every skin pixel it covers, so it slides and grows along the arm. Before a
+// frame is rated, the skin mask and the edge image of each view are cut at a line across
+// the hand's axis a margin beyond the last estimate's palm, and the forearm's pixels then
+// count against a model that covers them. The cut follows the estimate, so an estimate that
+// has slid toward the fingers would cut off the real palm and stay there: it is made only
+// where skin goes on past the line as a forearm does (minForearmMm), never at a sleeve
+// (perf/RESULTS.md).
+#pragma once
+#include <optional>
+
+#include "handtrack/model/hand_model.hpp"
+#include "handtrack/rating/rating_backend.hpp"
+
+namespace handtrack {
+
+struct WristCutParams {
+  // Distance of the cut beyond the estimate's palm as it is seen (the outline of its palm
+  // cones' wrist ends), mm at the wrist's depth; 0 switches the cut off.
+  double marginMm = 15;
+  // No cut where the hand's axis is seen this foreshortened or more (its image shorter than
+  // this share of its length): seen end-on, the line would cross the palm itself.
+  double minForeshortening = 0.6;
+  // Cut only where the skin goes on past the line for at least this far (mm at the wrist's
+  // depth): a bare forearm does, a sleeved wrist does not, and neither does the real palm
+  // beyond an estimate that has slid toward the fingers, which the cut would otherwise hold
+  // there. 0: cut wherever there is a line.
+  double minForearmMm = 60;
+};
+
+// Where a view is cut: pixels p with (p - point) . normal > 0 go. None when the cut is off,
+// the hand's axis is too foreshortened in this view, or the wrist is behind the camera.
+struct WristLine {
+  double x = 0, y = 0;    // a point on the line, processing pixels
+  double nx = 0, ny = 0;  // unit normal, toward the forearm
+  double pxPerMm = 0;     // image scale at the wrist's depth
+};
+// segs: the last estimate's (HandModel::segments), whose first four are the palm cones from
+// the wrist to the knuckles.
+std::optional<WristLine> wristLine(const PinholeView& view, const Segments& segs,
+                                   const WristCutParams& p);
+
+// How far (mm at the wrist's depth) the skin runs on past the line: a band across the axis,
+// `halfWidthMm` either side of its centre, is stepped along the normal while at least half of
+// it is skin, re-centred on its skin at each step so a bent wrist is followed; it stops at
+// the image's edge.
+double skinRunBeyondMm(const ViewCues& v, const WristLine& line, double halfWidthMm);
+
+// `in` with skin and edge pixels beyond the line removed (skinPixels recounted, the same
+// sequence number: the cut is a function of the frame and the last estimate).
+ViewCues cutAtWrist(const ViewCues& in, const WristLine& line);
+
+}  // namespace handtrack
