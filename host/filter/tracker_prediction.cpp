@@ -1,6 +1,6 @@
 // The tracker's prediction (the particle filter's diffusion, paper II.C, and beyond it): each
-// set explores, the tracked thumb drawn toward rest, the jumps of a finger, the thumb or the
-// whole hand, and the last frame's motion carried on.
+// particle diffused over what its set explores, the tracked thumb drawn toward rest, the jumps
+// of a finger, the thumb or the whole hand, and the last frame's motion carried on.
 #include <random>
 
 #include "handtrack/filter/tracker.hpp"
