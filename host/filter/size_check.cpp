@@ -23,8 +23,10 @@ SizeSample sizeSample(const std::vector<CueSums>& atSize, const std::vector<CueS
   s.depthHeld = depthHeld;
   s.onSkin = 1.0;
   s.skinBeyond = 1.0;
-  s.modelPixels = atSize.empty() ? 0.0 : 1e18;
-  for (const CueSums& a : atSize) s.modelPixels = std::min(s.modelPixels, double(a.areaPixels) * rowStep);
+  const auto smallest = std::min_element(atSize.begin(), atSize.end(), [](const CueSums& a, const CueSums& b) {
+    return a.areaPixels < b.areaPixels;
+  });
+  s.modelPixels = smallest == atSize.end() ? 0.0 : double(smallest->areaPixels) * rowStep;
   const size_t views = std::min(atSize.size(), grown.size());
   for (size_t v = 0; v < views; ++v) {
     const CueSums& a = atSize[v];

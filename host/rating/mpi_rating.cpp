@@ -16,6 +16,10 @@ namespace handtrack {
 
 using namespace mpi_wire;
 
+namespace {
+constexpr int kSlots = 4;  // cue images the workers keep (two views, two sizes)
+}  // namespace
+
 MpiEnvironment::MpiEnvironment(int& argc, char**& argv) {
   if (!launchedByMpi()) return;
   int provided = 0;

@@ -14,7 +14,6 @@
 namespace handtrack::mpi_wire {
 
 enum Command : int64_t { kStop = 0, kRate = 1, kHello = 2, kModel = 3 };
-constexpr int kSlots = 4;          // cue images the workers keep (two views, two sizes)
 constexpr int kNameChars = 160;    // "host: backend" of a rank
 constexpr int kRatingWordsFixed = 6;  // collision, area, edge, depth, mix, pi
 using Clock = std::chrono::steady_clock;
