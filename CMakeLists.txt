@@ -29,7 +29,7 @@ if(HANDTRACK_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui calib3d)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui calib3d dnn)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
@@ -66,6 +66,7 @@ add_library(handtrack_core STATIC
   host/cues/cue_images.cpp
   host/cues/wrist_cut.cpp
   host/cues/hand_detector.cpp
+  host/cues/palm_detector.cpp
   host/cues/pixel_budget.cpp
   # model/
   host/model/hand_state.cpp
@@ -114,6 +115,11 @@ target_link_libraries(handtrack_core
   PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE handtrack_embedded handtrack_kernels OpenCL::OpenCL)
 handtrack_warnings(handtrack_core)
+# The palm detector's network (models/, Apache-2.0) is read from the source tree, or from
+# where `cmake --install` puts it.
+target_compile_definitions(handtrack_core PRIVATE
+  HANDTRACK_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models"
+  HANDTRACK_INSTALL_MODEL_DIR="${CMAKE_INSTALL_PREFIX}/share/handtrack/models")
 
 if(NOT HANDTRACK_MPI STREQUAL "OFF")
   if(HANDTRACK_MPI STREQUAL "ON")
@@ -146,3 +152,6 @@ endif()
 if(HANDTRACK_FUZZ)
   add_subdirectory(fuzz)
 endif()
+
+install(TARGETS handtrack RUNTIME DESTINATION bin)
+install(DIRECTORY models/ DESTINATION share/handtrack/models)

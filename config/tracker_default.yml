@@ -111,6 +111,10 @@ init:
   # hand use a softer likelihood, so particles do not collapse onto a wrong pose.
   lambda_scale: 0.25
   palm_centre_depth_mm: 10.
+  # While a hand is tracked, the palm detector looks every this many frames (frames; 0: only
+  # while no hand is tracked): a palm seen in both views away from the estimate's is where
+  # the hand is, and it is found there again (the estimate had slid onto the arm).
+  palm_check_frames: 10
   loss_quality: 0.25
   # A best particle whose edge cue is below min_edge explains no image edge: the model was
   # fitted to a smooth skin blob (a face: about 0.03), not a hand (0.10 and more measured).

@@ -155,6 +155,9 @@ void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
   cmd->add_option("--kernel-dir", o.track.opencl.kernelDir, "load the OpenCL kernels from this folder instead of the embedded ones");
   cmd->add_option("--config", o.config, "tracker config YAML (overrides the embedded defaults)");
   cmd->add_option("--max-frames", o.track.maxFrames, "stop after this many frames");
+  cmd->add_option("--palm-model", o.track.palmModel,
+                  "palm detector network (ONNX) that finds the hand; none: find it on skin blobs alone "
+                  "(default: models/palm_detection/palm_detection_full.onnx)");
   cmd->add_option("--skin-sample", o.track.skinSample, "X,Y,W,H: learn the skin colour from this region of the first left frame");
   cmd->add_option("--fps", o.track.fps, "frame rate of file input, for time_ms")->capture_default_str();
   cmd->add_flag("!--no-progress", o.track.progress, "no progress line on stderr");

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "handtrack/cues/cue_images.hpp"
+#include "handtrack/cues/palm_detector.hpp"
 #include "handtrack/common/errors.hpp"
 #include "handtrack/output/one_euro_filter.hpp"
 #include "handtrack/output/output_sinks.hpp"
@@ -120,6 +121,29 @@ Outputs makeOutputs(const TrackOptions& o, const TrackerConfig& c, const StereoC
   return out;
 }
 
+// The palm detector a run finds hands with, or none: "none", or no shipped model (said once).
+std::unique_ptr<PalmDetector> makePalmDetector(const std::string& option) {
+  if (option == "none") return nullptr;
+  const std::string path = option.empty() ? defaultPalmModelPath() : option;
+  if (path.empty()) {
+    std::fprintf(stderr, "handtrack: warning: no palm detector model found (models/palm_detection/); "
+                         "finding the hand on skin blobs alone\n");
+    return nullptr;
+  }
+  return std::make_unique<PalmDetector>(path);
+}
+
+// Each view's palms, found in its raw frame, in that view's processing pixels.
+StereoPalms findPalms(PalmDetector& detector, const StereoFrame& f, const StereoCamera& camera,
+                      const ViewCues (&views)[2]) {
+  StereoPalms palms;
+  const cv::Mat* frames[2] = {&f.left, &f.right};
+  for (int v = 0; v < 2; ++v)
+    for (const PalmObservation& p : detector.detect(*frames[v]))
+      palms[v].push_back(undistortPalm(p, camera, v, views[v].view));
+  return palms;
+}
+
 }  // namespace
 
 double TrackSummary::latencyPercentile(double p) const {
@@ -177,6 +201,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   std::unique_ptr<RatingBackend> backend;
   if (o.backend != "auto") backend = distributed(makeBackend(o.backend, model, config.rating, opencl), o.mpiTimeoutS);
   Outputs outputs = makeOutputs(o, config, camera, model.stateDim());
+  std::unique_ptr<PalmDetector> palmDetector = makePalmDetector(o.palmModel);
   JsonLinesWriter out(o.outPath);
   TrackSummary summary;
   std::unique_ptr<Tracker> tracker;
@@ -264,7 +289,15 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
       if (!backend) backend = distributed(makeBackend(o.backend, model, config.rating, opencl), o.mpiTimeoutS);
       tracker = std::make_unique<Tracker>(model, config, *backend);
     }
-    const TrackResult r = tracker->track(views[0], views[1]);
+    // The palm detector looks for a hand while none is tracked, and checks a tracked one
+    // every init.palm_check_frames.
+    std::optional<StereoPalms> palms;
+    const int check = config.init.palmCheckFrames;
+    if (palmDetector && (!tracker->tracking() || (check > 0 && summary.frames % check == 0))) {
+      palms = findPalms(*palmDetector, frame, camera, views);
+      times.detectMs += clock.lap();
+    }
+    const TrackResult r = tracker->track(views[0], views[1], palms ? &*palms : nullptr);
     clock.lap();
     // Robot commands come from valid estimates only; while the hand is lost the last valid
     // command is held (the UDP sink says so in each datagram).

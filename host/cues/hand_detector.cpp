@@ -102,9 +102,81 @@ std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& ri
       const double viewMismatch = std::fabs(std::log((l.radiusPx * X->z()) / (r.radiusPx * inRight.z())));
       const double score = sizeMismatch + 2.0 * viewMismatch + err / allowed;
       if (!best || score < bestScore) {
-        best = HandDetection{*X, l, r};
+        best = HandDetection{*X, l, r, std::nullopt, {}, {}};
         bestScore = score;
       }
+    }
+  }
+  return best;
+}
+
+namespace {
+
+// The model's points that the palm detector's keypoints stand for, in PalmKeypoint order:
+// wrist, index to little knuckle, thumb base.
+constexpr int kModelPalmPoint[kPosePalmPoints] = {0, 5, 9, 13, 17, 1};
+// A detected palm this many times the model's wrist-to-knuckle length, or its inverse, is
+// not a hand (adult hands differ by about 1.3 either way).
+constexpr double kPalmLengthRatio = 1.7;
+// Two views' palms are one palm if their keypoints reproject within this share of the palm's
+// box (the network's keypoints wander by about a tenth of it) or maxReprojectionPx.
+constexpr double kPalmReprojectionShare = 0.2;
+
+std::array<Eigen::Vector3d, kPosePalmPoints> modelPalmPoints(const HandModel& model, const HandState& s) {
+  const Keypoints k = model.keypoints(s);
+  std::array<Eigen::Vector3d, kPosePalmPoints> out;
+  for (int i = 0; i < kPosePalmPoints; ++i) out[i] = k[kModelPalmPoint[i]];
+  return out;
+}
+
+}  // namespace
+
+std::optional<HandDetection> detectPalm(const PinholeView& left, const std::vector<PalmObservation>& ls,
+                                        const PinholeView& right, const std::vector<PalmObservation>& rs,
+                                        const DetectorParams& p, const HandModel& model) {
+  const auto rest = modelPalmPoints(model, model.openHand(Eigen::Vector3d::Zero()));
+  const double palmLength = (rest[kPalmMiddleMcp] - rest[kPalmWrist]).norm();
+  std::optional<HandDetection> best;
+  double bestScore = 0;
+  for (const PalmObservation& l : ls) {
+    for (const PalmObservation& r : rs) {
+      std::array<Eigen::Vector3d, kPosePalmPoints> X;
+      double err = 0;
+      bool ok = true;
+      for (int k = 0; k < kPosePalmPoints && ok; ++k) {
+        const auto x = triangulate(left, l.keypoints[k], right, r.keypoints[k]);
+        if (!x || x->z() < p.minDepthMm || x->z() > p.maxDepthMm ||
+            (right.R * *x + right.t).z() < p.minDepthMm) {
+          ok = false;
+          break;
+        }
+        X[k] = *x;
+        err = std::max({err, (projectTo(left, *x) - l.keypoints[k]).norm(),
+                        (projectTo(right, *x) - r.keypoints[k]).norm()});
+      }
+      if (!ok) continue;
+      const double boxPx = 0.5 * (std::sqrt(l.box.area()) + std::sqrt(r.box.area()));
+      const double allowed = std::max(p.maxReprojectionPx, kPalmReprojectionShare * boxPx);
+      const double ratio = (X[kPalmMiddleMcp] - X[kPalmWrist]).norm() / palmLength;
+      if (err > allowed) continue;
+      if (std::fabs(std::log(ratio)) > std::log(kPalmLengthRatio)) continue;
+      const Eigen::Vector3d centre = 0.5 * (X[kPalmWrist] + X[kPalmMiddleMcp]);
+      // Places refused for a blob that met no edges are not passed over here: what refuses
+      // a face is that it is no palm, and a palm found again is the hand, tried again.
+      const double score = l.score * r.score * (1.0 - 0.5 * err / allowed);
+      if (best && score <= bestScore) continue;
+      bestScore = score;
+      const auto observe = [&](const PinholeView& v, const PalmObservation& o) {
+        BlobObservation b;
+        const Eigen::Vector2d c = projectTo(v, centre);
+        const Eigen::Vector2d d = o.keypoints[kPalmMiddleMcp] - o.keypoints[kPalmWrist];
+        b.x = c.x();
+        b.y = c.y();
+        b.radiusPx = 0.5 * std::sqrt(o.box.area());
+        b.fingerAngle = std::atan2(d.y(), d.x());
+        return b;
+      };
+      best = HandDetection{centre, observe(left, l), observe(right, r), X, l, r};
     }
   }
   return best;
@@ -125,6 +197,22 @@ double palmRadiusMm(const HandModel& model) {
 }
 
 HandState initialState(const HandModel& model, const HandDetection& d, double palmDepthMm) {
+  if (d.palmPoints) {
+    // The open hand's palm points moved onto the detected ones (least squares, no scale),
+    // then pushed palmDepthMm away from the cameras: the keypoints lie on the skin.
+    HandState s = model.openHand(Eigen::Vector3d::Zero());
+    const auto rest = modelPalmPoints(model, s);
+    Eigen::Matrix<double, 3, kPosePalmPoints> from, to;
+    for (int i = 0; i < kPosePalmPoints; ++i) {
+      from.col(i) = rest[i];
+      to.col(i) = (*d.palmPoints)[i];
+    }
+    const Eigen::Matrix4d T = Eigen::umeyama(from, to, false);  // the open hand has no rotation
+    const Eigen::AngleAxisd aa(Eigen::Matrix3d(T.topLeftCorner<3, 3>()));
+    s.segment<3>(kRx) = aa.angle() * aa.axis();
+    s.head<3>() = T.topRightCorner<3, 1>() + palmDepthMm * d.palmCentre.normalized();
+    return model.limits().clamp(s);
+  }
   // In-plane rotation that turns the model's fingers (-y) toward the observed direction.
   const double rz = d.left.fingerAngle + M_PI / 2;
   HandState s = model.openHand(Eigen::Vector3d::Zero());

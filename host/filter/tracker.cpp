@@ -17,6 +17,10 @@ constexpr int64_t kRefusedFrames = 150;
 constexpr size_t kMaxRefused = 8;
 // Radius of a refused place, in palm radii (HandDetector's excludedRadiusMm).
 constexpr double kRefusedPalmRadii = 1.5;
+// A palm whose wrist and knuckles the detector finds farther than this from the estimate's,
+// on average, in palm radii (about 30 mm; the detector's points lie on the skin, about 10 mm
+// off the model's joints), is not where the estimate is: the estimate slid off the hand.
+constexpr double kPalmMovedRadii = 0.7;
 // Half the width of the band that looks for a forearm past the wrist cut: a forearm is
 // 45-65 mm across, so half its width lies within it wherever the arm is.
 constexpr double kForearmHalfWidthMm = 20.0;
@@ -47,12 +51,52 @@ Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBack
       sizeLo_(config.size.lo),
       sizeHi_(config.size.hi) {}
 
-bool fittedWell(const FrameQuality& q, const InitParams& init) {
-  return q.bestMix >= init.lossQuality && q.bestEdge >= init.minEdge;
+bool fittedWell(const FrameQuality& q, const InitParams& init, bool palmSeen) {
+  return q.bestMix >= init.lossQuality && (palmSeen || q.bestEdge >= init.minEdge);
 }
 
-void Tracker::initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right) {
+namespace {
+
+// Mean distance of the palm detector's wrist and knuckles from the model's.
+double palmPointsDistance(const HandDetection& d, const Keypoints& k) {
+  constexpr int kModelPoint[] = {0, 5, 9, 13, 17};  // wrist, index to little knuckle
+  double sum = 0;
+  for (int i = 0; i < 5; ++i) sum += ((*d.palmPoints)[i] - k[kModelPoint[i]]).norm();
+  return sum / 5;
+}
+
+// Whether X (world) projects into one of the palms' boxes, grown by a quarter; true where
+// the view has none (the detector saw nothing there to contradict).
+bool inPalmBox(const PinholeView& v, const Eigen::Vector3d& X, const std::vector<PalmObservation>& palms) {
+  if (palms.empty()) return true;
+  const Eigen::Vector3d c = v.R * X + v.t;
+  if (c.z() <= 0) return false;
+  const cv::Point2d p(v.fx * c.x() / c.z() + v.cx, v.fy * c.y() / c.z() + v.cy);
+  for (const PalmObservation& o : palms) {
+    const cv::Rect2d& b = o.box;
+    if (cv::Rect2d(b.x - b.width / 8, b.y - b.height / 8, b.width * 1.25, b.height * 1.25).contains(p)) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+void Tracker::initialise(const HandDetection& d, const ViewCues& leftIn, const ViewCues& rightIn) {
   const HandState start = initialState(model_, d, config_.init.palmCentreDepthMm);
+  // A palm the detector found has its wrist where the detector saw it: the forearm is cut
+  // off there while the hand is searched, or the annealing slides the model up the arm.
+  const ViewCues* views[2] = {&leftIn, &rightIn};
+  if (d.palmPoints && config_.wristCut.marginMm > 0) {
+    const Segments segs = model_.segments(start, size_);
+    ViewCues* cut[2] = {&cutLeft_, &cutRight_};
+    for (int v = 0; v < 2; ++v)
+      if (const auto line = wristLine(views[v]->view, segs, config_.wristCut)) {
+        *cut[v] = cutAtWrist(*views[v], *line);
+        views[v] = cut[v];
+      }
+  }
+  const ViewCues& left = *views[0];
+  const ViewCues& right = *views[1];
   const size_t n = static_cast<size_t>(config_.filter.particles);
   set_.states.assign(n, start);
   set_.weights.assign(n, 1.0 / static_cast<double>(n));
@@ -230,7 +274,12 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
   if (const auto gap = stereoDepthGap(model_.segments(r.estimate, size_), left, right))
     r.quality.depthGapMm = gap->gapMm();
   const bool poorMix = r.quality.bestMix < config_.init.lossQuality;
-  const bool poor = !fittedWell(r.quality, config_.init);
+  // A palm the detector saw where the estimate is (found there, or its last check) is a
+  // hand, not a smooth skin blob: its edge cue is not asked (a small blurred hand on a
+  // webcam meets fewer edges than min_edge asks of a hand seen well).
+  const int checkWindow = 2 * std::max(1, config_.init.palmCheckFrames);
+  const bool palmSeen = palmFrame_ >= 0 && frame_ - palmFrame_ <= checkWindow;
+  const bool poor = !fittedWell(r.quality, config_.init, palmSeen);
   lowQualityRun_ = poor ? lowQualityRun_ + 1 : 0;
   fitRun_ = poor ? 0 : fitRun_ + 1;
   fittedSinceFound_ += poor ? 0 : 1;
@@ -329,25 +378,59 @@ HandState Tracker::refine(const ViewCues& left, const ViewCues& right) {
   return e.state;
 }
 
-TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
+DetectorParams Tracker::detectorParams(const ViewCues& left) {
+  DetectorParams dp;
+  // min_blob_pixels is counted at the configured processing size; the pixel budget may
+  // have chosen a coarser one for this frame.
+  const double share = static_cast<double>(left.view.width) / config_.cues.processing.width;
+  dp.minPixels = std::max(1, static_cast<int>(std::lround(config_.init.minBlobPixels * share * share)));
+  dp.palmRadiusMm = palmRadiusMm(model_);
+  dp.minDepthMm = model_.limits().lo[kTz];
+  dp.maxDepthMm = model_.limits().hi[kTz];
+  std::erase_if(refused_, [&](const Refused& x) { return x.untilFrame <= frame_; });
+  for (const Refused& x : refused_) dp.excluded.push_back(x.at);
+  dp.excludedRadiusMm = kRefusedPalmRadii * dp.palmRadiusMm;
+  return dp;
+}
+
+TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const StereoPalms* palms) {
   ++frame_;
   TrackResult r;
   const ViewCues* rated[2] = {&left, &right};  // the views as rated: cut at the wrist or not
   std::optional<HandState> refined;  // the estimate reported, where it is refined
+  std::optional<HandDetection> d;
+  if (tracking_ && palms) {
+    // The palm detector's look while tracking: a palm in both views away from the
+    // estimate's is the hand, found again there.
+    LapClock clock;
+    d = detectPalm(left.view, (*palms)[kLeft], right.view, (*palms)[kRight], detectorParams(left), model_);
+    const Keypoints k = model_.keypoints(lastEstimate_, size_);
+    const Eigen::Vector3d centre = 0.5 * (k[0] + k[9]);
+    // Moved: its points are off the estimate's, and the estimate's palm centre lies outside
+    // the palm's box in a view (the detector's points are rough on hands unlike those it
+    // learnt, such as a model's cones; its box is not).
+    if (d && palmPointsDistance(*d, k) > kPalmMovedRadii * palmRadiusMm(model_) &&
+        (!inPalmBox(left.view, centre, {d->leftPalm}) || !inPalmBox(right.view, centre, {d->rightPalm}))) {
+      tracking_ = false;
+    } else {
+      if (d) palmFrame_ = frame_;
+      d.reset();
+    }
+    timings_.detectMs += clock.lap();
+  }
   if (!tracking_) {
     LapClock clock;
-    DetectorParams dp;
-    // min_blob_pixels is counted at the configured processing size; the pixel budget may
-    // have chosen a coarser one for this frame.
-    const double share = static_cast<double>(left.view.width) / config_.cues.processing.width;
-    dp.minPixels = std::max(1, static_cast<int>(std::lround(config_.init.minBlobPixels * share * share)));
-    dp.palmRadiusMm = palmRadiusMm(model_);
-    dp.minDepthMm = model_.limits().lo[kTz];
-    dp.maxDepthMm = model_.limits().hi[kTz];
-    std::erase_if(refused_, [&](const Refused& x) { return x.untilFrame <= frame_; });
-    for (const Refused& x : refused_) dp.excluded.push_back(x.at);
-    dp.excludedRadiusMm = kRefusedPalmRadii * dp.palmRadiusMm;
-    const auto d = detectHand(left, right, dp);
+    if (!d) {
+      const DetectorParams dp = detectorParams(left);
+      if (palms) d = detectPalm(left.view, (*palms)[kLeft], right.view, (*palms)[kRight], dp, model_);
+      if (!d) d = detectHand(left, right, dp);
+      // A blob where a view's palm detector saw palms elsewhere is not the hand (an arm,
+      // with the hand out of the other view's sight).
+      if (d && !d->palmPoints && palms &&
+          (!inPalmBox(left.view, d->palmCentre, (*palms)[kLeft]) ||
+           !inPalmBox(right.view, d->palmCentre, (*palms)[kRight])))
+        d.reset();
+    }
     const double detectMs = clock.lap();
     timings_.detectMs += detectMs;
     if (!d) {  // no hand yet: not valid, nothing estimated
@@ -356,6 +439,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right) {
     }
     initialise(*d, left, right);
     lastFound_ = d->palmCentre;
+    palmFrame_ = d->palmPoints ? frame_ : -1;
     timings_.initialiseMs += detectMs + clock.lap();
     ++timings_.initialisations;
     tracking_ = true;

@@ -100,6 +100,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["init.sigma_scale"] = [&](auto& n, auto& k) { i.sigmaScale = p.positive(n, k); };
   s["init.lambda_scale"] = [&](auto& n, auto& k) { i.lambdaScale = p.positive(n, k); };
   s["init.palm_centre_depth_mm"] = [&](auto& n, auto& k) { i.palmCentreDepthMm = p.number(n, k); };
+  s["init.palm_check_frames"] = [&](auto& n, auto& k) { i.palmCheckFrames = p.integer(n, k, 0); };
   s["init.loss_quality"] = [&](auto& n, auto& k) { i.lossQuality = p.fraction(n, k); };
   s["init.min_edge"] = [&](auto& n, auto& k) { i.minEdge = p.fraction(n, k); };
   s["init.max_depth_gap_mm"] = [&](auto& n, auto& k) { i.maxDepthGapMm = p.number(n, k); };

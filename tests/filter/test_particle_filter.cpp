@@ -784,6 +784,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"init.sigma_scale", [](const TrackerConfig& c) { return c.init.sigmaScale; }},
       {"init.lambda_scale", [](const TrackerConfig& c) { return c.init.lambdaScale; }},
       {"init.palm_centre_depth_mm", [](const TrackerConfig& c) { return c.init.palmCentreDepthMm; }},
+      {"init.palm_check_frames", [](const TrackerConfig& c) { return double(c.init.palmCheckFrames); }},
       {"init.loss_quality", [](const TrackerConfig& c) { return c.init.lossQuality; }},
       {"init.min_edge", [](const TrackerConfig& c) { return c.init.minEdge; }},
       {"init.max_depth_gap_mm", [](const TrackerConfig& c) { return c.init.maxDepthGapMm; }},

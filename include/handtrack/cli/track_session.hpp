@@ -25,6 +25,9 @@ struct TrackOptions {
   double fps = 30.0;               // frame rate of file sources, for time_ms
   bool progress = true;            // progress line on stderr
   std::string skinSample;          // "X,Y,W,H" in the first left frame, or empty
+  // The palm detector's network (palm_detector.hpp) that finds the hand; "" takes the one
+  // shipped (defaultPalmModelPath), "none" finds it on the skin blobs alone.
+  std::string palmModel;
   std::string robotFile;           // robot hand YAML; empty: the embedded Gifu Hand III
   std::string csvPath;             // also write a CSV file
   std::string udpTarget;           // also stream to HOST:PORT

@@ -7,6 +7,8 @@
 #include <vector>
 
 #include "handtrack/model/hand_model.hpp"
+// After hand_model.hpp: HandSide's kLeft and kRight would shadow the camera's otherwise.
+#include "handtrack/cues/palm_detector.hpp"
 #include "handtrack/rating/rating_backend.hpp"
 
 namespace handtrack {
@@ -18,9 +20,16 @@ struct BlobObservation {
   double fingerAngle = 0;   // image-plane angle from the palm centre toward the fingers, rad
 };
 
+// The palm keypoints a hand's pose is started from: wrist, the four knuckles, thumb base.
+inline constexpr int kPosePalmPoints = 6;
+
 struct HandDetection {
   Eigen::Vector3d palmCentre;  // mm, world (left camera) frame, on the skin surface
   BlobObservation left, right;
+  // Found by the palm detector: its keypoints (PalmKeypoint order, up to the thumb base)
+  // triangulated, world mm, on the skin surface; they give the hand's whole orientation.
+  std::optional<std::array<Eigen::Vector3d, kPosePalmPoints>> palmPoints;
+  PalmObservation leftPalm, rightPalm;  // the observations they came from
 };
 
 struct DetectorParams {
@@ -47,8 +56,18 @@ std::optional<BlobObservation> largestSkinBlob(const ViewCues& cues, int minPixe
 std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& right,
                                         const DetectorParams& p);
 
+// The hand as the palm detector saw it (palm_detector.hpp), observations in each view's
+// processing pixels: the pair of palms, one per view, whose keypoints triangulate to one 3D
+// palm (small reprojection error: the epipolar constraint of whatever rig it is), at a depth
+// in range and of a hand's size; the most confident such pair.
+std::optional<HandDetection> detectPalm(const PinholeView& left, const std::vector<PalmObservation>& ls,
+                                        const PinholeView& right, const std::vector<PalmObservation>& rs,
+                                        const DetectorParams& p, const HandModel& model);
+
 // An open hand, palm toward the camera, placed so that its palm centre lies palmDepthMm
-// behind the detected one, turned in the image plane toward the detected finger direction.
+// behind the detected one, turned in the image plane toward the detected finger direction;
+// where the palm detector found it, the open hand's wrist, knuckles and thumb base fitted
+// to the detected ones (rotation and position), palmDepthMm behind the skin.
 HandState initialState(const HandModel& model, const HandDetection& d, double palmDepthMm);
 
 // The hand-frame point the detector calls palm centre: the middle of the palm.

@@ -38,7 +38,8 @@ struct FrameQuality {
 // Whether a frame's estimate explains its images (no poor fit): its best cue mix reaches
 // init.loss_quality and its edge cue init.min_edge. What counts towards a loss, and what the
 // per-finger draws wait for.
-bool fittedWell(const FrameQuality& q, const InitParams& init);
+// palmSeen: the palm detector saw a palm where the estimate is, lately; its edge cue is not asked.
+bool fittedWell(const FrameQuality& q, const InitParams& init, bool palmSeen = false);
 
 // The size factors of n particles where a size fit begins (the first one's is size): where
 // the size check saw a model smaller than the hand (lo above p.lo), drawn evenly over
@@ -61,7 +62,9 @@ class Tracker {
  public:
   Tracker(const HandModel& model, const TrackerConfig& config, RatingBackend& backend);
 
-  TrackResult track(const ViewCues& left, const ViewCues& right);
+  // palms: what the palm detector found in this frame's views, where it was run (it is
+  // wanted while !tracking()); without them the hand is found on the skin blobs alone.
+  TrackResult track(const ViewCues& left, const ViewCues& right, const StereoPalms* palms = nullptr);
 
   const ParticleSet& particles() const { return set_; }
   bool tracking() const { return tracking_; }
@@ -89,6 +92,8 @@ class Tracker {
   const StageTimings& timings() const { return timings_; }
 
  private:
+  // The hand detector's parameters for this frame (views at `left`'s processing size).
+  DetectorParams detectorParams(const ViewCues& left);
   void initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right);
   // One particle-filter iteration; returns the weighted mean.
   // lambdaScale softens the likelihood: weights are exp(-lambdaScale * lambda * (1 - mix)).
@@ -183,6 +188,8 @@ class Tracker {
   // Where the detector last found the hand, and the places refused since for lack of edges
   // (each with the frame it expires at): the detector passes over them.
   Eigen::Vector3d lastFound_ = Eigen::Vector3d::Zero();
+  // The frame the palm detector last saw a palm where the estimate is (-1: not since found).
+  int64_t palmFrame_ = -1;
   struct Refused {
     Eigen::Vector3d at;
     int64_t untilFrame;

@@ -72,6 +72,11 @@ struct InitParams {
   double sigmaScale = 3.0;          // initial spread, in units of FilterParams::sigma, annealed to 1
   double lambdaScale = 0.25;        // initial lambda, as a share of rating.lambda, annealed to 1
   double palmCentreDepthMm = 10.0;  // palm axis behind the skin seen at the palm centre
+  // While a hand is tracked, the palm detector (palm_detector.hpp) looks on every this many
+  // frames: a palm it finds in both views away from the estimate's is where the hand is (the
+  // estimate slid onto the arm, or onto another blob), and the hand is found there again.
+  // 0: the detector looks only while no hand is tracked.
+  int palmCheckFrames = 10;
   double lossQuality = 0.25;        // best particle's cue mix below this ...
   // ... or its edge cue (eq. 4) below this: the model's outline meets no image edges, as on
   // a face or another smooth skin-coloured blob the model was fitted to (0.03 there; 0.10 and

@@ -1,0 +1,189 @@
+// The palm detector (palm_detector.hpp) and the hand found with it, on the real webcam clip
+// of tests/data/real_webcam_pair: a converging pair, the arm entering from the top of one
+// view and the side of the other, with MediaPipe-stereo's keypoints as the reference.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "handtrack/cli/track_session.hpp"
+#include "handtrack/common/errors.hpp"
+#include "handtrack/cues/cue_images.hpp"
+#include "handtrack/cues/hand_detector.hpp"
+#include "handtrack/filter/tracker.hpp"
+#include "handtrack/rating/parallel_backend.hpp"
+#include "temp_dir.hpp"
+
+namespace handtrack {
+namespace {
+
+const std::string kClip = std::string(HANDTRACK_TEST_DATA_DIR) + "/real_webcam_pair";
+
+// Frame `index` of one of the clip's videos.
+cv::Mat clipFrame(const std::string& side, int index) {
+  cv::VideoCapture video(kClip + "/" + side + ".mp4");
+  cv::Mat frame;
+  for (int i = 0; i <= index; ++i) video.read(frame);
+  return frame;
+}
+
+// MediaPipe-stereo's keypoints of a frame (mm, left camera), empty where it found no hand.
+std::vector<Eigen::Vector3d> reference(int frame) {
+  std::ifstream in(kClip + "/mediapipe_stereo.jsonl");
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    if (j["frame"] != frame) continue;
+    std::vector<Eigen::Vector3d> k;
+    if (j["valid"])
+      for (const auto& p : j["keypoints_mm"]) k.emplace_back(p[0], p[1], p[2]);
+    return k;
+  }
+  return {};
+}
+
+PalmDetector detector() { return PalmDetector(defaultPalmModelPath()); }
+
+TEST(PalmDetector, FindsThePalmInBothViewsAndNoneWhereTheHandIsOutOfView) {
+  ASSERT_FALSE(defaultPalmModelPath().empty()) << "models/palm_detection/palm_detection_full.onnx";
+  PalmDetector d = detector();
+  // Frame 60: the hand points at the desk, seen from above (left) and from the side (right).
+  for (const char* side : {"left", "right"}) {
+    const auto palms = d.detect(clipFrame(side, 60));
+    ASSERT_FALSE(palms.empty()) << side;
+    EXPECT_GT(palms[0].score, 0.9f) << side;
+    EXPECT_GT(palms[0].box.width, 60) << side;  // a palm about 120 px across in 720
+    EXPECT_LT(palms[0].box.width, 200) << side;
+  }
+  // Frame 0: the hand is out of the left view; its bare upper arm is no palm.
+  EXPECT_TRUE(d.detect(clipFrame("left", 0)).empty());
+}
+
+TEST(PalmDetector, AMissingOrBrokenModelFileIsNamed) {
+  try {
+    PalmDetector d("/no/such/palm.onnx");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("/no/such/palm.onnx"), std::string::npos) << e.what();
+  }
+  handtrack::testing::TempDir dir("handtrack_palm");
+  const std::string broken = dir.path("broken.onnx");
+  std::ofstream(broken) << "not a network";
+  try {
+    PalmDetector d(broken);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(broken), std::string::npos) << e.what();
+  }
+}
+
+struct ClipFrame {
+  ViewCues views[2];
+  StereoPalms palms;
+};
+
+ClipFrame cuesOf(int frame, PalmDetector& d, const StereoCamera& camera) {
+  ClipFrame f;
+  const CueParams params = defaultTrackerConfig().cues;
+  const char* sides[2] = {"left", "right"};
+  for (int v = 0; v < 2; ++v) {
+    const cv::Mat image = clipFrame(sides[v], frame);
+    CueExtractor(camera, v, params).extract(image, f.views[v]);
+    for (const PalmObservation& p : d.detect(image))
+      f.palms[v].push_back(undistortPalm(p, camera, v, f.views[v].view));
+  }
+  return f;
+}
+
+TEST(PalmDetector, TwoViewsPalmsTriangulateToTheHandAndStartItsPose) {
+  const StereoCamera camera = StereoCamera::load(kClip + "/calib.yml");
+  PalmDetector d = detector();
+  const ClipFrame f = cuesOf(60, d, camera);
+  const HandModel model = HandModel::defaultModel();
+  DetectorParams p;
+  const auto found = detectPalm(f.views[0].view, f.palms[0], f.views[1].view, f.palms[1], p, model);
+  ASSERT_TRUE(found);
+  ASSERT_TRUE(found->palmPoints);
+  const auto ref = reference(60);
+  ASSERT_EQ(ref.size(), 21u);
+  // The detector's wrist and middle knuckle against MediaPipe-stereo's landmarks (which its
+  // landmark model refines from the same kind of detection): within a palm's thickness.
+  EXPECT_LT(((*found->palmPoints)[kPalmWrist] - ref[0]).norm(), 30.0);
+  EXPECT_LT(((*found->palmPoints)[kPalmMiddleMcp] - ref[9]).norm(), 30.0);
+  // The start: the open hand laid on those points, its wrist and knuckles near MediaPipe's.
+  const Keypoints k = model.keypoints(initialState(model, *found, 10.0));
+  for (const int i : {0, 5, 9, 17}) EXPECT_LT((k[i] - ref[i]).norm(), 35.0) << "keypoint " << i;
+  // Two palms that are not one (the right view's moved along its rows by a palm) pair to none.
+  std::vector<PalmObservation> moved = f.palms[1];
+  for (PalmObservation& o : moved) {
+    for (auto& q : o.keypoints) q.y() += o.box.height;
+    o.box.y += o.box.height;
+  }
+  EXPECT_FALSE(detectPalm(f.views[0].view, f.palms[0], f.views[1].view, moved, p, model));
+}
+
+TEST(PalmDetector, TheTrackerFindsThePalmAndIsMovedBackToItWhenItSlidesOff) {
+  const StereoCamera camera = StereoCamera::load(kClip + "/calib.yml");
+  PalmDetector d = detector();
+  TrackerConfig c = defaultTrackerConfig();
+  c.filter.particles = 600;
+  const HandModel model = HandModel::defaultModel();
+  ParallelCpuBackend backend(model, c.rating);
+  Tracker tracker(model, c, backend);
+  const ClipFrame f = cuesOf(60, d, camera);
+  const TrackResult found = tracker.track(f.views[0], f.views[1], &f.palms);
+  ASSERT_TRUE(found.initialised);
+  const auto ref = reference(60);
+  EXPECT_LT((tracker.model().keypoints(tracker.estimate())[0] - ref[0]).norm(), 40.0);
+  // The same frame again, its palms where they are: the track stays.
+  EXPECT_FALSE(tracker.track(f.views[0], f.views[1], &f.palms).initialised);
+  // The palm seen 80 mm away (the estimate slid up the arm, as it were): found again there.
+  DetectorParams p;
+  const auto at = detectPalm(f.views[0].view, f.palms[0], f.views[1].view, f.palms[1], p, model);
+  ASSERT_TRUE(at);
+  StereoPalms away = f.palms;
+  const Eigen::Vector3d shift(0, -80, 0);
+  for (int v = 0; v < 2; ++v) {
+    const PinholeView& view = f.views[v].view;
+    PalmObservation& o = away[v].front();
+    const auto project = [&](const Eigen::Vector3d& X) {
+      const Eigen::Vector3d q = view.R * X + view.t;
+      return Eigen::Vector2d(view.fx * q.x() / q.z() + view.cx, view.fy * q.y() / q.z() + view.cy);
+    };
+    for (int k = 0; k < kPosePalmPoints; ++k) o.keypoints[k] = project((*at->palmPoints)[k] + shift);
+    const Eigen::Vector2d move = project(at->palmCentre + shift) - project(at->palmCentre);
+    o.box.x += move.x();
+    o.box.y += move.y();
+  }
+  const TrackResult moved = tracker.track(f.views[0], f.views[1], &away);
+  EXPECT_TRUE(moved.initialised);
+}
+
+TEST(PalmDetector, RealClipFrameWithTheHandOutOfOneViewIsNotValid) {
+  // The clip's first frames: the hand rests on the keyboard, seen by the right camera only;
+  // the left sees the bare upper arm. Before the palm detector, frame 0 was called valid
+  // with the model on that arm.
+  handtrack::testing::TempDir dir("handtrack_palm_clip");
+  TrackerConfig c = defaultTrackerConfig();
+  c.filter.particles = 600;
+  TrackOptions o;
+  o.backend = "cpu";
+  o.progress = false;
+  o.maxFrames = 3;
+  o.outPath = dir.path("out.jsonl");
+  auto src = openVideoPair(kClip + "/left.mp4", kClip + "/right.mp4");
+  runTracking(*src, StereoCamera::load(kClip + "/calib.yml"), HandModel::defaultModel(), c, o);
+  std::ifstream in(o.outPath);
+  std::string line;
+  int frames = 0;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    EXPECT_FALSE(j["valid"]) << line;
+    ++frames;
+  }
+  EXPECT_EQ(frames, 3);
+}
+
+}  // namespace
+}  // namespace handtrack
