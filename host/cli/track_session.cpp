@@ -293,11 +293,14 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     // every init.palm_check_frames.
     std::optional<StereoPalms> palms;
     const int check = config.init.palmCheckFrames;
+    double palmMs = 0;
     if (palmDetector && (!tracker->tracking() || (check > 0 && summary.frames % check == 0))) {
       palms = findPalms(*palmDetector, frame, camera, views);
-      times.detectMs += clock.lap();
+      palmMs = clock.lap();
+      times.detectMs += palmMs;
     }
     const TrackResult r = tracker->track(views[0], views[1], palms ? &*palms : nullptr);
+    if (r.initialised) times.initialiseMs += palmMs;  // the search that found it
     clock.lap();
     // Robot commands come from valid estimates only; while the hand is lost the last valid
     // command is held (the UDP sink says so in each datagram).

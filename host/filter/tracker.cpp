@@ -407,10 +407,11 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
     const Keypoints k = model_.keypoints(lastEstimate_, size_);
     const Eigen::Vector3d centre = 0.5 * (k[0] + k[9]);
     // Moved: its points are off the estimate's, and the estimate's palm centre lies outside
-    // the palm's box in a view (the detector's points are rough on hands unlike those it
-    // learnt, such as a model's cones; its box is not).
+    // the palm's box in both views (the detector's points are rough on hands unlike those
+    // it learnt, a model's cones 40-95 mm off, and its box in one view now and then; the
+    // real clip's estimate slid up the arm leaves both boxes).
     if (d && palmPointsDistance(*d, k) > kPalmMovedRadii * palmRadiusMm(model_) &&
-        (!inPalmBox(left.view, centre, {d->leftPalm}) || !inPalmBox(right.view, centre, {d->rightPalm}))) {
+        !inPalmBox(left.view, centre, {d->leftPalm}) && !inPalmBox(right.view, centre, {d->rightPalm})) {
       tracking_ = false;
     } else {
       if (d) palmFrame_ = frame_;
