@@ -15,6 +15,11 @@
 
 namespace handtrack {
 
+Eigen::Vector2d projectPoint(const PinholeView& v, const Eigen::Vector3d& X) {
+  const Eigen::Vector3d c = v.R * X + v.t;
+  return {v.fx * c.x() / c.z() + v.cx, v.fy * c.y() / c.z() + v.cy};
+}
+
 std::optional<Eigen::Vector3d> triangulate(const PinholeView& a, const Eigen::Vector2d& pa,
                                            const PinholeView& b, const Eigen::Vector2d& pb) {
   const auto projection = [](const PinholeView& v) {

@@ -64,15 +64,6 @@ std::optional<BlobObservation> largestSkinBlob(const ViewCues& cues, int minPixe
   return blobs.front();
 }
 
-namespace {
-
-Eigen::Vector2d projectTo(const PinholeView& v, const Eigen::Vector3d& X) {
-  const Eigen::Vector3d c = v.R * X + v.t;
-  return {v.fx * c.x() / c.z() + v.cx, v.fy * c.y() / c.z() + v.cy};
-}
-
-}  // namespace
-
 std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& right,
                                         const DetectorParams& p) {
   const auto ls = skinBlobs(left, p.minPixels, p.candidates);
@@ -87,8 +78,8 @@ std::optional<HandDetection> detectHand(const ViewCues& left, const ViewCues& ri
       if (X->z() < p.minDepthMm || X->z() > p.maxDepthMm || inRight.z() < p.minDepthMm) continue;
       const auto near = [&](const Eigen::Vector3d& e) { return (e - *X).norm() < p.excludedRadiusMm; };
       if (std::any_of(p.excluded.begin(), p.excluded.end(), near)) continue;
-      const double err = std::max((projectTo(left.view, *X) - Eigen::Vector2d(l.x, l.y)).norm(),
-                                  (projectTo(right.view, *X) - Eigen::Vector2d(r.x, r.y)).norm());
+      const double err = std::max((projectPoint(left.view, *X) - Eigen::Vector2d(l.x, l.y)).norm(),
+                                  (projectPoint(right.view, *X) - Eigen::Vector2d(r.x, r.y)).norm());
       // The distance-transform peak can wander within the palm, differently in each view:
       // allow for it in proportion to the palm's size.
       const double allowed = std::max(p.maxReprojectionPx, p.palmWanderShare * 0.5 * (l.radiusPx + r.radiusPx));
@@ -151,8 +142,8 @@ std::optional<HandDetection> detectPalm(const PinholeView& left, const std::vect
           break;
         }
         X[k] = *x;
-        err = std::max({err, (projectTo(left, *x) - l.keypoints[k]).norm(),
-                        (projectTo(right, *x) - r.keypoints[k]).norm()});
+        err = std::max({err, (projectPoint(left, *x) - l.keypoints[k]).norm(),
+                        (projectPoint(right, *x) - r.keypoints[k]).norm()});
       }
       if (!ok) continue;
       const double boxPx = 0.5 * (std::sqrt(l.box.area()) + std::sqrt(r.box.area()));
@@ -168,7 +159,7 @@ std::optional<HandDetection> detectPalm(const PinholeView& left, const std::vect
       bestScore = score;
       const auto observe = [&](const PinholeView& v, const PalmObservation& o) {
         BlobObservation b;
-        const Eigen::Vector2d c = projectTo(v, centre);
+        const Eigen::Vector2d c = projectPoint(v, centre);
         const Eigen::Vector2d d = o.keypoints[kPalmMiddleMcp] - o.keypoints[kPalmWrist];
         b.x = c.x();
         b.y = c.y();
@@ -180,6 +171,12 @@ std::optional<HandDetection> detectPalm(const PinholeView& left, const std::vect
     }
   }
   return best;
+}
+
+double palmPointsDistance(const HandDetection& d, const Keypoints& k) {
+  double sum = 0;
+  for (int i = 0; i <= kPalmLittleMcp; ++i) sum += ((*d.palmPoints)[i] - k[kModelPalmPoint[i]]).norm();
+  return sum / (kPalmLittleMcp + 1);
 }
 
 Eigen::Vector3d palmCentreInHand(const HandModel& model) {

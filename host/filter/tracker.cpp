@@ -57,21 +57,13 @@ bool fittedWell(const FrameQuality& q, const InitParams& init, bool palmSeen) {
 
 namespace {
 
-// Mean distance of the palm detector's wrist and knuckles from the model's.
-double palmPointsDistance(const HandDetection& d, const Keypoints& k) {
-  constexpr int kModelPoint[] = {0, 5, 9, 13, 17};  // wrist, index to little knuckle
-  double sum = 0;
-  for (int i = 0; i < 5; ++i) sum += ((*d.palmPoints)[i] - k[kModelPoint[i]]).norm();
-  return sum / 5;
-}
-
 // Whether X (world) projects into one of the palms' boxes, grown by a quarter; true where
 // the view has none (the detector saw nothing there to contradict).
 bool inPalmBox(const PinholeView& v, const Eigen::Vector3d& X, const std::vector<PalmObservation>& palms) {
   if (palms.empty()) return true;
-  const Eigen::Vector3d c = v.R * X + v.t;
-  if (c.z() <= 0) return false;
-  const cv::Point2d p(v.fx * c.x() / c.z() + v.cx, v.fy * c.y() / c.z() + v.cy);
+  if ((v.R * X + v.t).z() <= 0) return false;
+  const Eigen::Vector2d q = projectPoint(v, X);
+  const cv::Point2d p(q.x(), q.y());
   for (const PalmObservation& o : palms) {
     const cv::Rect2d& b = o.box;
     if (cv::Rect2d(b.x - b.width / 8, b.y - b.height / 8, b.width * 1.25, b.height * 1.25).contains(p)) return true;

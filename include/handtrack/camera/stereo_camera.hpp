@@ -26,6 +26,9 @@ struct PinholeView {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
 };
 
+// The pixel of world point X (mm) in the view; X must lie in front of it (z > 0).
+Eigen::Vector2d projectPoint(const PinholeView& v, const Eigen::Vector3d& X);
+
 // The world point (mm) seen at pixel pa in view a and pb in view b (linear triangulation,
 // cv::triangulatePoints); nullopt when the rays are parallel.
 std::optional<Eigen::Vector3d> triangulate(const PinholeView& a, const Eigen::Vector2d& pa,

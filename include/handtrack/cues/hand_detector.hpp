@@ -64,6 +64,9 @@ std::optional<HandDetection> detectPalm(const PinholeView& left, const std::vect
                                         const PinholeView& right, const std::vector<PalmObservation>& rs,
                                         const DetectorParams& p, const HandModel& model);
 
+// Mean distance (mm) of a palm detection's wrist and four knuckles from those keypoints.
+double palmPointsDistance(const HandDetection& d, const Keypoints& k);
+
 // An open hand, palm toward the camera, placed so that its palm centre lies palmDepthMm
 // behind the detected one, turned in the image plane toward the detected finger direction;
 // where the palm detector found it, the open hand's wrist, knuckles and thumb base fitted
