@@ -138,19 +138,18 @@ TEST(PalmDetector, TheTrackerFindsThePalmAndIsMovedBackToItWhenItSlidesOff) {
   EXPECT_LT((tracker.model().keypoints(tracker.estimate())[0] - ref[0]).norm(), 40.0);
   // The same frame again, its palms where they are: the track stays.
   EXPECT_FALSE(tracker.track(f.views[0], f.views[1], &f.palms).initialised);
-  // The palm seen 80 mm away (the estimate slid up the arm, as it were): found again there.
+  // The palm seen 130 mm away (the estimate slid up the arm, as it were): found again there.
+  // Along y, across both cameras' axes, so that its box leaves the estimate in both views
+  // (along x, nearly the right camera's axis, the right view's box hardly moves).
   DetectorParams p;
   const auto at = detectPalm(f.views[0].view, f.palms[0], f.views[1].view, f.palms[1], p, model);
   ASSERT_TRUE(at);
   StereoPalms away = f.palms;
-  const Eigen::Vector3d shift(0, -80, 0);
+  const Eigen::Vector3d shift(0, 130, 0);
   for (int v = 0; v < 2; ++v) {
     const PinholeView& view = f.views[v].view;
     PalmObservation& o = away[v].front();
-    const auto project = [&](const Eigen::Vector3d& X) {
-      const Eigen::Vector3d q = view.R * X + view.t;
-      return Eigen::Vector2d(view.fx * q.x() / q.z() + view.cx, view.fy * q.y() / q.z() + view.cy);
-    };
+    const auto project = [&](const Eigen::Vector3d& X) { return projectPoint(view, X); };
     for (int k = 0; k < kPosePalmPoints; ++k) o.keypoints[k] = project((*at->palmPoints)[k] + shift);
     const Eigen::Vector2d move = project(at->palmCentre + shift) - project(at->palmCentre);
     o.box.x += move.x();
