@@ -197,9 +197,10 @@ cues:
   # hand's axis, so a bare forearm cannot pull the model along it (wrist_cut.hpp): 0 is off.
   # Only where the skin goes on past the line for wrist_cut_min_forearm_mm (a bare forearm;
   # a sleeve stops it): cutting always also cut off the real palm of an estimate slid toward
-  # the fingers and held it there. 15 / 60: a bare forearm in the sweep in clutter costs
-  # 1.26x the sleeved error instead of 1.50x; sleeved sequences unchanged (perf/RESULTS.md).
-  wrist_cut_mm: 15
+  # the fingers and held it there. Sleeved sequences are unchanged by it. 3 mm, not 15: the
+  # cut follows the estimate, and 15 mm let it slide up the real clip's bare forearm (median
+  # 35.8 -> 24.4 mm from MediaPipe-stereo; renders with a forearm within 0.3 mm, perf/RESULTS.md).
+  wrist_cut_mm: 3
   wrist_cut_min_forearm_mm: 60
   wrist_cut_min_foreshortening: 0.6
 size:

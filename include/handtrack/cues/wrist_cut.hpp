@@ -17,8 +17,10 @@ namespace handtrack {
 
 struct WristCutParams {
   // Distance of the cut beyond the estimate's palm as it is seen (the outline of its palm
-  // cones' wrist ends), mm at the wrist's depth; 0 switches the cut off.
-  double marginMm = 15;
+  // cones' wrist ends), mm at the wrist's depth; 0 switches the cut off. A wider margin
+  // lets the estimate slide up a bare forearm, the cut following it (15 mm: 2-3 mm a frame
+  // on the real webcam clip; perf/RESULTS.md).
+  double marginMm = 3;
   // No cut where the hand's axis is seen this foreshortened or more (its image shorter than
   // this share of its length): seen end-on, the line would cross the palm itself.
   double minForeshortening = 0.6;
