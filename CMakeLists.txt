@@ -64,6 +64,7 @@ add_library(handtrack_core STATIC
   # cues/
   host/cues/stereo_matching.cpp
   host/cues/cue_images.cpp
+  host/cues/skin_model.cpp
   host/cues/wrist_cut.cpp
   host/cues/hand_detector.cpp
   host/cues/palm_detector.cpp

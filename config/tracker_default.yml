@@ -184,13 +184,18 @@ cues:
   stereo_uniqueness: 5
   stereo_stride: 4
   stereo_margin_mm: 60.
-  # OpenCV HSV: hue 0..179 (wraps through red when hue_lo > hue_hi), sat and val 0..255
+  # The skin model's prior, the paper's fixed box in OpenCV HSV: hue 0..179 (wraps through
+  # red when hue_lo > hue_hi), sat and val 0..255. val_lo and val_hi also bound the learnt
+  # model (too dark or too bright a pixel has no reliable colour).
   hue_lo: 172
   hue_hi: 25
   sat_lo: 40
   sat_hi: 200
   val_lo: 25
   val_hi: 255
+  # How far one well-fitted frame (or a palm the palm detector found in both views) moves
+  # each camera's learnt skin colour toward its own, 0..1; 0 keeps the fixed box.
+  skin_learn_rate: 0.2
   morphology_radius: 1
   edge_mask_dilation: 2
   # Cut the skin and edge images this far (mm) past the last estimate's palm, across the

@@ -11,6 +11,7 @@ add_executable(handtrack_tests
   cues/test_pixel_budget.cpp
   cues/test_stereo_matching.cpp
   cues/test_palm_detector.cpp
+  cues/test_skin_model.cpp
   rating/test_z_buffer.cpp
   rating/test_rating.cpp
   rating/test_opencl.cpp

@@ -105,9 +105,19 @@ void addSynthCommand(CLI::App& app) {
   cmd->add_flag("--forearm", *forearm,
                 "a bare forearm joined to the wrist (short sleeves), its wrist bending; not "
                 "part of the truth");
+  cmd->add_option("--skin-objects", o->render.skinObjects,
+                  "wood, cardboard and beige panels (skin hues) in the background")
+      ->check(CLI::NonNegativeNumber);
+  auto balance = std::make_shared<std::string>();
+  cmd->add_option("--white-balance", *balance,
+                  "B,G,R gains of the camera's white balance (indoor light: 0.75,1,1.2)");
+  cmd->add_option("--skin-value", o->render.skinValue,
+                  "the skin's HSV value 0..1 (0.35: dark skin); default: the seed's tone")
+      ->check(CLI::Range(0.0, 1.0));
   addHandOptions(cmd, *hand);
-  cmd->callback([o, hand, background, absent, distractor, forearm] {
+  cmd->callback([o, hand, background, absent, distractor, forearm, balance] {
     o->render.background = parseBackground(*background);
+    if (!balance->empty()) o->render.whiteBalance = parseWhiteBalance(*balance);
     if (!absent->empty()) parseAbsentRange(*absent, *o);
     if (*distractor) o->render.distractor = Distractor{};
     if (*forearm) o->forearm = Forearm{};

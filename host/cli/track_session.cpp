@@ -134,6 +134,15 @@ std::unique_ptr<PalmDetector> makePalmDetector(const std::string& option) {
 }
 
 // Each view's palms, found in its raw frame, in that view's processing pixels.
+// Valid frames in a row before an estimate teaches the skin model: the first frames of a
+// track are still converging (up to 15 mm off on the synthetic sequences), and their
+// silhouettes overlap the background.
+constexpr int kSkinSettledFrames = 3;
+// A detected palm teaches a view only where its mask covers less than this share of the
+// palm: where the box finds the palm it is left to a settled track to teach, from the whole
+// hand rather than the palm's middle (a palm-only sample loses the fingers' shading).
+constexpr double kPalmSkinCovered = 0.5;
+
 StereoPalms findPalms(PalmDetector& detector, const StereoFrame& f, const StereoCamera& camera,
                       const ViewCues (&views)[2]) {
   StereoPalms palms;
@@ -213,6 +222,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   double lastSize = 1.0;  // the fitted hand size at the last valid estimate
   std::vector<double> robotDeg, gifuDeg;  // empty until the first valid estimate
   int badRun = 0;
+  int validRun = 0;  // valid frames in a row: the skin model learns from a settled track only
   int budgetStepNow = 0;  // the pixel budget's last step (0: none yet)
   const Clock::time_point start = Clock::now();
   summary.setupMs = std::chrono::duration<double, std::milli>(start - setupStart).count();
@@ -299,9 +309,41 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
       palmMs = clock.lap();
       times.detectMs += palmMs;
     }
+    const double rate = config.cues.skinLearnRate;
+    if (palms && !tracker->tracking() && rate > 0) {
+      // A palm found in both views whose skin a view's mask misses (a white balance, a
+      // light or a skin the model does not know) teaches that view its colour (the network
+      // does not go by colour), and the view's cue images are made again with it.
+      if (const std::optional<HandDetection> d = tracker->pairPalms(views[0], views[1], *palms)) {
+        const PalmObservation* seen[2] = {&d->leftPalm, &d->rightPalm};
+        const cv::Mat* frames[2] = {&frame.left, &frame.right};
+        for (int v = 0; v < 2; ++v) {
+          const SkinSample sample = palmSample(*seen[v], views[v].skin.size());
+          const int palmPixels = cv::countNonZero(sample.skin);
+          if (cv::countNonZero(sample.skin & views[v].skin) >= kPalmSkinCovered * palmPixels) continue;
+          cues[v]->learnSkin(sample, rate);
+          cues[v]->extract(*frames[v], views[v], processing);
+        }
+        times.cuesMs += clock.lap();
+      }
+    }
     const TrackResult r = tracker->track(views[0], views[1], palms ? &*palms : nullptr);
     if (r.initialised) times.initialiseMs += palmMs;  // the search that found it
     clock.lap();
+    validRun = r.valid ? validRun + 1 : 0;
+    if (validRun >= kSkinSettledFrames && rate > 0) {
+      // A well-fitted estimate teaches each camera the colour under its silhouette, of the
+      // pixels its mask already called skin: it sharpens the model and cannot widen it onto
+      // the background the estimate overlaps.
+      const Segments segs = tracker->model().segments(r.estimate, tracker->handSize());
+      for (int v = 0; v < 2; ++v) {
+        SkinSample sample = silhouetteSample(handSilhouette(segs, views[v].view),
+                                             std::max(2, views[v].view.width / 80));
+        sample.skin &= views[v].skin;
+        cues[v]->learnSkin(sample, rate);
+      }
+      times.cuesMs += clock.lap();
+    }
     // Robot commands come from valid estimates only; while the hand is lost the last valid
     // command is held (the UDP sink says so in each datagram).
     if (r.valid) {

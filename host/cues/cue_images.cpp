@@ -31,24 +31,6 @@ cv::Mat ellipseKernel(int radius) {
   return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
 }
 
-bool hueInRange(int h, const SkinThresholds& t) {
-  // hueLo > hueHi: the range wraps through red, where skin hue lies.
-  return t.hueLo <= t.hueHi ? (h >= t.hueLo && h <= t.hueHi) : (h >= t.hueLo || h <= t.hueHi);
-}
-
-// Writes 1 where the HSV pixel lies in the thresholds, 0 elsewhere (Phi^a before cleaning).
-void thresholdSkin(const cv::Mat& hsv, const SkinThresholds& t, cv::Mat1b& skin) {
-  skin.create(hsv.size());
-  for (int y = 0; y < hsv.rows; ++y) {
-    const cv::Vec3b* in = hsv.ptr<cv::Vec3b>(y);
-    uchar* o = skin.ptr<uchar>(y);
-    for (int x = 0; x < hsv.cols; ++x) {
-      const int h = in[x][0], s = in[x][1], v = in[x][2];
-      o[x] = hueInRange(h, t) && s >= t.satLo && s <= t.satHi && v >= t.valLo && v <= t.valHi;
-    }
-  }
-}
-
 // The gradient that the percentile of the masked nonzero magnitudes reaches.
 double maskedPercentile(const cv::Mat1f& magnitude, const cv::Mat& mask, double q) {
   std::array<int, kMaxSobelMagnitude + 1> hist{};  // on the stack: no per-frame allocation
@@ -201,7 +183,8 @@ CueExtractor::CueExtractor(const StereoCamera& camera, int view, const CueParams
       camera_(camera),
       view_(camera.pinholeView(view, params.processing)),
       params_(params),
-      fullSize_(camera.imageSize()) {
+      fullSize_(camera.imageSize()),
+      skinModel_(params.skin) {
   if (params.morphologyRadius < 0 || params.edgeMaskDilation < 0)
     throw Error("cue parameters: morphology radius and edge mask dilation must be >= 0, got " +
                 std::to_string(params.morphologyRadius) + " and " +
@@ -234,8 +217,8 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size proc
   if (distorted_) cv::remap(asBgr(frameBgr, bgr_), undistortedFull_, map1_, map2_, cv::INTER_LINEAR);
   else undistortedFull_ = asBgr(frameBgr, bgr_);  // no lens distortion: nothing to undo
   cv::resize(undistortedFull_, small_, processing, 0, 0, cv::INTER_AREA);
-  cv::cvtColor(small_, hsv_, cv::COLOR_BGR2HSV);
-  thresholdSkin(hsv_, params_.skin, out.skin);
+  if (!skinModel_.learnt()) cv::cvtColor(small_, hsv_, cv::COLOR_BGR2HSV);  // the prior's space
+  skinModel_.classify(small_, hsv_, out.skin);
   if (!openKernel_.empty()) {
     // Opening drops speckle (isolated skin-coloured pixels), closing fills pinholes.
     cv::morphologyEx(out.skin, out.skin, cv::MORPH_OPEN, openKernel_);
@@ -266,6 +249,13 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size proc
   out.maxIntensity = 255;
   out.view = view_;
   out.sequence = frames_++;
+}
+
+void CueExtractor::learnSkin(const SkinSample& sample, double rate) {
+  if (sample.skin.size() != small_.size() || sample.background.size() != small_.size())
+    throw Error("skin sample of " + sizeText(sample.skin.size()) + " for a " + sizeText(small_.size()) +
+                " processing image");
+  skinModel_.learn(small_, sample.skin, sample.background, rate);
 }
 
 }  // namespace handtrack

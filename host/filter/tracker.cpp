@@ -385,6 +385,11 @@ DetectorParams Tracker::detectorParams(const ViewCues& left) {
   return dp;
 }
 
+std::optional<HandDetection> Tracker::pairPalms(const ViewCues& left, const ViewCues& right,
+                                                const StereoPalms& palms) {
+  return detectPalm(left.view, palms[kLeft], right.view, palms[kRight], detectorParams(left), model_);
+}
+
 TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const StereoPalms* palms) {
   ++frame_;
   TrackResult r;

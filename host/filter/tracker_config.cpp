@@ -144,6 +144,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["cues.sat_hi"] = hsv(q.skin.satHi, 255);
   s["cues.val_lo"] = hsv(q.skin.valLo, 255);
   s["cues.val_hi"] = hsv(q.skin.valHi, 255);
+  s["cues.skin_learn_rate"] = [&](auto& n, auto& k) { q.skinLearnRate = p.fraction(n, k); };
   s["cues.hand_pixel_budget"] = [&](auto& n, auto& k) { q.budget.handPixels = p.integer(n, k, 0); };
   s["cues.budget_min_scale"] = [&](auto& n, auto& k) {
     q.budget.minScale = p.fraction(n, k);

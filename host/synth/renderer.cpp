@@ -6,6 +6,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
+#include <cstdio>
 #include <random>
 
 #include "handtrack/common/errors.hpp"
@@ -57,6 +58,25 @@ cv::Mat3b makeBackground(cv::Size size, Background kind, std::mt19937_64& rng) {
   }
   cv::GaussianBlur(bg, bg, cv::Size(3, 3), 0.8);
   return bg;
+}
+
+// Skin-hued panels over the background: wood, cardboard and beige (hue 18-40 deg, saturation
+// 0.25-0.65, value 0.45-0.9), 40-200 px a side, each with a faint grain.
+void drawSkinObjects(cv::Mat3b& bg, int count, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> hue(9, 20), sat(64, 166), val(115, 230);
+  std::uniform_int_distribution<int> px(0, bg.cols), py(0, bg.rows), sz(40, 200);
+  for (int i = 0; i < count; ++i) {
+    const cv::Mat3b hsv(1, 1, cv::Vec3b(cv::saturate_cast<uchar>(hue(rng)), cv::saturate_cast<uchar>(sat(rng)),
+                                        cv::saturate_cast<uchar>(val(rng))));
+    cv::Mat3b bgr;
+    cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+    const cv::Vec3b c = bgr(0, 0);
+    const cv::Rect box = cv::Rect(px(rng), py(rng), sz(rng), sz(rng)) & cv::Rect(0, 0, bg.cols, bg.rows);
+    for (int y = box.y; y < box.y + box.height; ++y) {
+      const double grain = 0.92 + 0.08 * std::sin(0.35 * y + i);  // wood-like bands
+      for (int x = box.x; x < box.x + box.width; ++x) bg(y, x) = c * grain;
+    }
+  }
 }
 
 // The background is one plane, kBackgroundMm in front of the left camera, so both views see
@@ -135,13 +155,26 @@ Background parseBackground(const std::string& name) {
   throw Error("--background: expected 'plain' or 'clutter', got '" + name + "'");
 }
 
+cv::Vec3f parseWhiteBalance(const std::string& text) {
+  cv::Vec3f g;
+  char c1 = 0, c2 = 0, extra = 0;
+  const int n = std::sscanf(text.c_str(), "%f%c%f%c%f%c", &g[0], &c1, &g[1], &c2, &g[2], &extra);
+  if (n != 5 || c1 != ',' || c2 != ',' || !(g[0] > 0 && g[1] > 0 && g[2] > 0 && g[0] <= 4 && g[1] <= 4 && g[2] <= 4))
+    throw Error("--white-balance: expected three gains B,G,R between 0 and 4, got '" + text + "'");
+  return g;
+}
+
 Renderer::Renderer(const StereoCamera& camera, const RenderOptions& options)
     : camera_(camera), options_(options) {
   std::mt19937_64 rng(options.seed);
   skin_ = drawSkinTone(rng);
+  if (options.skinValue > 0) skin_ *= static_cast<float>(options.skinValue) / std::max({skin_[0], skin_[1], skin_[2]});
   const int margin = camera.imageSize().width / 4;
-  const cv::Mat3b texture = makeBackground(
+  cv::Mat3b texture = makeBackground(
       camera.imageSize() + cv::Size(2 * margin, 2 * margin), options.background, rng);
+  // Their own generator: the seed's plain or cluttered scene stays the same beneath them.
+  std::mt19937_64 objectRng(options.seed * 7919 + 17);
+  drawSkinObjects(texture, options.skinObjects, objectRng);
   for (int v = 0; v < 2; ++v) {
     rays_[v] = makeRays(camera.intrinsics(v), camera.imageSize());
     background_[v] = viewBackground(texture, margin, camera, v, rays_[v]);
@@ -165,6 +198,9 @@ RenderedView Renderer::renderScene(const std::vector<Segment>& skin, int view, i
                    cv::Mat1f(size, std::numeric_limits<float>::infinity())};
   if (!skin.empty()) drawSkin(skin, view, out);
   if (options_.distractor) drawDistractor(view, out);
+  if (options_.whiteBalance != cv::Vec3f(1.f, 1.f, 1.f))
+    cv::multiply(out.colour, cv::Scalar(options_.whiteBalance[0], options_.whiteBalance[1], options_.whiteBalance[2]),
+                 out.colour);
   if (options_.noiseSigma > 0) {
     // Noise depends on (seed, view, frame) only, so a frame renders the same in any order.
     cv::Mat noise(size, CV_32FC3);

@@ -819,6 +819,7 @@ std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
       {"cues.sat_hi", [](const TrackerConfig& c) { return double(c.cues.skin.satHi); }},
       {"cues.val_lo", [](const TrackerConfig& c) { return double(c.cues.skin.valLo); }},
       {"cues.val_hi", [](const TrackerConfig& c) { return double(c.cues.skin.valHi); }},
+      {"cues.skin_learn_rate", [](const TrackerConfig& c) { return c.cues.skinLearnRate; }},
       {"cues.morphology_radius", [](const TrackerConfig& c) { return double(c.cues.morphologyRadius); }},
       {"cues.edge_mask_dilation", [](const TrackerConfig& c) { return double(c.cues.edgeMaskDilation); }},
       {"cues.stereo_block_size", [](const TrackerConfig& c) { return double(c.cues.stereo.blockSize); }},

@@ -23,6 +23,8 @@
 #include "handtrack/camera/sequence_io.hpp"
 #include "handtrack/camera/stereo_camera.hpp"
 #include "handtrack/synth/synthetic_sequence.hpp"
+#include "handtrack/synth/renderer.hpp"
+#include <opencv2/imgproc.hpp>
 
 using namespace handtrack;
 namespace fs = std::filesystem;
@@ -296,6 +298,10 @@ TEST(Synthetic, BadOptionsFailNamingTheOption) {
       {"--absent 9-3", "--absent"},
       {"--absent a-b", "--absent"},
       {"--absent -4", "--absent"},
+      {"--white-balance 1,1", "--white-balance"},
+      {"--white-balance 1,0,1", "--white-balance"},
+      {"--skin-value 2", "--skin-value"},
+      {"--skin-objects -1", "--skin-objects"},
   };
   for (const Case& c : cases) {
     const std::string out = tmp.path("bad");
@@ -360,4 +366,49 @@ TEST(Synthetic, AbsentFramesAndTheDistractor) {
   const cv::Point2d c = cam.project(kLeft, {face.centre})[0];
   EXPECT_NE(cv::imread(framePng(plain, kLeft, 0)).at<cv::Vec3b>(cv::Point(c)),
             cv::imread(framePng(dir, kLeft, 0)).at<cv::Vec3b>(cv::Point(c)));
+}
+
+// The colour options: `--white-balance` scales the channels of the whole image, `--skin-value`
+// sets the skin's brightest channel, `--skin-objects` adds skin-hued panels to the background
+// and leaves the hand's pixels as they were.
+TEST(Synthetic, ColourOptions) {
+  const HandModel model = HandModel::defaultModel();
+  const StereoCamera camera = defaultSyntheticCamera();
+  const Segments segs = model.segments(posture(model, 1, transitionsPose()));
+  const auto frame = [&](const RenderOptions& ro) { return Renderer(camera, ro).render(segs, kLeft, 0); };
+  const RenderedView plain = frame(RenderOptions{});
+  const cv::Mat1b hand = plain.depth < 1e6f;
+  ASSERT_GT(cv::countNonZero(hand), 1000);
+
+  RenderOptions cold;
+  cold.whiteBalance = cv::Vec3f(1.25f, 1.f, 0.75f);
+  const cv::Scalar a = cv::mean(plain.colour, hand), b = cv::mean(frame(cold).colour, hand);
+  EXPECT_NEAR(b[0], 1.25 * a[0], 2.0);
+  EXPECT_NEAR(b[1], a[1], 0.5);
+  EXPECT_NEAR(b[2], 0.75 * a[2], 2.0);
+
+  RenderOptions dark;
+  dark.skinValue = 0.35;
+  const Renderer darkRenderer(camera, dark);
+  const cv::Vec3f tone = darkRenderer.skinTone();
+  EXPECT_NEAR(std::max({tone[0], tone[1], tone[2]}), 0.35, 1e-5);
+
+  RenderOptions panels;
+  panels.skinObjects = 10;
+  const RenderedView withPanels = frame(panels);
+  cv::Mat diff;
+  cv::absdiff(withPanels.colour, plain.colour, diff);
+  cv::Mat1b changed;
+  cv::cvtColor(diff, changed, cv::COLOR_BGR2GRAY);
+  changed = changed > 0;
+  EXPECT_EQ(cv::countNonZero(changed & hand), 0) << "the hand is drawn over the panels";
+  EXPECT_GT(cv::countNonZero(changed), 5000) << "the panels cover part of the background";
+  // Their hue lies in the skin box's (9..20 in OpenCV's half degrees).
+  cv::Mat hsv;
+  cv::cvtColor(withPanels.colour, hsv, cv::COLOR_BGR2HSV);
+  std::vector<cv::Mat> ch;
+  cv::split(hsv, ch);
+  const double hue = cv::mean(ch[0], changed)[0];
+  EXPECT_GE(hue, 8.0);
+  EXPECT_LE(hue, 21.0);
 }

@@ -10,24 +10,17 @@
 #include "handtrack/cues/pixel_budget.hpp"
 #include "handtrack/rating/rating_backend.hpp"
 #include "handtrack/camera/stereo_camera.hpp"
+#include "handtrack/cues/skin_model.hpp"
 #include "handtrack/cues/stereo_matching.hpp"
 
 namespace handtrack {
 
-// OpenCV 8-bit HSV ranges: H in 0..179 (half degrees), S and V in 0..255. A hue range with
-// hueLo > hueHi wraps through red (e.g. 170..20).
-// Defaults: the literature's HSV skin box (H 0-50 deg, often with reds from 340 deg; S
-// 0.23-0.68), widened to S 0.16-0.78 and V from 0.1 so light and dark skin in shadow stay
-// in, and reds only from 344 deg: between the two lay mostly pink background (STB frame).
-struct SkinThresholds {
-  int hueLo = 172, hueHi = 25;
-  int satLo = 40, satHi = 200;
-  int valLo = 25, valHi = 255;
-};
-
 struct CueParams {
   cv::Size processing{320, 240};
-  SkinThresholds skin;
+  SkinThresholds skin;  // the skin model's prior
+  // How far one frame moves the skin model (skin_model.hpp) toward its sample, 0..1; 0 keeps
+  // the prior's fixed box.
+  double skinLearnRate = 0.2;
   int morphologyRadius = 1;  // opening then closing of the skin mask, pixels
   int edgeMaskDilation = 2;  // the edge image keeps gradients this close to skin, pixels
   PixelBudget budget{9000, 0.25, 1.0, 0.5};  // per-frame processing size (pixel_budget.hpp)
@@ -54,6 +47,11 @@ class CueExtractor {
   // The undistorted processing-resolution colour image of the last extract() (overlays).
   const cv::Mat& undistorted() const { return small_; }
 
+  // Teaches this camera's skin model from the last extract()'s image (masks at its size;
+  // throws handtrack::Error otherwise); the next extract() uses it.
+  void learnSkin(const SkinSample& sample, double rate);
+  const SkinModel& skinModel() const { return skinModel_; }
+
  private:
   int index_;  // kLeft or kRight, for messages
   int64_t frames_ = 0;
@@ -66,6 +64,7 @@ class CueExtractor {
   cv::Mat bgr_, undistortedFull_, small_, hsv_, grey_, gradX_, gradY_, magnitudeFull_, magnitude_,
       dilated_;
   cv::Mat openKernel_, edgeKernel_;
+  SkinModel skinModel_;
 };
 
 }  // namespace handtrack

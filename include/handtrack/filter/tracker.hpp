@@ -90,6 +90,9 @@ class Tracker {
   }
   // Time spent in detection, diffusion, rating, estimation and resampling so far.
   const StageTimings& timings() const { return timings_; }
+  // The hand the palm detector's views show, paired as the search pairs them (detectPalm).
+  std::optional<HandDetection> pairPalms(const ViewCues& left, const ViewCues& right,
+                                         const StereoPalms& palms);
 
  private:
   // The hand detector's parameters for this frame (views at `left`'s processing size).

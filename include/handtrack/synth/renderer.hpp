@@ -29,6 +29,15 @@ struct RenderOptions {
   double noiseSigma = 0.0;  // Gaussian sensor noise, grey levels (0..255)
   uint64_t seed = 1;        // skin tone, background and noise all follow from it
   std::optional<Distractor> distractor;  // none by default
+  // Wood, cardboard and beige panels (hue 18-40 deg, the skin box's hues) in the background
+  // (`synth --skin-objects N`): real rooms hold skin-coloured things.
+  int skinObjects = 0;
+  // The camera's white balance, gains on B, G, R of the whole image (`synth --white-balance`):
+  // ordinary indoor light without correction is about 0.75, 1, 1.2.
+  cv::Vec3f whiteBalance{1.f, 1.f, 1.f};
+  // The skin's HSV value (its brightest channel, 0..1) instead of the seed's tone
+  // (`synth --skin-value 0.35`: dark skin); 0 keeps the seed's.
+  double skinValue = 0.0;
 };
 
 struct RenderedView {
@@ -63,5 +72,7 @@ class Renderer {
 
 // Parses "plain" / "clutter"; throws handtrack::Error otherwise.
 Background parseBackground(const std::string& name);
+// Parses `--white-balance B,G,R` (three gains in (0, 4]); throws handtrack::Error otherwise.
+cv::Vec3f parseWhiteBalance(const std::string& text);
 
 }  // namespace handtrack
