@@ -21,6 +21,8 @@ constexpr double kRefusedPalmRadii = 1.5;
 // on average, in palm radii (about 30 mm; the detector's points lie on the skin, about 10 mm
 // off the model's joints), is not where the estimate is: the estimate slid off the hand.
 constexpr double kPalmMovedRadii = 0.7;
+// Share of the particles that take a palm check's pose (proposePalmPose).
+constexpr double kPalmProposalShare = 0.5;
 // Half the width of the band that looks for a forearm past the wrist cut: a forearm is
 // 45-65 mm across, so half its width lies within it wherever the arm is.
 constexpr double kForearmHalfWidthMm = 20.0;
@@ -385,6 +387,18 @@ DetectorParams Tracker::detectorParams(const ViewCues& left) {
   return dp;
 }
 
+void Tracker::proposePalmPose(const HandDetection& d) {
+  const HandState palmPose = initialState(model_, d, config_.init.palmCentreDepthMm);
+  // Every k-th particle, so that the share holds in each part of the set whatever its order.
+  double due = 0.0;
+  for (size_t i = 0; i < set_.size(); ++i) {
+    due += kPalmProposalShare;
+    if (due < 1.0) continue;
+    due -= 1.0;
+    set_.states[i].head<kRz + 1>() = palmPose.head<kRz + 1>();
+  }
+}
+
 std::optional<HandDetection> Tracker::pairPalms(const ViewCues& left, const ViewCues& right,
                                                 const StereoPalms& palms) {
   return detectPalm(left.view, palms[kLeft], right.view, palms[kRight], detectorParams(left), model_);
@@ -396,6 +410,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
   const ViewCues* rated[2] = {&left, &right};  // the views as rated: cut at the wrist or not
   std::optional<HandState> refined;  // the estimate reported, where it is refined
   std::optional<HandDetection> d;
+  std::optional<HandDetection> seenPalm;  // a palm near the estimate, from this frame's check
   if (tracking_ && palms) {
     // The palm detector's look while tracking: a palm in both views away from the
     // estimate's is the hand, found again there.
@@ -411,7 +426,10 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
         !inPalmBox(left.view, centre, {d->leftPalm}) && !inPalmBox(right.view, centre, {d->rightPalm})) {
       tracking_ = false;
     } else {
-      if (d) palmFrame_ = frame_;
+      if (d) {
+        palmFrame_ = frame_;
+        seenPalm = std::move(d);
+      }
       d.reset();
     }
     timings_.detectMs += clock.lap();
@@ -491,6 +509,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
     const bool drawWhole = sizing || fitRun_ < config_.filter.perFingerAfterFitted;
     thumbJumps_ = !sizing && fittedSinceFound_ >= config_.filter.perFingerAfterFitted;
     predict();
+    if (seenPalm) proposePalmPose(*seenPalm);
     timings_.diffuseMs += clock.lap();
     const PartitionedResampler& resampler = drawWhole ? jointResampler_ : resampler_;
     const auto step = [&] {

@@ -13,6 +13,9 @@
 #include "handtrack/cues/hand_detector.hpp"
 #include "handtrack/filter/tracker.hpp"
 #include "handtrack/rating/parallel_backend.hpp"
+#include "handtrack/synth/motion.hpp"
+#include "handtrack/synth/renderer.hpp"
+#include "handtrack/synth/synthetic_sequence.hpp"
 #include "temp_dir.hpp"
 
 namespace handtrack {
@@ -157,6 +160,64 @@ TEST(PalmDetector, TheTrackerFindsThePalmAndIsMovedBackToItWhenItSlidesOff) {
   }
   const TrackResult moved = tracker.track(f.views[0], f.views[1], &away);
   EXPECT_TRUE(moved.initialised);
+}
+
+// The palm detector's view of a rendered hand, made from its true keypoints (the network
+// rarely fires on cones): wrist, knuckles and thumb base projected, the box about them.
+StereoPalms palmsOf(const HandModel& model, const HandState& s, const ViewCues (&views)[2]) {
+  const Keypoints k = model.keypoints(s);
+  const int index[kPalmKeypoints] = {0, 5, 9, 13, 17, 1, 2};
+  StereoPalms palms;
+  for (int v = 0; v < 2; ++v) {
+    PalmObservation o;
+    o.score = 0.9f;
+    cv::Rect2d box;
+    for (int i = 0; i < kPalmKeypoints; ++i) {
+      // On the skin, where the detector sees it: the tracker's palm depth nearer the camera.
+      const Eigen::Vector3d& X = k[index[i]];
+      o.keypoints[i] = projectPoint(views[v].view, X - 10.0 * X.normalized());
+      const cv::Rect2d at(o.keypoints[i].x(), o.keypoints[i].y(), 0, 0);
+      box = i == 0 ? at : (box | at);
+    }
+    const double grow = 0.25 * std::max(box.width, box.height);
+    o.box = cv::Rect2d(box.x - grow, box.y - grow, box.width + 2 * grow, box.height + 2 * grow);
+    palms[v].push_back(o);
+  }
+  return palms;
+}
+
+// A palm check that finds the palm a little way from an estimate that lags the hand (not so
+// far that the hand is found afresh): the palm's pose, proposed to a share of the particles,
+// brings the estimate onto the hand sooner than the filter's diffusion does.
+TEST(PalmDetector, APalmNearALaggingEstimatePullsItOntoTheHand) {
+  const HandModel model = HandModel::defaultModel();
+  const StereoCamera camera = defaultSyntheticCamera();
+  const Renderer renderer(camera, RenderOptions{});
+  TrackerConfig c = defaultTrackerConfig();
+  c.filter.particles = 3000;
+  const auto cues = [&](const HandState& s, ViewCues (&views)[2]) {
+    for (int v = 0; v < 2; ++v)
+      CueExtractor(camera, v, c.cues).extract(renderer.render(model.segments(s), v, 0).colour, views[v]);
+  };
+  const HandState a = posture(model, 1, transitionsPose());
+  HandState b = a;
+  b[kTx] += 22;  // the hand moved 22 mm across the view in one frame
+  ViewCues atA[2], atB[2];
+  cues(a, atA);
+  cues(b, atB);
+  const StereoPalms palms = palmsOf(model, b, atB);
+  double wristError[2] = {0, 0};
+  for (int withPalm = 0; withPalm < 2; ++withPalm) {
+    ParallelCpuBackend backend(model, c.rating);
+    Tracker tracker(model, c, backend);
+    ASSERT_TRUE(tracker.track(atA[0], atA[1]).initialised);
+    for (int i = 0; i < 3; ++i) tracker.track(atA[0], atA[1]);
+    const TrackResult r = tracker.track(atB[0], atB[1], withPalm ? &palms : nullptr);
+    EXPECT_FALSE(r.initialised) << "near the estimate: not found afresh";
+    wristError[withPalm] = (model.keypoints(r.estimate)[0] - model.keypoints(b)[0]).norm();
+  }
+  EXPECT_LT(wristError[1], 0.7 * wristError[0]) << wristError[1] << " mm with the palm, " << wristError[0] << " without";
+  EXPECT_LT(wristError[1], 12.0);
 }
 
 TEST(PalmDetector, RealClipFrameWithTheHandOutOfOneViewIsNotValid) {

@@ -98,6 +98,11 @@ class Tracker {
   // The hand detector's parameters for this frame (views at `left`'s processing size).
   DetectorParams detectorParams(const ViewCues& left);
   void initialise(const HandDetection& d, const ViewCues& left, const ViewCues& right);
+  // A palm check that found the palm near the estimate: a share of the particles take the
+  // palm's wrist position and orientation (their fingers kept) and are rated beside the rest,
+  // as ICondensation mixes a detector's proposals into the set. An estimate slid up a bare
+  // forearm is drawn back where the palm fits better; where it does not, they die out.
+  void proposePalmPose(const HandDetection& d);
   // One particle-filter iteration; returns the weighted mean.
   // lambdaScale softens the likelihood: weights are exp(-lambdaScale * lambda * (1 - mix)).
   // secondViewShare: of the particles rated in both views (rateCascade).
