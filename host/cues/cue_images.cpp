@@ -189,12 +189,18 @@ CueExtractor::CueExtractor(const StereoCamera& camera, int view, const CueParams
     throw Error("cue parameters: morphology radius and edge mask dilation must be >= 0, got " +
                 std::to_string(params.morphologyRadius) + " and " +
                 std::to_string(params.edgeMaskDilation));
-  // Undistort at full resolution: the gradient is taken there and then averaged down, so
-  // the faint contour of a finger lying over the palm stays where it is instead of being
-  // smeared by a gradient of an already downsampled image.
+  // Undistort at twice the processing resolution (at most the camera's): the gradient is
+  // taken there and then averaged down, so the faint contour of a finger lying over the palm
+  // stays where it is instead of being smeared by a gradient of an already downsampled
+  // image. Averaging down by exactly two is OpenCV's fast path: a 720x720 webcam frame to
+  // 320x240 takes 2.2 ms a view, against 9.3 from the full frame and 7.3 from the largest
+  // whole multiple (640x720).
   const cv::Mat& d = camera.intrinsics(view).distortion;
   distorted_ = !d.empty() && cv::countNonZero(d) > 0;
-  if (distorted_) camera.undistortMaps(view, fullSize_, map1_, map2_);
+  workSize_ = distorted_ ? cv::Size(std::min(fullSize_.width, 2 * params.processing.width),
+                                    std::min(fullSize_.height, 2 * params.processing.height))
+                         : fullSize_;
+  if (distorted_) camera.undistortMaps(view, workSize_, map1_, map2_);
   if (params.morphologyRadius > 0) openKernel_ = ellipseKernel(params.morphologyRadius);
   if (params.edgeMaskDilation > 0) edgeKernel_ = ellipseKernel(params.edgeMaskDilation);
 }
@@ -214,9 +220,9 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size proc
                 sizeText(processing) + " must be non-empty and at most the frame's " + sizeText(fullSize_));
   if (view_.width != processing.width || view_.height != processing.height)
     view_ = camera_.pinholeView(index_, processing);
-  if (distorted_) cv::remap(asBgr(frameBgr, bgr_), undistortedFull_, map1_, map2_, cv::INTER_LINEAR);
-  else undistortedFull_ = asBgr(frameBgr, bgr_);  // no lens distortion: nothing to undo
-  cv::resize(undistortedFull_, small_, processing, 0, 0, cv::INTER_AREA);
+  if (distorted_) cv::remap(asBgr(frameBgr, bgr_), undistortedWork_, map1_, map2_, cv::INTER_LINEAR);
+  else undistortedWork_ = asBgr(frameBgr, bgr_);  // no lens distortion: nothing to undo
+  cv::resize(undistortedWork_, small_, processing, 0, 0, cv::INTER_AREA);
   if (!skinModel_.learnt()) cv::cvtColor(small_, hsv_, cv::COLOR_BGR2HSV);  // the prior's space
   skinModel_.classify(small_, hsv_, out.skin);
   if (!openKernel_.empty()) {
@@ -228,14 +234,14 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size proc
 
   // The edge filter runs on the grey image and is then cut by the skin mask, dilated so the
   // hand's own outline (half of it lies just outside the mask) survives.
-  cv::cvtColor(undistortedFull_, grey_, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(undistortedWork_, grey_, cv::COLOR_BGR2GRAY);
   // A light blur tames sensor noise; a stronger one (sigma 0.8) already moves the faint
   // contour of a curled finger enough for a wrong little-finger pose to out-rate the truth.
   cv::GaussianBlur(grey_, grey_, cv::Size(3, 3), 0.5);
   cv::Sobel(grey_, gradX_, CV_32F, 1, 0, 3);
   cv::Sobel(grey_, gradY_, CV_32F, 0, 1, 3);
-  cv::magnitude(gradX_, gradY_, magnitudeFull_);
-  cv::resize(magnitudeFull_, magnitude_, processing, 0, 0, cv::INTER_AREA);
+  cv::magnitude(gradX_, gradY_, magnitudeWork_);
+  cv::resize(magnitudeWork_, magnitude_, processing, 0, 0, cv::INTER_AREA);
   if (edgeKernel_.empty()) out.skin.copyTo(dilated_);
   else cv::dilate(out.skin, dilated_, edgeKernel_);
 

@@ -254,6 +254,41 @@ TEST(CueImagesInput, FrameIsUndistortedToTheProcessingView) {
   EXPECT_DOUBLE_EQ(out.view.fx, cam.pinholeView(kLeft, kSmall).fx);
 }
 
+// A camera of more than twice the processing resolution (1280x960) is undistorted straight
+// to twice the processing size and averaged down from there: the same skin and nearly the
+// same edges as undistorting the full frame, for a quarter of the pixels.
+TEST(CueImagesInput, ALargeFrameIsUndistortedAtTwiceTheProcessingSize) {
+  const cv::Size big(1280, 960);
+  handtrack::CameraIntrinsics in;
+  in.K = cv::Matx33d(1050, 0, 639.5, 0, 1050, 479.5, 0, 0, 1);
+  in.distortion = (cv::Mat_<double>(1, 5) << -0.2, 0.05, 0, 0, 0);
+  const StereoCamera cam = StereoCamera::fromParts(big, in, in, cv::Matx33d::eye(), cv::Vec3d(-60, 0, 0));
+  cv::Mat3b f(big, cv::Vec3b(180, 90, 40));
+  cv::ellipse(f, cv::Point(640, 480), cv::Size(240, 160), 0, 0, 360, kSkin, cv::FILLED);
+  cv::ellipse(f, cv::Point(640, 480), cv::Size(80, 40), 30, 0, 360, kSkin * 0.8, cv::FILLED);
+  CueExtractor ex(cam, kLeft, {});
+  ViewCues out;
+  ex.extract(f, out);
+  cv::Mat map1, map2, work, expected;
+  cam.undistortMaps(kLeft, cv::Size(640, 480), map1, map2);
+  cv::remap(f, work, map1, map2, cv::INTER_LINEAR);
+  cv::resize(work, expected, kSmall, 0, 0, cv::INTER_AREA);
+  EXPECT_EQ(cv::norm(ex.undistorted(), expected, cv::NORM_INF), 0.0);
+  // Against the full frame undistorted and averaged down.
+  cv::Mat full, fromFull;
+  cam.undistortMaps(kLeft, big, map1, map2);
+  cv::remap(f, full, map1, map2, cv::INTER_LINEAR);
+  cv::resize(full, fromFull, kSmall, 0, 0, cv::INTER_AREA);
+  EXPECT_LT(cv::norm(ex.undistorted(), fromFull, cv::NORM_L1) / fromFull.total(), 2.0)
+      << "mean absolute difference per pixel, three channels";
+  EXPECT_GT(cv::countNonZero(out.skin), 0.9 * CV_PI * 60 * 40);  // the ellipse, a quarter the size
+  // The inner ellipse's outline, a faint step inside the skin, is kept as an edge.
+  cv::Mat1b outline(kSmall, uchar{0});
+  cv::ellipse(outline, cv::Point(160, 120), cv::Size(20, 10), 30, 0, 360, cv::Scalar(1), 3);
+  cv::Mat1b strong = (out.edge > 64) & outline;
+  EXPECT_GT(cv::countNonZero(strong), 0.15 * cv::countNonZero(outline)) << "a third of a 3-pixel band is its outline";
+}
+
 TEST(CueImagesLearn, UniformRegionIncludesItsColourOnly) {
   const cv::Scalar sample(60, 120, 200);
   const cv::Mat3b f = ellipseFrame(sample);

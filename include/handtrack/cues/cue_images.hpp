@@ -60,8 +60,9 @@ class CueExtractor {
   bool distorted_ = true;  // false: the lens has no distortion and undistortion is skipped
   CueParams params_;
   cv::Size fullSize_;
+  cv::Size workSize_;  // of the undistorted and gradient images: twice the processing size at most
   cv::Mat map1_, map2_;
-  cv::Mat bgr_, undistortedFull_, small_, hsv_, grey_, gradX_, gradY_, magnitudeFull_, magnitude_,
+  cv::Mat bgr_, undistortedWork_, small_, hsv_, grey_, gradX_, gradY_, magnitudeWork_, magnitude_,
       dilated_;
   cv::Mat openKernel_, edgeKernel_;
   SkinModel skinModel_;
