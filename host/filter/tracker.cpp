@@ -75,19 +75,6 @@ bool inPalmBox(const PinholeView& v, const Eigen::Vector3d& X, const std::vector
 
 }  // namespace
 
-namespace {
-
-// `s` with its fingers curled (flexion 1.35 rad, no spread), from finger `from` (0: index) on.
-HandState curled(HandState s, int from) {
-  for (int f = from; f < kNumFingers; ++f) {
-    s[flexIndex(f)] = 1.35;
-    s[abdIndex(f)] = 0.0;
-  }
-  return s;
-}
-
-}  // namespace
-
 void Tracker::initialise(const HandDetection& d, const ViewCues& leftIn, const ViewCues& rightIn) {
   const HandState start = initialState(model_, d, config_.init.palmCentreDepthMm);
   // A palm the detector found has its wrist where the detector saw it: the forearm is cut
@@ -106,13 +93,6 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& leftIn, const V
   const ViewCues& right = *views[1];
   const size_t n = static_cast<size_t>(config_.filter.particles);
   set_.states.assign(n, start);
-  // A palm box says where the hand is, not how its fingers stand: a third of the particles
-  // start as a fist and a third pointing, so the annealing need not curl an open hand's
-  // fingers to fit a fist (laid open on a fist's palm, fingers along the view, it fits the
-  // silhouette as well).
-  if (d.palmPoints)
-    for (size_t i = 0; i < n; ++i)
-      if (i % 3 != 0) set_.states[i] = model_.limits().clamp(curled(start, i % 3 == 1 ? 0 : 1));
   set_.weights.assign(n, 1.0 / static_cast<double>(n));
   set_.sizes.clear();
   thumbJumps_ = false;
