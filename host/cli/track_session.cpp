@@ -134,6 +134,16 @@ std::unique_ptr<PalmDetector> makePalmDetector(const std::string& option) {
 }
 
 // Each view's palms, found in its raw frame, in that view's processing pixels.
+StereoPalms findPalms(PalmDetector& detector, const StereoFrame& f, const StereoCamera& camera,
+                      const ViewCues (&views)[2]) {
+  StereoPalms palms;
+  const cv::Mat* frames[2] = {&f.left, &f.right};
+  for (int v = 0; v < 2; ++v)
+    for (const PalmObservation& p : detector.detect(*frames[v]))
+      palms[v].push_back(undistortPalm(p, camera, v, views[v].view));
+  return palms;
+}
+
 // Valid frames in a row before an estimate teaches the skin model: the first frames of a
 // track are still converging (up to 15 mm off on the synthetic sequences), and their
 // silhouettes overlap the background.
@@ -143,14 +153,37 @@ constexpr int kSkinSettledFrames = 3;
 // hand rather than the palm's middle (a palm-only sample loses the fingers' shading).
 constexpr double kPalmSkinCovered = 0.5;
 
-StereoPalms findPalms(PalmDetector& detector, const StereoFrame& f, const StereoCamera& camera,
-                      const ViewCues (&views)[2]) {
-  StereoPalms palms;
-  const cv::Mat* frames[2] = {&f.left, &f.right};
-  for (int v = 0; v < 2; ++v)
-    for (const PalmObservation& p : detector.detect(*frames[v]))
-      palms[v].push_back(undistortPalm(p, camera, v, views[v].view));
-  return palms;
+using CueExtractors = std::unique_ptr<CueExtractor>[2];
+
+// A palm found in both views whose skin a view's mask misses (a white balance, a light or a
+// skin the model does not know) teaches that view its colour (the network does not go by
+// colour), and the view's cue images are made again with it.
+void teachSkinFromPalms(Tracker& tracker, const StereoPalms& palms, const StereoFrame& frame,
+                        cv::Size processing, double rate, CueExtractors& cues, ViewCues (&views)[2]) {
+  const std::optional<HandDetection> d = tracker.pairPalms(views[0], views[1], palms);
+  if (!d) return;
+  const PalmObservation* seen[2] = {&d->leftPalm, &d->rightPalm};
+  const cv::Mat* frames[2] = {&frame.left, &frame.right};
+  for (int v = 0; v < 2; ++v) {
+    const SkinSample sample = palmSample(*seen[v], views[v].skin.size());
+    const int palmPixels = cv::countNonZero(sample.skin);
+    if (cv::countNonZero(sample.skin & views[v].skin) >= kPalmSkinCovered * palmPixels) continue;
+    cues[v]->learnSkin(sample, rate);
+    cues[v]->extract(*frames[v], views[v], processing);
+  }
+}
+
+// A well-fitted estimate teaches each camera the colour under its silhouette, of the pixels
+// its mask already called skin: it sharpens the model and cannot widen it onto the
+// background the estimate overlaps.
+void teachSkinFromEstimate(const Tracker& tracker, const HandState& estimate, double rate,
+                           CueExtractors& cues, const ViewCues (&views)[2]) {
+  const Segments segs = tracker.model().segments(estimate, tracker.handSize());
+  for (int v = 0; v < 2; ++v) {
+    SkinSample sample = silhouetteSample(handSilhouette(segs, views[v].view), std::max(2, views[v].view.width / 80));
+    sample.skin &= views[v].skin;
+    cues[v]->learnSkin(sample, rate);
+  }
 }
 
 }  // namespace
@@ -214,7 +247,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   JsonLinesWriter out(o.outPath);
   TrackSummary summary;
   std::unique_ptr<Tracker> tracker;
-  std::unique_ptr<CueExtractor> cues[2];
+  CueExtractors cues;
   ViewCues views[2];
   StereoMatcher matcher(config.cues.stereo);
   bool matching = true;  // off for a rig the matcher cannot rectify (the cue's weight: depthWindow)
@@ -311,37 +344,15 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     }
     const double rate = config.cues.skinLearnRate;
     if (palms && !tracker->tracking() && rate > 0) {
-      // A palm found in both views whose skin a view's mask misses (a white balance, a
-      // light or a skin the model does not know) teaches that view its colour (the network
-      // does not go by colour), and the view's cue images are made again with it.
-      if (const std::optional<HandDetection> d = tracker->pairPalms(views[0], views[1], *palms)) {
-        const PalmObservation* seen[2] = {&d->leftPalm, &d->rightPalm};
-        const cv::Mat* frames[2] = {&frame.left, &frame.right};
-        for (int v = 0; v < 2; ++v) {
-          const SkinSample sample = palmSample(*seen[v], views[v].skin.size());
-          const int palmPixels = cv::countNonZero(sample.skin);
-          if (cv::countNonZero(sample.skin & views[v].skin) >= kPalmSkinCovered * palmPixels) continue;
-          cues[v]->learnSkin(sample, rate);
-          cues[v]->extract(*frames[v], views[v], processing);
-        }
-        times.cuesMs += clock.lap();
-      }
+      teachSkinFromPalms(*tracker, *palms, frame, processing, rate, cues, views);
+      times.cuesMs += clock.lap();
     }
     const TrackResult r = tracker->track(views[0], views[1], palms ? &*palms : nullptr);
     if (r.initialised) times.initialiseMs += palmMs;  // the search that found it
     clock.lap();
     validRun = r.valid ? validRun + 1 : 0;
     if (validRun >= kSkinSettledFrames && rate > 0) {
-      // A well-fitted estimate teaches each camera the colour under its silhouette, of the
-      // pixels its mask already called skin: it sharpens the model and cannot widen it onto
-      // the background the estimate overlaps.
-      const Segments segs = tracker->model().segments(r.estimate, tracker->handSize());
-      for (int v = 0; v < 2; ++v) {
-        SkinSample sample = silhouetteSample(handSilhouette(segs, views[v].view),
-                                             std::max(2, views[v].view.width / 80));
-        sample.skin &= views[v].skin;
-        cues[v]->learnSkin(sample, rate);
-      }
+      teachSkinFromEstimate(*tracker, r.estimate, rate, cues, views);
       times.cuesMs += clock.lap();
     }
     // Robot commands come from valid estimates only; while the hand is lost the last valid
