@@ -6,9 +6,10 @@
 // pixels under the estimate's silhouette, against one of the pixels around it, and a pixel
 // is skin where the skin histogram's density is at least half the background's.
 // Chromaticity does not change with shading, and the learnt histogram moves with the
-// camera's white balance, the light and the person, which the fixed box cannot. It learns only from what the caller says
-// is the hand (a well-fitted estimate, or a palm the palm detector found in both views), at
-// a bounded rate, so one bad frame cannot carry it onto the background.
+// camera's white balance, the light and the person, which the fixed box cannot. It learns
+// only from what the caller says is the hand (a well-fitted estimate, or a palm the palm
+// detector found in both views), at a bounded rate, so one bad frame cannot carry it onto
+// the background.
 #pragma once
 #include <opencv2/core.hpp>
 #include <vector>
