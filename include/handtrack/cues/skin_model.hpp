@@ -70,8 +70,9 @@ cv::Mat1b handSilhouette(const Segments& segs, const PinholeView& view);
 // they widen the mask, and with it the estimate), against everything beyond `margin` pixels of it.
 SkinSample silhouetteSample(const cv::Mat1b& silhouette, int margin);
 // A detected palm's sample (the palm's keypoints in the image of this size): the middle of
-// the polygon of its wrist, knuckles and thumb base and of its box, against everything beyond one and a half
-// of its box's width from its centre (the fingers reach about one box beyond it).
+// the polygon of its wrist, knuckles and thumb base and of its box, against everything
+// beyond one and a half of its box's width from its centre (the fingers reach about one box
+// beyond it).
 SkinSample palmSample(const PalmObservation& palm, cv::Size size);
 
 }  // namespace handtrack
