@@ -157,19 +157,18 @@ using CueExtractors = std::unique_ptr<CueExtractor>[2];
 
 // A palm found in both views whose skin a view's mask misses (a white balance, a light or a
 // skin the model does not know) teaches that view its colour (the network does not go by
-// colour), and the view's cue images are made again with it.
-void teachSkinFromPalms(Tracker& tracker, const StereoPalms& palms, const StereoFrame& frame,
-                        cv::Size processing, double rate, CueExtractors& cues, ViewCues (&views)[2]) {
+// colour), and the view's masks are made again with it.
+void teachSkinFromPalms(Tracker& tracker, const StereoPalms& palms, double rate, CueExtractors& cues,
+                        ViewCues (&views)[2]) {
   const std::optional<HandDetection> d = tracker.pairPalms(views[0], views[1], palms);
   if (!d) return;
   const PalmObservation* seen[2] = {&d->leftPalm, &d->rightPalm};
-  const cv::Mat* frames[2] = {&frame.left, &frame.right};
   for (int v = 0; v < 2; ++v) {
     const SkinSample sample = palmSample(*seen[v], views[v].skin.size());
     const int palmPixels = cv::countNonZero(sample.skin);
     if (cv::countNonZero(sample.skin & views[v].skin) >= kPalmSkinCovered * palmPixels) continue;
     cues[v]->learnSkin(sample, rate);
-    cues[v]->extract(*frames[v], views[v], processing);
+    cues[v]->remask(views[v]);
   }
 }
 
@@ -344,7 +343,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     }
     const double rate = config.cues.skinLearnRate;
     if (palms && !tracker->tracking() && rate > 0) {
-      teachSkinFromPalms(*tracker, *palms, frame, processing, rate, cues, views);
+      teachSkinFromPalms(*tracker, *palms, rate, cues, views);
       times.cuesMs += clock.lap();
     }
     const TrackResult r = tracker->track(views[0], views[1], palms ? &*palms : nullptr);

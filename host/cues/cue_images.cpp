@@ -223,6 +223,25 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size proc
   if (distorted_) cv::remap(asBgr(frameBgr, bgr_), undistortedWork_, map1_, map2_, cv::INTER_LINEAR);
   else undistortedWork_ = asBgr(frameBgr, bgr_);  // no lens distortion: nothing to undo
   cv::resize(undistortedWork_, small_, processing, 0, 0, cv::INTER_AREA);
+  // The edge filter runs on the grey image; masks() cuts it by the skin mask.
+  cv::cvtColor(undistortedWork_, grey_, cv::COLOR_BGR2GRAY);
+  // A light blur tames sensor noise; a stronger one (sigma 0.8) already moves the faint
+  // contour of a curled finger enough for a wrong little-finger pose to out-rate the truth.
+  cv::GaussianBlur(grey_, grey_, cv::Size(3, 3), 0.5);
+  cv::Sobel(grey_, gradX_, CV_32F, 1, 0, 3);
+  cv::Sobel(grey_, gradY_, CV_32F, 0, 1, 3);
+  cv::magnitude(gradX_, gradY_, magnitudeWork_);
+  cv::resize(magnitudeWork_, magnitude_, processing, 0, 0, cv::INTER_AREA);
+  out.view = view_;
+  masks(out);
+}
+
+void CueExtractor::remask(ViewCues& out) {
+  if (small_.empty()) throw Error("cue images: remask() before any extract()");
+  masks(out);
+}
+
+void CueExtractor::masks(ViewCues& out) {
   if (!skinModel_.learnt()) cv::cvtColor(small_, hsv_, cv::COLOR_BGR2HSV);  // the prior's space
   skinModel_.classify(small_, hsv_, out.skin);
   if (!openKernel_.empty()) {
@@ -232,16 +251,8 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size proc
   }
   out.skinPixels = cv::countNonZero(out.skin);
 
-  // The edge filter runs on the grey image and is then cut by the skin mask, dilated so the
-  // hand's own outline (half of it lies just outside the mask) survives.
-  cv::cvtColor(undistortedWork_, grey_, cv::COLOR_BGR2GRAY);
-  // A light blur tames sensor noise; a stronger one (sigma 0.8) already moves the faint
-  // contour of a curled finger enough for a wrong little-finger pose to out-rate the truth.
-  cv::GaussianBlur(grey_, grey_, cv::Size(3, 3), 0.5);
-  cv::Sobel(grey_, gradX_, CV_32F, 1, 0, 3);
-  cv::Sobel(grey_, gradY_, CV_32F, 0, 1, 3);
-  cv::magnitude(gradX_, gradY_, magnitudeWork_);
-  cv::resize(magnitudeWork_, magnitude_, processing, 0, 0, cv::INTER_AREA);
+  // The gradient is cut by the skin mask, dilated so the hand's own outline (half of it lies
+  // just outside the mask) survives.
   if (edgeKernel_.empty()) out.skin.copyTo(dilated_);
   else cv::dilate(out.skin, dilated_, edgeKernel_);
 
@@ -253,7 +264,6 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size proc
       std::max(maskedPercentile(magnitude_, dilated_, kEdgePercentile), kMinEdgeReference);
   writeEdgeImage(magnitude_, dilated_, reference, out.edge);
   out.maxIntensity = 255;
-  out.view = view_;
   out.sequence = frames_++;
 }
 

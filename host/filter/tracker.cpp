@@ -415,7 +415,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
     // The palm detector's look while tracking: a palm in both views away from the
     // estimate's is the hand, found again there.
     LapClock clock;
-    d = detectPalm(left.view, (*palms)[kLeft], right.view, (*palms)[kRight], detectorParams(left), model_);
+    d = pairPalms(left, right, *palms);
     const Keypoints k = model_.keypoints(lastEstimate_, size_);
     const Eigen::Vector3d centre = 0.5 * (k[0] + k[9]);
     // Moved: its points are off the estimate's, and the estimate's palm centre lies outside

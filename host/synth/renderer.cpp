@@ -67,15 +67,15 @@ void drawSkinObjects(cv::Mat3b& bg, int count, std::mt19937_64& rng) {
   std::uniform_int_distribution<int> px(0, bg.cols), py(0, bg.rows), sz(40, 200);
   for (int i = 0; i < count; ++i) {
     // One draw a statement: the order of a call's arguments is the compiler's to choose.
-    const uchar h = cv::saturate_cast<uchar>(hue(rng));
-    const uchar sa = cv::saturate_cast<uchar>(sat(rng));
-    const uchar va = cv::saturate_cast<uchar>(val(rng));
-    const int x = px(rng), y = py(rng);
-    const int w = sz(rng), hh = sz(rng);
+    const uchar hsvHue = cv::saturate_cast<uchar>(hue(rng));
+    const uchar hsvSat = cv::saturate_cast<uchar>(sat(rng));
+    const uchar hsvVal = cv::saturate_cast<uchar>(val(rng));
+    const int left = px(rng), top = py(rng);
+    const int width = sz(rng), height = sz(rng);
     cv::Mat3b bgr;
-    cv::cvtColor(cv::Mat3b(1, 1, cv::Vec3b(h, sa, va)), bgr, cv::COLOR_HSV2BGR);
+    cv::cvtColor(cv::Mat3b(1, 1, cv::Vec3b(hsvHue, hsvSat, hsvVal)), bgr, cv::COLOR_HSV2BGR);
     const cv::Vec3b c = bgr(0, 0);
-    const cv::Rect box = cv::Rect(x, y, w, hh) & cv::Rect(0, 0, bg.cols, bg.rows);
+    const cv::Rect box = cv::Rect(left, top, width, height) & cv::Rect(0, 0, bg.cols, bg.rows);
     for (int y = box.y; y < box.y + box.height; ++y) {
       const double grain = 0.92 + 0.08 * std::sin(0.35 * y + i);  // wood-like bands
       for (int x = box.x; x < box.x + box.width; ++x) bg(y, x) = c * grain;

@@ -167,8 +167,14 @@ TEST(SkinModel, FindsARenderedHandUnderAColdWhiteBalance) {
   ASSERT_GT(cv::countNonZero(r.truth), 2000);
   EXPECT_LT(iou(v.skin, r.truth), 0.3) << "the box should miss this hand";
   cues.learnSkin(silhouetteSample(r.truth, 4), params.skinLearnRate);
+  ViewCues again = v;
+  again.skin = v.skin.clone();
+  cues.remask(again);  // this frame's masks with what was learnt
   cues.extract(r.frame, v);
   EXPECT_GT(iou(v.skin, r.truth), 0.85);
+  EXPECT_EQ(cv::norm(again.skin, v.skin, cv::NORM_INF), 0.0) << "remask() is extract() without its undistortion";
+  EXPECT_EQ(cv::norm(again.edge, v.edge, cv::NORM_INF), 0.0);
+  EXPECT_EQ(again.skinPixels, v.skinPixels);
   // The silhouette the tracker teaches with is the model's own.
   const HandModel model = HandModel::defaultModel();
   const cv::Mat1b sil = handSilhouette(model.segments(posture(model, 1, transitionsPose())), v.view);

@@ -48,9 +48,11 @@ class CueExtractor {
   const cv::Mat& undistorted() const { return small_; }
 
   // Teaches this camera's skin model from the last extract()'s image (masks at its size;
-  // throws handtrack::Error otherwise); the next extract() uses it.
+  // throws handtrack::Error otherwise); the next extract() or remask() uses it.
   void learnSkin(const SkinSample& sample, double rate);
-  const SkinModel& skinModel() const { return skinModel_; }
+  // The last extract()'s skin and edge images made again with the skin model as it now is:
+  // the undistortion and the gradient are not done again. Throws before any extract().
+  void remask(ViewCues& out);
 
  private:
   int index_;  // kLeft or kRight, for messages
@@ -66,6 +68,9 @@ class CueExtractor {
       dilated_;
   cv::Mat openKernel_, edgeKernel_;
   SkinModel skinModel_;
+
+  // Phi^a and Phi^e from small_ and magnitude_ (the skin mask, the cut edge image).
+  void masks(ViewCues& out);
 };
 
 }  // namespace handtrack

@@ -14,9 +14,10 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "handtrack/model/hand_model.hpp"
+// After hand_model.hpp: HandSide's kLeft and kRight would shadow the camera's otherwise.
 #include "handtrack/camera/stereo_camera.hpp"
 #include "handtrack/cues/palm_detector.hpp"
-#include "handtrack/model/hand_model.hpp"
 
 namespace handtrack {
 
