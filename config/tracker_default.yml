@@ -205,6 +205,9 @@ cues:
   # the fingers and held it there. Sleeved sequences are unchanged by it. 3 mm, not 15: the
   # cut follows the estimate, and 15 mm let it slide up the real clip's bare forearm (median
   # 35.8 -> 24.4 mm from MediaPipe-stereo; renders with a forearm within 0.3 mm, perf/RESULTS.md).
+  # A 20 mm band before the line counts for no model (half its skin kept), so the wider
+  # forearm cannot hold a model back from the fingers; on a palm check's frame the line is
+  # at the palm the detector found.
   wrist_cut_mm: 3
   wrist_cut_min_forearm_mm: 60
   wrist_cut_min_foreshortening: 0.6

@@ -34,7 +34,7 @@ std::optional<WristLine> wristLine(const PinholeView& view, const Segments& segs
     reach = std::max(reach, (Eigen::Vector2d(c.ax, c.ay) - base).dot(n) + c.ra);
   }
   const Eigen::Vector2d at = base + n * (reach + view.fx * p.marginMm / depth);
-  return WristLine{at.x(), at.y(), n.x(), n.y(), view.fx / depth};
+  return WristLine{at.x(), at.y(), n.x(), n.y(), view.fx / depth, view.fx * p.neutralMm / depth};
 }
 
 double skinRunBeyondMm(const ViewCues& v, const WristLine& line, double halfWidthMm) {
@@ -66,24 +66,48 @@ double skinRunBeyondMm(const ViewCues& v, const WristLine& line, double halfWidt
   return run / line.pxPerMm;
 }
 
+namespace {
+
+// Calls f(x, y, d) for the pixels of `v` whose signed distance d from the line (pixels,
+// positive toward the forearm) exceeds `from`.
+template <typename F>
+void forEachPast(const cv::Mat& v, const WristLine& line, double from, F f) {
+  const int w = v.cols, h = v.rows;
+  for (int y = 0; y < h; ++y) {
+    // Along a row the signed distance is linear in x: find where it passes `from`.
+    const double base = (y - line.y) * line.ny - line.x * line.nx;  // at x = 0
+    int lo = 0, hi = w;  // pixels [lo, hi) are past it
+    if (line.nx > 1e-12) lo = std::clamp(static_cast<int>(std::floor((from - base) / line.nx)) + 1, 0, w);
+    else if (line.nx < -1e-12) hi = std::clamp(static_cast<int>(std::ceil((from - base) / line.nx)), 0, w);
+    else if (base <= from) continue;
+    for (int x = lo; x < hi; ++x) {
+      const double d = base + x * line.nx;
+      if (d > from) f(x, y, d);  // rounding at the line's ends
+    }
+  }
+}
+
+}  // namespace
+
 ViewCues cutAtWrist(const ViewCues& in, const WristLine& line) {
   ViewCues out = in;
   out.skin = in.skin.clone();
   out.edge = in.edge.clone();
-  const int w = in.skin.cols, h = in.skin.rows;
-  for (int y = 0; y < h; ++y) {
-    // Along a row the signed distance is linear in x: find where it turns positive.
-    const double base = (y - line.y) * line.ny - line.x * line.nx;  // at x = 0
-    int from = 0, to = w;  // pixels [from, to) are cut
-    if (line.nx > 1e-12) from = std::clamp(static_cast<int>(std::floor(-base / line.nx)) + 1, 0, w);
-    else if (line.nx < -1e-12) to = std::clamp(static_cast<int>(std::ceil(-base / line.nx)), 0, w);
-    else if (base <= 0) continue;
-    for (int x = from; x < to; ++x) {
-      if (base + x * line.nx <= 0) continue;  // rounding at the line's ends
-      out.skin(y, x) = 0;
-      out.edge(y, x) = 0;
-    }
-  }
+  forEachPast(out.skin, line, 0.0, [&](int x, int y, double) {
+    out.skin(y, x) = 0;
+    out.edge(y, x) = 0;
+  });
+  out.skinPixels = cv::countNonZero(out.skin);
+  return out;
+}
+
+ViewCues thinNeutralBand(const ViewCues& cut, const WristLine& line) {
+  ViewCues out = cut;
+  out.skin = cut.skin.clone();
+  // Every other pixel of each row, so the band is half skin on whatever rows are rated.
+  forEachPast(out.skin, line, -line.neutralPx, [&](int x, int y, double d) {
+    if (d <= 0 && ((x + y) & 1)) out.skin(y, x) = 0;
+  });
   out.skinPixels = cv::countNonZero(out.skin);
   return out;
 }

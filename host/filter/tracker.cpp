@@ -82,11 +82,10 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& leftIn, const V
   const ViewCues* views[2] = {&leftIn, &rightIn};
   if (d.palmPoints && config_.wristCut.marginMm > 0) {
     const Segments segs = model_.segments(start, size_);
-    ViewCues* cut[2] = {&cutLeft_, &cutRight_};
     for (int v = 0; v < 2; ++v)
       if (const auto line = wristLine(views[v]->view, segs, config_.wristCut)) {
-        *cut[v] = cutAtWrist(*views[v], *line);
-        views[v] = cut[v];
+        cut_[v] = cutAtWrist(*views[v], *line);
+        views[v] = &cut_[v];
       }
   }
   const ViewCues& left = *views[0];
@@ -407,7 +406,10 @@ std::optional<HandDetection> Tracker::pairPalms(const ViewCues& left, const View
 TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const StereoPalms* palms) {
   ++frame_;
   TrackResult r;
-  const ViewCues* rated[2] = {&left, &right};  // the views as rated: cut at the wrist or not
+  // The views as rated (cut at the wrist or not, with the neutral band) and as the
+  // estimate is judged (cut alone).
+  const ViewCues* rated[2] = {&left, &right};
+  const ViewCues* judged[2] = {&left, &right};
   std::optional<HandState> refined;  // the estimate reported, where it is refined
   std::optional<HandDetection> d;
   std::optional<HandDetection> seenPalm;  // a palm near the estimate, from this frame's check
@@ -475,7 +477,11 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
     // The forearm cut off at the last estimate's wrist (wrist_cut.hpp; with the cut off, not
     // even the estimate's segments are made).
     if (config_.wristCut.marginMm > 0) {
-      const Segments segs = model_.segments(lastEstimate_, size_);
+      // At the palm a check found near the estimate, where there is one: the detector saw
+      // the wrist there, and a cut that followed an estimate slid up the arm leaves the arm
+      // to the slid particles, so the palm's proposals (proposePalmPose) could not win.
+      const Segments segs = model_.segments(
+          seenPalm ? initialState(model_, *seenPalm, config_.init.palmCentreDepthMm) : lastEstimate_, size_);
       // Only where a forearm goes on past the line (WristCutParams::minForearmMm). Whether a
       // view may show a forearm is noted on the way: where it is cut, and where it has no
       // wrist line (the hand seen end-on), which cannot tell.
@@ -487,14 +493,17 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
         forearmSeen_ = true;
         return line;
       };
-      if (const auto line = cutHere(left)) {
-        cutLeft_ = cutAtWrist(left, *line);
-        rated[0] = &cutLeft_;
-      }
-      if (const auto line = cutHere(right)) {
-        cutRight_ = cutAtWrist(right, *line);
-        rated[1] = &cutRight_;
-      }
+      for (int v = 0; v < 2; ++v)
+        if (const auto line = cutHere(*judged[v])) {
+          cut_[v] = cutAtWrist(*judged[v], *line);
+          judged[v] = &cut_[v];
+          if (line->neutralPx > 0) {
+            banded_[v] = thinNeutralBand(cut_[v], *line);
+            rated[v] = &banded_[v];
+          } else {
+            rated[v] = &cut_[v];
+          }
+        }
       timings_.cuesMs += clock.lap();  // the cut is part of the cue images
     }
     // The fingers are drawn together (the paper's draw) while a size is being fitted, where a
@@ -540,7 +549,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
   }
   r.estimate = refined.value_or(lastEstimate_);
   r.quality = lastQuality_;
-  judge(*rated[0], *rated[1], r);
+  judge(*judged[0], *judged[1], r);
   return r;
 }
 

@@ -245,5 +245,39 @@ TEST(PalmDetector, RealClipFrameWithTheHandOutOfOneViewIsNotValid) {
   EXPECT_EQ(frames, 3);
 }
 
+// Frames 20-44 of the clip: the hand points at the desk, its bare forearm running to the
+// top of the left view and the side of the right. The forearm is wider than the pointing
+// finger, so a model that gave the arm's skin between its wrist and the cut no neutral band
+// crept up the arm, up to 44-74 mm from MediaPipe-stereo's hand (wrist_cut.hpp).
+TEST(PalmDetector, RealClipPointingHandIsNotFollowedUpTheArm) {
+  handtrack::testing::TempDir dir("handtrack_palm_arm");
+  TrackerConfig c = defaultTrackerConfig();
+  TrackOptions o;
+  o.backend = "cpu";
+  o.progress = false;
+  o.maxFrames = 45;
+  o.outPath = dir.path("out.jsonl");
+  auto src = openVideoPair(kClip + "/left.mp4", kClip + "/right.mp4");
+  runTracking(*src, StereoCamera::load(kClip + "/calib.yml"), HandModel::defaultModel(), c, o);
+  std::ifstream in(o.outPath);
+  std::string line;
+  int compared = 0;
+  double worst = 0;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    const int frame = j["frame"];
+    const auto ref = reference(frame);
+    if (frame < 20 || !j["valid"] || ref.empty()) continue;
+    double sum = 0;
+    for (size_t k = 0; k < ref.size(); ++k)
+      sum += (Eigen::Vector3d(j["keypoints_mm"][k][0], j["keypoints_mm"][k][1], j["keypoints_mm"][k][2]) - ref[k]).norm();
+    worst = std::max(worst, sum / double(ref.size()));
+    ++compared;
+  }
+  EXPECT_GE(compared, 18) << "valid on most of frames 20-44";
+  // 30 mm on this machine kind's cpu backend; 44 without the band.
+  EXPECT_LT(worst, 37.0) << "mm from MediaPipe-stereo's keypoints, on average over the 21, at worst";
+}
+
 }  // namespace
 }  // namespace handtrack

@@ -80,6 +80,45 @@ TEST(WristCut, CutsTheForearmAndKeepsTheHand) {
   EXPECT_EQ(cv::countNonZero(s.withArm.skin), s.withArm.skinPixels);
 }
 
+// The neutral band before the line is half skin on every row, whatever its skin was, so a
+// model gains there what it loses; before the band and past the line nothing changes.
+TEST(WristCut, TheNeutralBandIsHalfSkinOnEveryRow) {
+  const HandModel model = HandModel::defaultModel();
+  const Scene s = render(posture(model, 1, transitionsPose()));
+  WristCutParams p;
+  p.marginMm = 15;
+  const auto line = wristLine(s.withArm.view, s.segs, p);
+  ASSERT_TRUE(line.has_value());
+  EXPECT_NEAR(line->neutralPx, line->pxPerMm * p.neutralMm, 1e-9);
+  ASSERT_GT(line->neutralPx, 5.0);
+  const ViewCues cut = cutAtWrist(s.withArm, *line);
+  const ViewCues band = thinNeutralBand(cut, *line);
+  EXPECT_EQ(band.skinPixels, cv::countNonZero(band.skin));
+  int inBand = 0, keptInBand = 0;
+  for (int y = 0; y < cut.skin.rows; ++y) {
+    int rowSkin = 0, rowKept = 0;
+    for (int x = 0; x < cut.skin.cols; ++x) {
+      const double d = (x - line->x) * line->nx + (y - line->y) * line->ny;
+      if (d > -line->neutralPx + 1.0 && d < -1.0) {
+        rowSkin += cut.skin(y, x) != 0;
+        rowKept += band.skin(y, x) != 0;
+      } else if (d < -line->neutralPx - 1.0 || d > 1.0) {
+        ASSERT_EQ(band.skin(y, x), cut.skin(y, x)) << x << "," << y;
+      }
+    }
+    if (rowSkin >= 10) EXPECT_NEAR(rowKept, rowSkin / 2.0, 0.1 * rowSkin + 1) << "row " << y;
+    inBand += rowSkin;
+    keptInBand += rowKept;
+  }
+  ASSERT_GT(inBand, 200) << "the band crosses the wrist's skin";
+  EXPECT_NEAR(keptInBand, inBand / 2.0, 0.05 * inBand);
+  EXPECT_EQ(cv::countNonZero(band.edge != cut.edge), 0) << "edges are kept";
+  // No band: the cut as it is.
+  WristLine none = *line;
+  none.neutralPx = 0;
+  EXPECT_EQ(cv::countNonZero(thinNeutralBand(cut, none).skin != cut.skin), 0);
+}
+
 TEST(WristCut, NoCutWhenOffOrSeenEndOn) {
   const HandModel model = HandModel::defaultModel();
   const HandState upright = posture(model, 1, transitionsPose());

@@ -29,6 +29,15 @@ struct WristCutParams {
   // beyond an estimate that has slid toward the fingers, which the cut would otherwise hold
   // there. 0: cut wherever there is a line.
   double minForearmMm = 60;
+  // A band this wide (mm at the wrist's depth) on the hand's side of the line counts neither
+  // for nor against a model that covers it: its skin is kept on every other pixel, so a
+  // model gains there what it loses. Without it a model shifted toward the fingers loses
+  // the forearm's skin between its wrist and the line faster than it gains the fingers'
+  // (a forearm is wider than a pointing finger), and the estimate, with the cut, creeps up
+  // the arm: 14 % of the real clip's frames over 40 mm off, 1.3 % with it (20 mm; 30 mm
+  // measured worse on the forearm renders; perf/RESULTS.md). 0: no band. Not a key: it
+  // follows from the cut, not from the user's hands.
+  double neutralMm = 20;
 };
 
 // Where a view is cut: pixels p with (p - point) . normal > 0 go. None when the cut is off,
@@ -37,6 +46,7 @@ struct WristLine {
   double x = 0, y = 0;    // a point on the line, processing pixels
   double nx = 0, ny = 0;  // unit normal, toward the forearm
   double pxPerMm = 0;     // image scale at the wrist's depth
+  double neutralPx = 0;   // the neutral band's width (WristCutParams::neutralMm), pixels
 };
 // segs: the last estimate's (HandModel::segments), whose first four are the palm cones from
 // the wrist to the knuckles.
@@ -52,5 +62,10 @@ double skinRunBeyondMm(const ViewCues& v, const WristLine& line, double halfWidt
 // `in` with skin and edge pixels beyond the line removed (skinPixels recounted, the same
 // sequence number: the cut is a function of the frame and the last estimate).
 ViewCues cutAtWrist(const ViewCues& in, const WristLine& line);
+
+// `cut` (cutAtWrist's) with the skin of the neutral band before the line thinned to a
+// checkerboard, for rating; the checks of a frame's estimate (on skin, skin beyond, stereo
+// depth) look at the cut alone, where the band is the skin it is.
+ViewCues thinNeutralBand(const ViewCues& cut, const WristLine& line);
 
 }  // namespace handtrack

@@ -165,7 +165,8 @@ class Tracker {
   std::vector<HandState> thumbTrail_;
   double thumbPace_ = 1.0;
   std::vector<float> pi_;
-  ViewCues cutLeft_, cutRight_;  // this frame's cues cut at the wrist
+  ViewCues cut_[2];     // this frame's cues cut at the wrist
+  ViewCues banded_[2];  // and with the neutral band before the cut (WristCutParams::neutralMm)
   FrameQuality lastQuality_;
   bool thumbHeld_ = false;  // the thumb not searched (the first initialising iterations)
   HandState lastEstimate_ = HandState::Zero();
