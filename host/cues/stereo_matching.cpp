@@ -20,6 +20,16 @@ bool sameView(const PinholeView& a, const PinholeView& b) {
 
 cv::Matx33d intrinsics(const PinholeView& v) { return {v.fx, 0, v.cx, 0, v.fy, v.cy, 0, 0, 1}; }
 
+// The angle of a rotation matrix, degrees.
+double rotationDegrees(const cv::Mat& R) {
+  const double c = std::clamp((cv::trace(R)[0] - 1.0) / 2.0, -1.0, 1.0);
+  return std::acos(c) * 180.0 / 3.14159265358979;
+}
+
+// The most a rig is turned by rectification and still matched, degrees: pairs converging by
+// up to about twice this (side by side, toed in a little) are; the wide pairs beyond are not.
+constexpr double kMaxRectifyingTurnDeg = 20.0;
+
 }  // namespace
 
 std::optional<DepthWindow> handWindow(const Keypoints& keypoints, const PinholeView& left,
@@ -57,14 +67,31 @@ void StereoMatcher::rectify(const PinholeView& left, const PinholeView& right) {
   cv::Vec3d Tcv;
   cv::eigen2cv(R, Rcv);
   cv::eigen2cv(T, Tcv);
+  if (!(T.norm() > 1e-6))
+    throw Error("stereo matching: the two cameras stand at one place (the calibration's T is (" +
+                std::to_string(T.x()) + ", " + std::to_string(T.y()) + ", " + std::to_string(T.z()) +
+                ") mm); set rating.weight_depth: 0 for this rig");
   cv::Mat R1, R2, P1, P2, Q;
   cv::stereoRectify(intrinsics(left), cv::noArray(), intrinsics(right), cv::noArray(), size, Rcv, Tcv, R1, R2, P1,
                     P2, Q, cv::CALIB_ZERO_DISPARITY, 0);
-  // Block matching runs along the rows, with the match in the right image to the left.
-  if (std::fabs(P2.at<double>(1, 3)) > 1e-9 || !(P2.at<double>(0, 3) < 0))
-    throw Error("stereo matching: the right camera must stand to the right of the left one, along the image rows "
-                "(the calibration's T is (" + std::to_string(T.x()) + ", " + std::to_string(T.y()) + ", " +
-                std::to_string(T.z()) + ") mm); set rating.weight_depth: 0 for this rig");
+  // Rectification turns each camera toward the other's plane: past a point the rectified
+  // images stretch the hand over several times its pixels and its disparities past the
+  // image's width (the real webcam clip's pair, 74 degrees apart: a 56 x 84 px box became
+  // 300 x 380, disparities 900-1500 px in a 320 px image), and skin seen from so far apart
+  // does not look alike enough to match anyway.
+  const double turn = std::max(rotationDegrees(R1), rotationDegrees(R2));
+  if (turn > kMaxRectifyingTurnDeg)
+    throw Error("stereo matching: the cameras' axes are " + std::to_string(std::lround(rotationDegrees(cv::Mat(Rcv)))) +
+                " degrees apart, too far to match their images (rectifying turns a camera by " +
+                std::to_string(std::lround(turn)) + ", at most " + std::to_string(std::lround(kMaxRectifyingTurnDeg)) +
+                " is matched); set rating.weight_depth: 0 for this rig");
+  // Block matching runs along the rows, with the match in the second image to the left. A
+  // rig whose baseline is mostly vertical is rectified along the columns, and one whose
+  // "right" camera stands to the left or above is matched mirrored: the rectified images
+  // are transposed and flipped into that form, and the disparity's sign turned back.
+  const double tx = P2.at<double>(0, 3), ty = P2.at<double>(1, 3);
+  vertical_ = std::fabs(ty) > std::fabs(tx);
+  mirrored_ = (vertical_ ? ty : tx) > 0;
   cv::initUndistortRectifyMap(intrinsics(left), cv::noArray(), R1, P1, size, CV_16SC2, leftMap1_, leftMap2_);
   cv::initUndistortRectifyMap(intrinsics(right), cv::noArray(), R2, P2, size, CV_16SC2, rightMap1_, rightMap2_);
   q23_ = Q.at<double>(2, 3), q32_ = Q.at<double>(3, 2), q33_ = Q.at<double>(3, 3);
@@ -73,12 +100,17 @@ void StereoMatcher::rectify(const PinholeView& left, const PinholeView& right) {
   const cv::Matx33d Kinv = intrinsics(left).inv();
   const cv::Matx33d R1m(R1);
   const double fr = P1.at<double>(0, 0), cxr = P1.at<double>(0, 2), fyr = P1.at<double>(1, 1), cyr = P1.at<double>(1, 2);
+  // In the matched form (transposed, mirrored) its width is:
+  const int matchedWidth = vertical_ ? size.height : size.width;
   rectX_.create(size), rectY_.create(size), depthScale_.create(size);
   for (int y = 0; y < size.height; ++y)
     for (int x = 0; x < size.width; ++x) {
       const cv::Vec3d d = R1m * (Kinv * cv::Vec3d(x, y, 1.0));
-      rectX_(y, x) = static_cast<float>(fr * d[0] / d[2] + cxr);
-      rectY_(y, x) = static_cast<float>(fyr * d[1] / d[2] + cyr);
+      double u = fr * d[0] / d[2] + cxr, v = fyr * d[1] / d[2] + cyr;
+      if (vertical_) std::swap(u, v);
+      if (mirrored_) u = matchedWidth - 1 - u;
+      rectX_(y, x) = static_cast<float>(u);
+      rectY_(y, x) = static_cast<float>(v);
       depthScale_(y, x) = static_cast<float>(1.0 / d[2]);
     }
   left_ = left, right_ = right;
@@ -96,10 +128,14 @@ void StereoMatcher::match(const cv::Mat& leftBgr, const cv::Mat& rightBgr, ViewC
   left.depth.release();
   const cv::Rect box = window.box & cv::Rect(0, 0, size.width, size.height);
   if (box.area() == 0 || !(window.farMm > window.nearMm) || !(window.nearMm > 0)) return;
-  // The disparities of the depth range (Q: depth = q23 / (q32 d + q33)).
-  const auto disparityAt = [&](double z) { return (q23_ / z - q33_) / q32_; };
-  const int dLo = std::max(0, static_cast<int>(std::floor(disparityAt(window.farMm))));
-  const int dHi = static_cast<int>(std::ceil(disparityAt(window.nearMm)));
+  // The disparities of the depth range (Q: depth = q23 / (q32 d + q33)), as matched (a
+  // mirrored pair's disparities have the other sign).
+  const double sign = mirrored_ ? -1.0 : 1.0;
+  const auto disparityAt = [&](double z) { return sign * (q23_ / z - q33_) / q32_; };
+  const double dFar = disparityAt(window.farMm), dNear = disparityAt(window.nearMm);
+  const int dLo = std::max(0, static_cast<int>(std::floor(std::min(dFar, dNear))));
+  const int dHi = static_cast<int>(std::ceil(std::max(dFar, dNear)));
+  if (dHi < dLo) return;  // the range lies behind the rectified pair: nothing to match
   const int count = std::max(16, (dHi - dLo + 16) / 16 * 16);
   // The box in rectified pixels, and the columns its matches may lie in.
   float u0 = 1e9f, u1 = -1e9f, v0 = 1e9f, v1 = -1e9f;
@@ -109,7 +145,8 @@ void StereoMatcher::match(const cv::Mat& leftBgr, const cv::Mat& rightBgr, ViewC
     v0 = std::min(v0, rectY_(c)), v1 = std::max(v1, rectY_(c));
   }
   const int half = params_.blockSize / 2;
-  const cv::Rect image(0, 0, size.width, size.height);
+  const cv::Size matchedSize = vertical_ ? cv::Size(size.height, size.width) : size;
+  const cv::Rect image(0, 0, matchedSize.width, matchedSize.height);
   const cv::Rect crop = cv::Rect(cv::Point(static_cast<int>(std::floor(u0)) - dLo - count - half, static_cast<int>(std::floor(v0)) - half - 1),
                                  cv::Point(static_cast<int>(std::ceil(u1)) + half + 2, static_cast<int>(std::ceil(v1)) + half + 2)) &
                         image;
@@ -120,6 +157,10 @@ void StereoMatcher::match(const cv::Mat& leftBgr, const cv::Mat& rightBgr, ViewC
   cv::cvtColor(rightBgr, greyR_, cv::COLOR_BGR2GRAY);
   cv::remap(greyL_, rectL_, leftMap1_, leftMap2_, cv::INTER_LINEAR);
   cv::remap(greyR_, rectR_, rightMap1_, rightMap2_, cv::INTER_LINEAR);
+  for (cv::Mat* m : {&rectL_, &rectR_}) {
+    if (vertical_) cv::transpose(*m, *m);
+    if (mirrored_) cv::flip(*m, *m, 1);
+  }
   const int b = params_.blockSize;
   const cv::Ptr<cv::StereoSGBM> sgbm =
       cv::StereoSGBM::create(dLo, count, b, 8 * b * b, 32 * b * b, 1, 0, params_.uniqueness, 0, 0, cv::StereoSGBM::MODE_SGBM);
@@ -135,7 +176,7 @@ void StereoMatcher::match(const cv::Mat& leftBgr, const cv::Mat& rightBgr, ViewC
       if (u < 0 || v < 0 || u >= crop.width || v >= crop.height) continue;
       const short d16 = disparity_.at<short>(v, u);
       if (d16 < 16 * dLo) continue;  // not matched (SGBM marks it below the range)
-      const double z = q23_ / (q32_ * d16 / 16.0 + q33_);
+      const double z = q23_ / (q32_ * sign * d16 / 16.0 + q33_);
       left.depth(y, x) = static_cast<float>(z * depthScale_(y, x));
       ++matched;
     }

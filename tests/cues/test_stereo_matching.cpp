@@ -2,8 +2,10 @@
 // the cue enters eq. 5 beside the paper's three.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <iostream>
+#include <opencv2/core.hpp>
 #include <string>
 
 #include "handtrack/cues/cue_images.hpp"
@@ -144,22 +146,124 @@ TEST(StereoMatching, StrideKeepsEveryNthPixelOfEveryNthRow) {
   EXPECT_GT(kept, 50);
 }
 
-TEST(StereoMatching, RigWithoutAHorizontalBaselineIsRefused) {
+// One view of a rig as the matcher is given it: its undistorted processing image and cues.
+struct MatchedView {
+  cv::Mat bgr;
+  ViewCues cues;
+};
+
+// The view turned a quarter about its axis, its image rotated 90 degrees (clockwise or not):
+// a rig whose baseline ran along the rows now runs along the columns.
+MatchedView turned(const MatchedView& in, bool clockwise) {
+  MatchedView out;
+  const int code = clockwise ? cv::ROTATE_90_CLOCKWISE : cv::ROTATE_90_COUNTERCLOCKWISE;
+  cv::rotate(in.bgr, out.bgr, code);
+  cv::rotate(in.cues.skin, out.cues.skin, code);
+  cv::rotate(in.cues.edge, out.cues.edge, code);
+  out.cues.skinPixels = in.cues.skinPixels;
+  out.cues.maxIntensity = in.cues.maxIntensity;
+  const PinholeView& v = in.cues.view;
+  PinholeView& t = out.cues.view;
+  t = v;
+  t.fx = v.fy, t.fy = v.fx, t.width = v.height, t.height = v.width;
+  // Clockwise, pixel (x, y) goes to (h - 1 - y, x) and the camera's (X, Y, Z) to (-Y, X, Z).
+  Eigen::Matrix3d turn;
+  if (clockwise) {
+    t.cx = v.height - 1 - v.cy, t.cy = v.cx;
+    turn << 0, -1, 0, 1, 0, 0, 0, 0, 1;
+  } else {
+    t.cx = v.cy, t.cy = v.width - 1 - v.cx;
+    turn << 0, 1, 0, -1, 0, 0, 0, 0, 1;
+  }
+  t.R = turn * v.R;
+  t.t = turn * v.t;
+  return out;
+}
+
+// Any pair is matched: the default rig as it is, with its cameras' roles swapped (the
+// "right" one to the left), and turned a quarter either way (one camera above the other,
+// either way round). The first view's stereo depth puts the true pose's surface within a few
+// mm, and the pose 15 mm farther away is told apart, as on the default rig.
+TEST(StereoMatching, AnyPairSideBySideOrOneAboveTheOtherEitherWayRound) {
+  WorkloadSpec spec;
+  spec.particles = 1;
+  spec.noiseSigma = 3;
+  const Workload w = makeWorkload(spec);
+  CueExtractor ex[2] = {CueExtractor(w.camera, kLeft, w.config.cues), CueExtractor(w.camera, kRight, w.config.cues)};
+  MatchedView base[2];
+  for (int k = 0; k < 2; ++k) {
+    ex[k].extract(w.frames[k], base[k].cues);
+    base[k].bgr = ex[k].undistorted().clone();
+  }
+  struct Rig {
+    const char* name;
+    MatchedView first, second;
+  };
+  const std::vector<Rig> rigs = {
+      {"side by side", base[0], base[1]},
+      {"roles swapped", base[1], base[0]},
+      {"turned clockwise", turned(base[0], true), turned(base[1], true)},
+      {"turned anticlockwise", turned(base[0], false), turned(base[1], false)},
+  };
+  ReferenceBackend ref(w.model, w.config.rating);
+  for (const Rig& rig : rigs) {
+    MatchedView first = rig.first;
+    const auto window = handWindow(w.model.keypoints(w.truth), first.cues.view, w.config.cues.stereo);
+    ASSERT_TRUE(window.has_value()) << rig.name;
+    StereoMatcher(w.config.cues.stereo).match(first.bgr, rig.second.bgr, first.cues, rig.second.cues, *window);
+    ASSERT_FALSE(first.cues.depth.empty()) << rig.name << ": nothing matched";
+    const auto residual = [&](const HandState& pose) {
+      ZBuffer z;
+      const CueSums s = ref.rateView(w.model.segments(pose), first.cues, z);
+      return std::pair<double, uint32_t>{s.depthPixels ? 0.1 * s.depthResidual / s.depthPixels : 99.0, s.depthPixels};
+    };
+    const auto [atTruth, pixels] = residual(w.truth);
+    HandState farther = w.truth;
+    farther[kTz] += 15.0;
+    const double away = residual(farther).first;
+    std::cout << rig.name << ": " << pixels << " pixels with depth; residual " << atTruth << " mm at the truth, "
+              << away << " mm 15 mm farther\n";
+    EXPECT_GT(pixels, 40u) << rig.name;
+    EXPECT_LT(atTruth, 4.0) << rig.name;
+    EXPECT_GT(away, atTruth + 6.0) << rig.name;
+  }
+}
+
+// A pair the matcher cannot match is refused with a plain message naming the fix: cameras at
+// one place, and a pair turned too far from each other for rectified images to be alike (the
+// real webcam clip's, 74 degrees apart).
+TEST(StereoMatching, CoincidentOrWidelyConvergingCamerasAreRefused) {
   WorkloadSpec spec;
   spec.particles = 1;
   Workload w = makeWorkload(spec);
-  ViewCues right = w.cues[1];
-  right.view.t = Eigen::Vector3d(0, -90, 0);  // one camera above the other
-  StereoMatcher m(w.config.cues.stereo);
   const DepthWindow window{cv::Rect(100, 60, 120, 120), 300, 600};
   cv::Mat img(w.cues[0].skin.size(), CV_8UC3, cv::Scalar(90, 120, 200));
-  try {
-    m.match(img, img, w.cues[0], right, window);
-    FAIL() << "no error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("right of the left"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("weight_depth: 0"), std::string::npos) << e.what();
-  }
+  const auto refusal = [&](const ViewCues& right) -> std::string {
+    try {
+      StereoMatcher(w.config.cues.stereo).match(img, img, w.cues[0], right, window);
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  ViewCues same = w.cues[1];
+  same.view.R = w.cues[0].view.R;
+  same.view.t = w.cues[0].view.t;
+  const std::string coincident = refusal(same);
+  EXPECT_NE(coincident.find("one place"), std::string::npos) << coincident;
+  EXPECT_NE(coincident.find("weight_depth: 0"), std::string::npos) << coincident;
+  ViewCues converging = w.cues[1];
+  // The right camera 300 mm to the right, turned 74 degrees back toward the left one's axis.
+  converging.view.R = Eigen::AngleAxisd(-74.0 * 3.14159265358979 / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  converging.view.t = -converging.view.R * Eigen::Vector3d(300, 0, 0);
+  const std::string wide = refusal(converging);
+  EXPECT_NE(wide.find("74 degrees apart"), std::string::npos) << wide;
+  EXPECT_NE(wide.find("weight_depth: 0"), std::string::npos) << wide;
+  // Toed in by 10 degrees: matched.
+  ViewCues toedIn = w.cues[1];
+  toedIn.view.R = Eigen::AngleAxisd(-10.0 * 3.14159265358979 / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  toedIn.view.t = -toedIn.view.R * Eigen::Vector3d(90, 0, 0);
+  EXPECT_EQ(refusal(toedIn), "");
   cv::Mat small(10, 10, CV_8UC3);
-  EXPECT_THROW(m.match(small, img, w.cues[0], w.cues[1], window), Error);
+  EXPECT_THROW(StereoMatcher(w.config.cues.stereo).match(small, img, w.cues[0], w.cues[1], window), Error);
 }

@@ -40,9 +40,9 @@ class StereoMatcher {
   explicit StereoMatcher(const StereoMatchParams& p);
   // Fills left.depth (the size of left.skin): the depth of the skin pixels inside `window`
   // that matched, on the stride lattice; NaN elsewhere. Empty where none matched. leftBgr, rightBgr: the undistorted
-  // processing images whose cues left and right are. Throws handtrack::Error when the
-  // views' images differ in size or the right camera does not stand beside the left one
-  // (to its right, along the rows).
+  // processing images whose cues left and right are. Any calibrated pair: side by side,
+  // one above the other, either way round, converging. Throws handtrack::Error when the
+  // views' images differ in size or the two cameras stand at one place.
   void match(const cv::Mat& leftBgr, const cv::Mat& rightBgr, ViewCues& left, const ViewCues& right,
              const DepthWindow& window);
 
@@ -56,6 +56,9 @@ class StereoMatcher {
   cv::Mat leftMap1_, leftMap2_, rightMap1_, rightMap2_;
   cv::Mat1f rectX_, rectY_, depthScale_;  // per left pixel: where it is rectified, z_left / z_rect
   double q23_ = 0, q32_ = 0, q33_ = 0;     // Q's entries giving rectified depth from disparity
+  // How the rectified pair is matched: along its columns (a baseline mostly vertical),
+  // mirrored (the "right" camera to the left of or above the left one).
+  bool vertical_ = false, mirrored_ = false;
   cv::Mat greyL_, greyR_, rectL_, rectR_, disparity_;
 };
 
