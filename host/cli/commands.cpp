@@ -114,15 +114,24 @@ void addSynthCommand(CLI::App& app) {
   cmd->add_option("--skin-value", o->render.skinValue,
                   "the skin's HSV value 0..1 (0.35: dark skin); default: the seed's tone")
       ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--roll", o->rollDeg,
+                  "turn the whole motion this many degrees about the left camera's axis (180: "
+                  "the hand and forearm come in from the top)")
+      ->capture_default_str();
+  auto converge = std::make_shared<double>(0.0);
+  cmd->add_option("--converge", *converge,
+                  "the cameras this many degrees apart, both turned toward a point 450 mm ahead "
+                  "(0: side by side, 90 mm apart)")
+      ->capture_default_str();
   addHandOptions(cmd, *hand);
-  cmd->callback([o, hand, background, absent, distractor, forearm, balance] {
+  cmd->callback([o, hand, background, absent, distractor, forearm, balance, converge] {
     o->render.background = parseBackground(*background);
     if (!balance->empty()) o->render.whiteBalance = parseWhiteBalance(*balance);
     if (!absent->empty()) parseAbsentRange(*absent, *o);
     if (*distractor) o->render.distractor = Distractor{};
     if (*forearm) o->forearm = Forearm{};
     const HandModel model = loadHand(*hand);
-    const int n = writeSyntheticSequence(*o, model, defaultSyntheticCamera());
+    const int n = writeSyntheticSequence(*o, model, convergingSyntheticCamera(*converge));
     std::cerr << "handtrack synth: wrote " << n << " stereo frames to " << o->outDir << "\n";
   });
 }

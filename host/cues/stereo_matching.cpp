@@ -20,15 +20,31 @@ bool sameView(const PinholeView& a, const PinholeView& b) {
 
 cv::Matx33d intrinsics(const PinholeView& v) { return {v.fx, 0, v.cx, 0, v.fy, v.cy, 0, 0, 1}; }
 
+// The part of `img` under `r`, zero where r leaves the image (a view where it does not).
+void padded(const cv::Mat& img, const cv::Rect& r, cv::Mat& out) {
+  const cv::Rect in = r & cv::Rect(0, 0, img.cols, img.rows);
+  if (in == r) {
+    out = img(r);
+    return;
+  }
+  out.create(r.size(), img.type());
+  out.setTo(0);
+  if (in.area() > 0) img(in).copyTo(out(cv::Rect(in.x - r.x, in.y - r.y, in.width, in.height)));
+}
+
 // The angle of a rotation matrix, degrees.
 double rotationDegrees(const cv::Mat& R) {
   const double c = std::clamp((cv::trace(R)[0] - 1.0) / 2.0, -1.0, 1.0);
   return std::acos(c) * 180.0 / 3.14159265358979;
 }
 
-// The most a rig is turned by rectification and still matched, degrees: pairs converging by
-// up to about twice this (side by side, toed in a little) are; the wide pairs beyond are not.
-constexpr double kMaxRectifyingTurnDeg = 20.0;
+// The most the two cameras may be turned from each other and matched, degrees: side-by-side
+// pairs, toed in a little as one put together by hand is. Toed in further, the rectified
+// match is biased (8 degrees: the true pose's surface 4 mm off the stereo depth, 1.8 side by
+// side) and rates no better than no depth cue (16 degrees: 6.74 mm, 9 frames invalid, against
+// 6.80, none; 30: 5.48-7.58 against 5.34), and past about 60 the rectified images stretch the
+// hand over several times its pixels, its disparities past the image's width (perf/RESULTS.md).
+constexpr double kMaxConvergenceDeg = 4.0;
 
 }  // namespace
 
@@ -71,20 +87,14 @@ void StereoMatcher::rectify(const PinholeView& left, const PinholeView& right) {
     throw Error("stereo matching: the two cameras stand at one place (the calibration's T is (" +
                 std::to_string(T.x()) + ", " + std::to_string(T.y()) + ", " + std::to_string(T.z()) +
                 ") mm); set rating.weight_depth: 0 for this rig");
+  const double apart = rotationDegrees(cv::Mat(Rcv));
+  if (apart > kMaxConvergenceDeg)
+    throw Error("stereo matching: the cameras are turned " + std::to_string(std::lround(apart)) +
+                " degrees from each other; the depth cue matches side-by-side pairs, turned by at most " +
+                std::to_string(std::lround(kMaxConvergenceDeg)) + "; set rating.weight_depth: 0 for this rig");
   cv::Mat R1, R2, P1, P2, Q;
   cv::stereoRectify(intrinsics(left), cv::noArray(), intrinsics(right), cv::noArray(), size, Rcv, Tcv, R1, R2, P1,
                     P2, Q, cv::CALIB_ZERO_DISPARITY, 0);
-  // Rectification turns each camera toward the other's plane: past a point the rectified
-  // images stretch the hand over several times its pixels and its disparities past the
-  // image's width (the real webcam clip's pair, 74 degrees apart: a 56 x 84 px box became
-  // 300 x 380, disparities 900-1500 px in a 320 px image), and skin seen from so far apart
-  // does not look alike enough to match anyway.
-  const double turn = std::max(rotationDegrees(R1), rotationDegrees(R2));
-  if (turn > kMaxRectifyingTurnDeg)
-    throw Error("stereo matching: the cameras' axes are " + std::to_string(std::lround(rotationDegrees(cv::Mat(Rcv)))) +
-                " degrees apart, too far to match their images (rectifying turns a camera by " +
-                std::to_string(std::lround(turn)) + ", at most " + std::to_string(std::lround(kMaxRectifyingTurnDeg)) +
-                " is matched); set rating.weight_depth: 0 for this rig");
   // Block matching runs along the rows, with the match in the second image to the left. A
   // rig whose baseline is mostly vertical is rectified along the columns, and one whose
   // "right" camera stands to the left or above is matched mirrored: the rectified images
@@ -135,7 +145,9 @@ void StereoMatcher::match(const cv::Mat& leftBgr, const cv::Mat& rightBgr, ViewC
   const double dFar = disparityAt(window.farMm), dNear = disparityAt(window.nearMm);
   const int dLo = std::max(0, static_cast<int>(std::floor(std::min(dFar, dNear))));
   const int dHi = static_cast<int>(std::ceil(std::max(dFar, dNear)));
-  if (dHi < dLo) return;  // the range lies behind the rectified pair: nothing to match
+  // A range behind the rectified pair, or wider than its images (a depth range seen so
+  // obliquely): nothing worth matching.
+  if (dHi < dLo || dHi - dLo > (vertical_ ? size.height : size.width)) return;
   const int count = std::max(16, (dHi - dLo + 16) / 16 * 16);
   // The box in rectified pixels, and the columns its matches may lie in.
   float u0 = 1e9f, u1 = -1e9f, v0 = 1e9f, v1 = -1e9f;
@@ -146,11 +158,19 @@ void StereoMatcher::match(const cv::Mat& leftBgr, const cv::Mat& rightBgr, ViewC
   }
   const int half = params_.blockSize / 2;
   const cv::Size matchedSize = vertical_ ? cv::Size(size.height, size.width) : size;
-  const cv::Rect image(0, 0, matchedSize.width, matchedSize.height);
-  const cv::Rect crop = cv::Rect(cv::Point(static_cast<int>(std::floor(u0)) - dLo - count - half, static_cast<int>(std::floor(v0)) - half - 1),
-                                 cv::Point(static_cast<int>(std::ceil(u1)) + half + 2, static_cast<int>(std::ceil(v1)) + half + 2)) &
-                        image;
-  if (crop.width <= dLo + count || crop.height <= params_.blockSize) return;
+  // The box's rectified columns with room for the block and the search before them, rows
+  // within the image. Where the image has not that room (a hand near its left edge, a
+  // converging pair's large disparities), the right image is taken moved by just enough of
+  // the least disparity, SGBM searching from what is left of it, and zeros fill the rest.
+  const int rowLo = std::max(0, static_cast<int>(std::floor(v0)) - half - 1);
+  const int rowHi = std::min(matchedSize.height, static_cast<int>(std::ceil(v1)) + half + 2);
+  const int reach = static_cast<int>(std::floor(u0)) - dLo - count - half;  // where it would start
+  const int shift = std::clamp(-reach, 0, dLo);
+  const int colLo = reach + shift;
+  const int colHi = std::min(matchedSize.width, static_cast<int>(std::ceil(u1)) + half + 2);
+  // SGBM leaves its crop's first least-plus-count columns unmatched.
+  if (rowHi - rowLo <= params_.blockSize || colHi - colLo <= dLo - shift + count) return;
+  const cv::Rect crop(colLo, rowLo, colHi - colLo, rowHi - rowLo);
   left.depth.create(size);
   left.depth.setTo(std::numeric_limits<float>::quiet_NaN());
   cv::cvtColor(leftBgr, greyL_, cv::COLOR_BGR2GRAY);
@@ -161,10 +181,13 @@ void StereoMatcher::match(const cv::Mat& leftBgr, const cv::Mat& rightBgr, ViewC
     if (vertical_) cv::transpose(*m, *m);
     if (mirrored_) cv::flip(*m, *m, 1);
   }
+  padded(rectL_, crop, cropL_);
+  padded(rectR_, crop - cv::Point(shift, 0), cropR_);
+  const int dMin = dLo - shift;  // searched from here in the crops
   const int b = params_.blockSize;
   const cv::Ptr<cv::StereoSGBM> sgbm =
-      cv::StereoSGBM::create(dLo, count, b, 8 * b * b, 32 * b * b, 1, 0, params_.uniqueness, 0, 0, cv::StereoSGBM::MODE_SGBM);
-  sgbm->compute(rectL_(crop), rectR_(crop), disparity_);
+      cv::StereoSGBM::create(dMin, count, b, 8 * b * b, 32 * b * b, 1, 0, params_.uniqueness, 0, 0, cv::StereoSGBM::MODE_SGBM);
+  sgbm->compute(cropL_, cropR_, disparity_);
   int matched = 0;
   const int stride = params_.stride;
   const int yFirst = (box.y + stride - 1) / stride * stride, xFirst = (box.x + stride - 1) / stride * stride;
@@ -175,8 +198,8 @@ void StereoMatcher::match(const cv::Mat& leftBgr, const cv::Mat& rightBgr, ViewC
       const int u = static_cast<int>(std::lround(rectX_(y, x))) - crop.x, v = static_cast<int>(std::lround(rectY_(y, x))) - crop.y;
       if (u < 0 || v < 0 || u >= crop.width || v >= crop.height) continue;
       const short d16 = disparity_.at<short>(v, u);
-      if (d16 < 16 * dLo) continue;  // not matched (SGBM marks it below the range)
-      const double z = q23_ / (q32_ * sign * d16 / 16.0 + q33_);
+      if (d16 < 16 * dMin) continue;  // not matched (SGBM marks it below the range)
+      const double z = q23_ / (q32_ * sign * (shift + d16 / 16.0) + q33_);
       left.depth(y, x) = static_cast<float>(z * depthScale_(y, x));
       ++matched;
     }

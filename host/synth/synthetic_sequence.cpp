@@ -18,7 +18,40 @@ StereoCamera defaultSyntheticCamera() {
   return StereoCamera::fromParts({640, 480}, in, in, cv::Matx33d::eye(), cv::Vec3d(-90, 0, 0));
 }
 
+StereoCamera convergingSyntheticCamera(double degrees) {
+  if (!(degrees >= 0 && degrees < 120))
+    throw Error("--converge: the angle between the cameras must be 0 to 120 degrees (got " + std::to_string(degrees) + ")");
+  if (degrees == 0) return defaultSyntheticCamera();
+  constexpr double kFixationMm = 450;
+  const double a = degrees * 3.14159265358979 / 180.0;
+  // The right camera at C, its axis toward the point (0, 0, 450): turned by `a` about y.
+  const Eigen::Vector3d C(kFixationMm * std::sin(a), 0, kFixationMm * (1 - std::cos(a)));
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Vector3d T = -R * C;  // x_right = R x_left + T
+  CameraIntrinsics in;
+  in.K = cv::Matx33d(525, 0, 319.5, 0, 525, 239.5, 0, 0, 1);
+  in.distortion = cv::Mat::zeros(1, 5, CV_64F);
+  cv::Matx33d Rcv;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) Rcv(i, j) = R(i, j);
+  return StereoCamera::fromParts({640, 480}, in, in, Rcv, cv::Vec3d(T.x(), T.y(), T.z()));
+}
+
 namespace {
+
+// The state turned by `rad` about the left camera's z axis: position and orientation alike.
+HandState rolled(const HandState& s, double rad) {
+  if (rad == 0) return s;
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  HandState out = s;
+  out.segment<3>(kTx) = turn * s.segment<3>(kTx);
+  const Eigen::Vector3d rv = s.segment<3>(kRx);
+  const Eigen::Matrix3d R = rv.norm() > 0 ? Eigen::AngleAxisd(rv.norm(), rv.normalized()).toRotationMatrix()
+                                          : Eigen::Matrix3d::Identity();
+  const Eigen::AngleAxisd aa(turn * R);
+  out.segment<3>(kRx) = aa.angle() * aa.axis();
+  return out;
+}
 
 void writeImage(const std::string& path, const cv::Mat& img) {
   bool ok = false;
@@ -97,7 +130,8 @@ int writeSyntheticSequence(const SynthOptions& o, const HandModel& model,
   const Renderer renderer(camera, ro);
   JsonLinesWriter truth((fs::path(o.outDir) / "truth.jsonl").string());
   for (int i = 0; i < static_cast<int>(motion.size()); ++i) {
-    const MotionFrame& m = motion[static_cast<size_t>(i)];
+    MotionFrame m = motion[static_cast<size_t>(i)];
+    m.state = rolled(m.state, o.rollDeg * 3.14159265358979 / 180.0);
     const bool absent = handAbsent(o, i);
     const Segments segs = model.segments(m.state);
     std::vector<Segment> body;

@@ -230,8 +230,7 @@ TEST(StereoMatching, AnyPairSideBySideOrOneAboveTheOtherEitherWayRound) {
 }
 
 // A pair the matcher cannot match is refused with a plain message naming the fix: cameras at
-// one place, and a pair turned too far from each other for rectified images to be alike (the
-// real webcam clip's, 74 degrees apart).
+// one place, and a pair turned from each other (the real webcam clip's, 74 degrees apart).
 TEST(StereoMatching, CoincidentOrWidelyConvergingCamerasAreRefused) {
   WorkloadSpec spec;
   spec.particles = 1;
@@ -257,13 +256,17 @@ TEST(StereoMatching, CoincidentOrWidelyConvergingCamerasAreRefused) {
   converging.view.R = Eigen::AngleAxisd(-74.0 * 3.14159265358979 / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
   converging.view.t = -converging.view.R * Eigen::Vector3d(300, 0, 0);
   const std::string wide = refusal(converging);
-  EXPECT_NE(wide.find("74 degrees apart"), std::string::npos) << wide;
+  EXPECT_NE(wide.find("turned 74 degrees"), std::string::npos) << wide;
   EXPECT_NE(wide.find("weight_depth: 0"), std::string::npos) << wide;
-  // Toed in by 10 degrees: matched.
-  ViewCues toedIn = w.cues[1];
-  toedIn.view.R = Eigen::AngleAxisd(-10.0 * 3.14159265358979 / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  toedIn.view.t = -toedIn.view.R * Eigen::Vector3d(90, 0, 0);
-  EXPECT_EQ(refusal(toedIn), "");
+  // Toed in by 3 degrees, as a rig put together by hand is: matched; by 16, not.
+  const auto toedIn = [&](double degrees) {
+    ViewCues v = w.cues[1];
+    v.view.R = Eigen::AngleAxisd(-degrees * 3.14159265358979 / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    v.view.t = -v.view.R * Eigen::Vector3d(90, 0, 0);
+    return v;
+  };
+  EXPECT_EQ(refusal(toedIn(3)), "");
+  EXPECT_NE(refusal(toedIn(16)).find("16 degrees"), std::string::npos);
   cv::Mat small(10, 10, CV_8UC3);
   EXPECT_THROW(StereoMatcher(w.config.cues.stereo).match(small, img, w.cues[0], w.cues[1], window), Error);
 }

@@ -1397,6 +1397,28 @@ TEST(Tracking, AMovingThumbIsTrackedAndDrivesTheGifuThumb) {
   }
 }
 
+// Two cameras turned 60 degrees toward the hand, as two webcams on a desk are: the hand is
+// found and followed (the depth cue is off for such a pair, and said so once).
+TEST(Tracking, AConvergingPairIsTracked) {
+  const fs::path dir = tempDir("converging_pair");
+  std::string err;
+  const std::string seq = (dir / "seq").string(), est = (dir / "est.jsonl").string();
+  ASSERT_EQ(run("synth --out " + seq + " --frames 40 --seed 1 --converge 60", err, dir), 0) << err;
+  ASSERT_EQ(run("track --sequence " + seq + " --out " + est + " --backend cpu --no-progress", err, dir), 0) << err;
+  EXPECT_NE(err.find("turned 60 degrees"), std::string::npos) << err;
+  const std::vector<FrameRecord> truth = readJsonLines(seq + "/truth.jsonl"), e = readJsonLines(est);
+  ASSERT_EQ(e.size(), truth.size());
+  double sum = 0;
+  int valid = 0;
+  for (size_t f = 0; f < e.size(); ++f) {
+    if (!e[f].valid) continue;
+    ++valid;
+    for (int j = 0; j < kNumKeypoints; ++j) sum += (e[f].keypoints[size_t(j)] - truth[f].keypoints[size_t(j)]).norm() / kNumKeypoints;
+  }
+  EXPECT_GE(valid, 36);
+  EXPECT_LT(sum / std::max(valid, 1), 11.0) << "mm, mean keypoint error over the valid frames";
+}
+
 // ---- the program on bad input ----
 
 class TrackCommand : public ::testing::Test {

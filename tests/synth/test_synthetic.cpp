@@ -368,6 +368,43 @@ TEST(Synthetic, AbsentFramesAndTheDistractor) {
             cv::imread(framePng(dir, kLeft, 0)).at<cv::Vec3b>(cv::Point(c)));
 }
 
+// `--roll 180` turns the whole motion about the left camera's axis, so the bare forearm comes
+// in from the top instead of the bottom; `--converge 60` turns the right camera 60 degrees
+// toward a point 450 mm ahead, where both see the hand; a convergence out of range is refused.
+TEST(Synthetic, RollAndConvergingRig) {
+  TempDir tmp;
+  const auto synth = [&](const std::string& name, const std::string& args) {
+    const CliRun r = runCli("synth --out '" + tmp.path(name) + "' --frames 1 --depth " + args, tmp);
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    return tmp.path(name);
+  };
+  const std::string upright = synth("upright", "--forearm"), rolled = synth("rolled", "--forearm --roll 180");
+  const FrameRecord a = readJsonLines(upright + "/truth.jsonl").at(0), b = readJsonLines(rolled + "/truth.jsonl").at(0);
+  for (int j = 0; j < kNumKeypoints; ++j) {
+    const Eigen::Vector3d& p = a.keypoints[size_t(j)];
+    EXPECT_LT((b.keypoints[size_t(j)] - Eigen::Vector3d(-p.x(), -p.y(), p.z())).norm(), 1e-6) << j;
+  }
+  const auto edgeRow = [](const std::string& dir, int row) {
+    const cv::Mat depth = cv::imread(depthPng(dir, kLeft, 0), cv::IMREAD_UNCHANGED);
+    return cv::countNonZero(depth.row(row < 0 ? depth.rows - 1 : row));
+  };
+  EXPECT_GT(edgeRow(upright, -1), 10) << "the forearm leaves by the bottom";
+  EXPECT_EQ(edgeRow(upright, 0), 0);
+  EXPECT_GT(edgeRow(rolled, 0), 10) << "turned, by the top";
+  EXPECT_EQ(edgeRow(rolled, -1), 0);
+
+  const std::string converging = synth("converging", "--converge 60");
+  const StereoCamera cam = StereoCamera::load(converging + "/calib.yml");
+  // The right camera's axis in the left camera's frame: 60 degrees from the left's.
+  const cv::Vec3d axis = cam.R().t() * cv::Vec3d(0, 0, 1);
+  EXPECT_NEAR(std::acos(axis[2]) * 180.0 / 3.14159265358979, 60.0, 1e-6);
+  for (int v = 0; v < 2; ++v)
+    EXPECT_GT(cv::countNonZero(cv::imread(depthPng(converging, v, 0), cv::IMREAD_UNCHANGED)), 2000) << "view " << v;
+  const CliRun bad = runCli("synth --out '" + tmp.path("bad") + "' --frames 1 --converge 130", tmp);
+  EXPECT_NE(bad.exitCode, 0);
+  EXPECT_NE(bad.err.find("--converge"), std::string::npos) << bad.err;
+}
+
 // The colour options: `--white-balance` scales the channels of the whole image, `--skin-value`
 // sets the skin's brightest channel, `--skin-objects` adds skin-hued panels to the background
 // and leaves the hand's pixels as they were.

@@ -59,7 +59,7 @@ class StereoMatcher {
   // How the rectified pair is matched: along its columns (a baseline mostly vertical),
   // mirrored (the "right" camera to the left of or above the left one).
   bool vertical_ = false, mirrored_ = false;
-  cv::Mat greyL_, greyR_, rectL_, rectR_, disparity_;
+  cv::Mat greyL_, greyR_, rectL_, rectR_, cropL_, cropR_, disparity_;
 };
 
 }  // namespace handtrack

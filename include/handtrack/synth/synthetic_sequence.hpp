@@ -38,6 +38,10 @@ struct SynthOptions {
   // left the view; their truth lines say "valid": false. None when absentFirst < 0.
   int absentFirst = -1, absentLast = -1;
   std::optional<Forearm> forearm;  // none by default
+  // The whole motion turned this far (degrees) about the left camera's axis (`synth --roll`):
+  // the hand and its forearm come in from another border (180: from the top, as a hand
+  // reaching down from above the cameras does).
+  double rollDeg = 0;
 };
 
 // Parses `synth --absent A-B` (frame numbers, 0 <= A <= B) into o.absentFirst/absentLast;
@@ -47,6 +51,12 @@ void parseAbsentRange(const std::string& text, SynthOptions& o);
 // The default stereo camera: 640x480, f = 525 px, principal point at the centre,
 // baseline 90 mm along x, no lens distortion.
 StereoCamera defaultSyntheticCamera();
+
+// Two of the default camera's cameras `degrees` apart on a circle about a point 450 mm in
+// front of the left one, both looking at it (`synth --converge`: two webcams on a desk,
+// turned toward the hand); 0 gives defaultSyntheticCamera(). Throws handtrack::Error
+// outside [0, 120).
+StereoCamera convergingSyntheticCamera(double degrees);
 
 // Renders and writes the sequence; returns the number of frames written. Throws
 // handtrack::Error on bad options or when a file cannot be written.
