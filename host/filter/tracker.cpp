@@ -21,6 +21,20 @@ constexpr double kRefusedPalmRadii = 1.5;
 // on average, in palm radii (about 30 mm; the detector's points lie on the skin, about 10 mm
 // off the model's joints), is not where the estimate is: the estimate slid off the hand.
 constexpr double kPalmMovedRadii = 0.7;
+// A frame is valid only where each view sees at least this many of the 21 joints (two thirds).
+constexpr int kMinKeypointsInView = 14;
+
+// How many of the keypoints project inside the view's image.
+int keypointsInView(const Keypoints& k, const PinholeView& v) {
+  int n = 0;
+  for (const Eigen::Vector3d& X : k) {
+    if ((v.R * X + v.t).z() <= 1.0) continue;
+    const Eigen::Vector2d p = projectPoint(v, X);
+    n += p.x() >= 0 && p.y() >= 0 && p.x() < v.width && p.y() < v.height ? 1 : 0;
+  }
+  return n;
+}
+
 // Share of the particles that take a palm check's pose (proposePalmPose).
 constexpr double kPalmProposalShare = 0.5;
 // Half the width of the band that looks for a forearm past the wrist cut: a forearm is
@@ -322,6 +336,22 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
       r.reason = std::move(m->reason);
       larger = m->modelLarger;
       smaller = !m->modelLarger;
+    }
+  }
+  if (r.valid) {
+    // A view that sees little of the hand cannot confirm its pose: the rest of it is the
+    // other view's alone, its depth guessed (the real clip's frames 10-11, the hand coming
+    // in past the left view's edge, 6 and 10 of its 21 joints in that view). Not a loss.
+    const Keypoints k = model_.keypoints(r.estimate, size_);
+    const ViewCues* views[2] = {&left, &right};
+    for (int v = 0; v < 2 && r.valid; ++v) {
+      const int seen = keypointsInView(k, views[v]->view);
+      if (seen >= kMinKeypointsInView) continue;
+      r.valid = false;
+      char text[160];
+      std::snprintf(text, sizeof text, "the hand is mostly out of the %s view (%d of its %d joints in it)",
+                    v == kLeft ? "left" : "right", seen, kNumKeypoints);
+      r.reason = text;
     }
   }
   largerRun_ = larger ? largerRun_ + 1 : 0;

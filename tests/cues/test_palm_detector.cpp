@@ -222,27 +222,32 @@ TEST(PalmDetector, APalmNearALaggingEstimatePullsItOntoTheHand) {
 
 TEST(PalmDetector, RealClipFrameWithTheHandOutOfOneViewIsNotValid) {
   // The clip's first frames: the hand rests on the keyboard, seen by the right camera only;
-  // the left sees the bare upper arm. Before the palm detector, frame 0 was called valid
-  // with the model on that arm.
+  // the left sees the bare upper arm (before the palm detector, frame 0 was called valid with
+  // the model on that arm). On frames 10-11 it comes in past the left view's edge, a third of
+  // it in view, where MediaPipe finds no hand; the filter's estimate there is on it, but the
+  // left view cannot confirm it. Frame 12 on: in both views.
   handtrack::testing::TempDir dir("handtrack_palm_clip");
   TrackerConfig c = defaultTrackerConfig();
-  c.filter.particles = 600;
   TrackOptions o;
   o.backend = "cpu";
   o.progress = false;
-  o.maxFrames = 3;
+  o.maxFrames = 12;
   o.outPath = dir.path("out.jsonl");
   auto src = openVideoPair(kClip + "/left.mp4", kClip + "/right.mp4");
   runTracking(*src, StereoCamera::load(kClip + "/calib.yml"), HandModel::defaultModel(), c, o);
   std::ifstream in(o.outPath);
   std::string line;
-  int frames = 0;
+  int frames = 0, outOfView = 0;
   while (std::getline(in, line)) {
     const auto j = nlohmann::json::parse(line);
-    EXPECT_FALSE(j["valid"]) << line;
     ++frames;
+    if (!reference(j["frame"]).empty()) continue;
+    EXPECT_FALSE(j["valid"]) << line;
+    if (j.contains("invalid_reason") && j["invalid_reason"].get<std::string>().find("out of the left view") != std::string::npos)
+      ++outOfView;
   }
-  EXPECT_EQ(frames, 3);
+  EXPECT_EQ(frames, 12);
+  EXPECT_GE(outOfView, 1) << "frames 10-11: the estimate is there, the left view sees too little of it";
 }
 
 // Frames 20-44 of the clip: the hand points at the desk, its bare forearm running to the
