@@ -6,6 +6,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/videoio.hpp>
+#include <string>
+#include <vector>
 
 #include "handtrack/cli/track_session.hpp"
 #include "handtrack/common/errors.hpp"
@@ -16,6 +18,7 @@
 #include "handtrack/synth/motion.hpp"
 #include "handtrack/synth/renderer.hpp"
 #include "handtrack/synth/synthetic_sequence.hpp"
+#include "handtrack/camera/sequence_io.hpp"  // after hand_model.hpp (-Wshadow: kLeft, kRight)
 #include "temp_dir.hpp"
 
 namespace handtrack {
@@ -47,6 +50,21 @@ std::vector<Eigen::Vector3d> reference(int frame) {
 }
 
 PalmDetector detector() { return PalmDetector(defaultPalmModelPath()); }
+
+// The clip's first `frames` frames tracked as `handtrack track` does (default config, the cpu
+// backend), one output line each.
+std::vector<FrameRecord> trackClip(int frames) {
+  handtrack::testing::TempDir dir("handtrack_palm_clip");
+  TrackOptions o;
+  o.backend = "cpu";
+  o.progress = false;
+  o.maxFrames = frames;
+  o.outPath = dir.path("out.jsonl");
+  auto src = openVideoPair(kClip + "/left.mp4", kClip + "/right.mp4");
+  runTracking(*src, StereoCamera::load(kClip + "/calib.yml"), HandModel::defaultModel(), defaultTrackerConfig(), o);
+  return readJsonLines(o.outPath);
+}
+
 
 TEST(PalmDetector, FindsThePalmInBothViewsAndNoneWhereTheHandIsOutOfView) {
   ASSERT_FALSE(defaultPalmModelPath().empty()) << "models/palm_detection/palm_detection_full.onnx";
@@ -226,27 +244,14 @@ TEST(PalmDetector, RealClipFrameWithTheHandOutOfOneViewIsNotValid) {
   // the model on that arm). On frames 10-11 it comes in past the left view's edge, a third of
   // it in view, where MediaPipe finds no hand; the filter's estimate there is on it, but the
   // left view cannot confirm it. Frame 12 on: in both views.
-  handtrack::testing::TempDir dir("handtrack_palm_clip");
-  TrackerConfig c = defaultTrackerConfig();
-  TrackOptions o;
-  o.backend = "cpu";
-  o.progress = false;
-  o.maxFrames = 12;
-  o.outPath = dir.path("out.jsonl");
-  auto src = openVideoPair(kClip + "/left.mp4", kClip + "/right.mp4");
-  runTracking(*src, StereoCamera::load(kClip + "/calib.yml"), HandModel::defaultModel(), c, o);
-  std::ifstream in(o.outPath);
-  std::string line;
-  int frames = 0, outOfView = 0;
-  while (std::getline(in, line)) {
-    const auto j = nlohmann::json::parse(line);
-    ++frames;
-    if (!reference(j["frame"]).empty()) continue;
-    EXPECT_FALSE(j["valid"]) << line;
-    if (j.contains("invalid_reason") && j["invalid_reason"].get<std::string>().find("out of the left view") != std::string::npos)
-      ++outOfView;
+  const std::vector<FrameRecord> out = trackClip(12);
+  EXPECT_EQ(out.size(), 12u);
+  int outOfView = 0;
+  for (const FrameRecord& r : out) {
+    if (!reference(r.frame).empty()) continue;
+    EXPECT_FALSE(r.valid) << "frame " << r.frame;
+    if (r.extra.value("invalid_reason", "").find("out of the left view") != std::string::npos) ++outOfView;
   }
-  EXPECT_EQ(frames, 12);
   EXPECT_GE(outOfView, 1) << "frames 10-11: the estimate is there, the left view sees too little of it";
 }
 
@@ -255,27 +260,13 @@ TEST(PalmDetector, RealClipFrameWithTheHandOutOfOneViewIsNotValid) {
 // finger, so a model that gave the arm's skin between its wrist and the cut no neutral band
 // crept up the arm, up to 44-74 mm from MediaPipe-stereo's hand (wrist_cut.hpp).
 TEST(PalmDetector, RealClipPointingHandIsNotFollowedUpTheArm) {
-  handtrack::testing::TempDir dir("handtrack_palm_arm");
-  TrackerConfig c = defaultTrackerConfig();
-  TrackOptions o;
-  o.backend = "cpu";
-  o.progress = false;
-  o.maxFrames = 45;
-  o.outPath = dir.path("out.jsonl");
-  auto src = openVideoPair(kClip + "/left.mp4", kClip + "/right.mp4");
-  runTracking(*src, StereoCamera::load(kClip + "/calib.yml"), HandModel::defaultModel(), c, o);
-  std::ifstream in(o.outPath);
-  std::string line;
   int compared = 0;
   double worst = 0;
-  while (std::getline(in, line)) {
-    const auto j = nlohmann::json::parse(line);
-    const int frame = j["frame"];
-    const auto ref = reference(frame);
-    if (frame < 20 || !j["valid"] || ref.empty()) continue;
+  for (const FrameRecord& r : trackClip(45)) {
+    const auto ref = reference(r.frame);
+    if (r.frame < 20 || !r.valid || ref.empty()) continue;
     double sum = 0;
-    for (size_t k = 0; k < ref.size(); ++k)
-      sum += (Eigen::Vector3d(j["keypoints_mm"][k][0], j["keypoints_mm"][k][1], j["keypoints_mm"][k][2]) - ref[k]).norm();
+    for (size_t k = 0; k < ref.size(); ++k) sum += (r.keypoints[k] - ref[k]).norm();
     worst = std::max(worst, sum / double(ref.size()));
     ++compared;
   }

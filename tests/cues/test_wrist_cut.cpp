@@ -83,11 +83,10 @@ TEST(WristCut, CutsTheForearmAndKeepsTheHand) {
 // The neutral band before the line is half skin on every row, whatever its skin was, so a
 // model gains there what it loses; before the band and past the line nothing changes.
 TEST(WristCut, TheNeutralBandIsHalfSkinOnEveryRow) {
-  const HandModel model = HandModel::defaultModel();
-  const Scene s = render(posture(model, 1, transitionsPose()));
+  const Scene s = render(posture(HandModel::defaultModel(), 1, transitionsPose()));
   WristCutParams p;
   p.marginMm = 15;
-  const auto line = wristLine(s.withArm.view, s.segs, p);
+  const std::optional<WristLine> line = wristLine(s.withArm.view, s.segs, p);
   ASSERT_TRUE(line.has_value());
   EXPECT_NEAR(line->neutralPx, line->pxPerMm * p.neutralMm, 1e-9);
   ASSERT_GT(line->neutralPx, 5.0);
@@ -106,7 +105,9 @@ TEST(WristCut, TheNeutralBandIsHalfSkinOnEveryRow) {
         ASSERT_EQ(band.skin(y, x), cut.skin(y, x)) << x << "," << y;
       }
     }
-    if (rowSkin >= 10) EXPECT_NEAR(rowKept, rowSkin / 2.0, 0.1 * rowSkin + 1) << "row " << y;
+    if (rowSkin >= 10) {
+      EXPECT_NEAR(rowKept, rowSkin / 2.0, 0.1 * rowSkin + 1) << "row " << y;
+    }
     inBand += rowSkin;
     keptInBand += rowKept;
   }
