@@ -152,7 +152,9 @@ rating:
   # The depth cue (beyond the paper; stereo_matching.hpp): the skin's stereo depth, matched
   # about the tracked hand, against the model's surface depth where both are seen, each
   # pixel's difference capped at depth_cap_mm. Weighted beside the three above while a hand
-  # is tracked. 0: off (the paper's rating; no matching is done).
+  # is tracked. 0: off (the paper's rating; no matching is done). Matched on side-by-side
+  # pairs (either way round, or one camera above the other); a converging pair tracks
+  # without it, said once.
   weight_depth: 0.2
   depth_cap_mm: 15.
   edge_depth_gap_mm: 12.
