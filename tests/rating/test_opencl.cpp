@@ -263,6 +263,11 @@ TEST(OpenCl, SameSumsOnRowLattices) {
 // The depth cue's sums too, exactly: the stereo depth of the left view, and in the right a
 // made-up depth field with holes, whose residuals run past the cap in places.
 TEST(OpenCl, SameSumsWithAMeasuredDepth) {
+  // The OpenCL device set up before the first stereo match: where PoCL was first loaded after
+  // SGBM had run, LeakSanitizer's scan of the threads' dynamic TLS at exit read a stale range
+  // and crashed (its tracer in ScanRangeForPointers, this test run alone; not a leak).
+  const auto devices = fastBackends(HandModel::defaultModel(), defaultTrackerConfig().rating);
+  ASSERT_FALSE(devices.empty());
   for (int step : {1, 2}) {
     WorkloadSpec spec;
     spec.particles = 300;
