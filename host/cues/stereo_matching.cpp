@@ -1,5 +1,6 @@
 #include "handtrack/cues/stereo_matching.hpp"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -30,12 +31,6 @@ void padded(const cv::Mat& img, const cv::Rect& r, cv::Mat& out) {
   out.create(r.size(), img.type());
   out.setTo(0);
   if (in.area() > 0) img(in).copyTo(out(cv::Rect(in.x - r.x, in.y - r.y, in.width, in.height)));
-}
-
-// The angle of a rotation matrix, degrees.
-double rotationDegrees(const cv::Mat& R) {
-  const double c = std::clamp((cv::trace(R)[0] - 1.0) / 2.0, -1.0, 1.0);
-  return std::acos(c) * 180.0 / 3.14159265358979;
 }
 
 // The most the two cameras may be turned from each other and matched, degrees: side-by-side
@@ -87,7 +82,7 @@ void StereoMatcher::rectify(const PinholeView& left, const PinholeView& right) {
     throw Error("stereo matching: the two cameras stand at one place (the calibration's T is (" +
                 std::to_string(T.x()) + ", " + std::to_string(T.y()) + ", " + std::to_string(T.z()) +
                 ") mm); set rating.weight_depth: 0 for this rig");
-  const double apart = rotationDegrees(cv::Mat(Rcv));
+  const double apart = Eigen::AngleAxisd(R).angle() * 180.0 / 3.14159265358979;
   if (apart > kMaxConvergenceDeg)
     throw Error("stereo matching: the cameras are turned " + std::to_string(std::lround(apart)) +
                 " degrees from each other; the depth cue matches side-by-side pairs, turned by at most " +
@@ -110,8 +105,7 @@ void StereoMatcher::rectify(const PinholeView& left, const PinholeView& right) {
   const cv::Matx33d Kinv = intrinsics(left).inv();
   const cv::Matx33d R1m(R1);
   const double fr = P1.at<double>(0, 0), cxr = P1.at<double>(0, 2), fyr = P1.at<double>(1, 1), cyr = P1.at<double>(1, 2);
-  // In the matched form (transposed, mirrored) its width is:
-  const int matchedWidth = vertical_ ? size.height : size.width;
+  const int matchedWidth = matchedSize(size).width;
   rectX_.create(size), rectY_.create(size), depthScale_.create(size);
   for (int y = 0; y < size.height; ++y)
     for (int x = 0; x < size.width; ++x) {
@@ -147,7 +141,8 @@ void StereoMatcher::match(const cv::Mat& leftBgr, const cv::Mat& rightBgr, ViewC
   const int dHi = static_cast<int>(std::ceil(std::max(dFar, dNear)));
   // A range behind the rectified pair, or wider than its images (a depth range seen so
   // obliquely): nothing worth matching.
-  if (dHi < dLo || dHi - dLo > (vertical_ ? size.height : size.width)) return;
+  const cv::Size matchedImage = matchedSize(size);
+  if (dHi < dLo || dHi - dLo > matchedImage.width) return;
   const int count = std::max(16, (dHi - dLo + 16) / 16 * 16);
   // The box in rectified pixels, and the columns its matches may lie in.
   float u0 = 1e9f, u1 = -1e9f, v0 = 1e9f, v1 = -1e9f;
@@ -157,17 +152,16 @@ void StereoMatcher::match(const cv::Mat& leftBgr, const cv::Mat& rightBgr, ViewC
     v0 = std::min(v0, rectY_(c)), v1 = std::max(v1, rectY_(c));
   }
   const int half = params_.blockSize / 2;
-  const cv::Size matchedSize = vertical_ ? cv::Size(size.height, size.width) : size;
   // The box's rectified columns with room for the block and the search before them, rows
   // within the image. Where the image has not that room (a hand near its left edge, a
   // converging pair's large disparities), the right image is taken moved by just enough of
   // the least disparity, SGBM searching from what is left of it, and zeros fill the rest.
   const int rowLo = std::max(0, static_cast<int>(std::floor(v0)) - half - 1);
-  const int rowHi = std::min(matchedSize.height, static_cast<int>(std::ceil(v1)) + half + 2);
+  const int rowHi = std::min(matchedImage.height, static_cast<int>(std::ceil(v1)) + half + 2);
   const int reach = static_cast<int>(std::floor(u0)) - dLo - count - half;  // where it would start
   const int shift = std::clamp(-reach, 0, dLo);
   const int colLo = reach + shift;
-  const int colHi = std::min(matchedSize.width, static_cast<int>(std::ceil(u1)) + half + 2);
+  const int colHi = std::min(matchedImage.width, static_cast<int>(std::ceil(u1)) + half + 2);
   // SGBM leaves its crop's first least-plus-count columns unmatched.
   if (rowHi - rowLo <= params_.blockSize || colHi - colLo <= dLo - shift + count) return;
   const cv::Rect crop(colLo, rowLo, colHi - colLo, rowHi - rowLo);

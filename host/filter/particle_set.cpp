@@ -8,18 +8,6 @@
 namespace handtrack {
 namespace {
 
-Eigen::Quaterniond toQuaternion(const HandState& s) {
-  const Eigen::Vector3d rv(s[kRx], s[kRy], s[kRz]);
-  const double a = rv.norm();
-  return a < 1e-12 ? Eigen::Quaterniond::Identity() : Eigen::Quaterniond(Eigen::AngleAxisd(a, rv / a));
-}
-
-void setRotation(HandState& s, const Eigen::Quaterniond& q) {
-  const Eigen::AngleAxisd aa(q.normalized());
-  const Eigen::Vector3d rv = aa.angle() * aa.axis();
-  s[kRx] = rv.x(), s[kRy] = rv.y(), s[kRz] = rv.z();
-}
-
 bool explores(Explore what, int dof) {
   switch (what) {
     case Explore::kAll: return true;
@@ -46,7 +34,7 @@ void diffuse(HandState& s, const HandState& sigma, Explore what, const JointLimi
   if (explores(what, kRx)) {
     const Eigen::Vector3d w(sigma[kRx] * n(rng), sigma[kRy] * n(rng), sigma[kRz] * n(rng));
     const double a = w.norm();
-    if (a > 1e-12) setRotation(s, Eigen::Quaterniond(Eigen::AngleAxisd(a, w / a)) * toQuaternion(s));
+    if (a > 1e-12) setHandRotation(s, Eigen::Quaterniond(Eigen::AngleAxisd(a, w / a)) * handRotation(s));
   }
   s = limits.clamp(s);
 }
@@ -64,15 +52,15 @@ HandState weightedMean(const ParticleSet& set) {
   size_t best = 0;
   for (size_t i = 1; i < set.size(); ++i)
     if (set.weights[i] > set.weights[best]) best = i;
-  const Eigen::Quaterniond ref = toQuaternion(set.states[best]);
+  const Eigen::Quaterniond ref = handRotation(set.states[best]);
   Eigen::Vector4d q = Eigen::Vector4d::Zero();
   for (size_t i = 0; i < set.size(); ++i) {
     mean += set.weights[i] * set.states[i];
-    Eigen::Vector4d qi = toQuaternion(set.states[i]).coeffs();
+    Eigen::Vector4d qi = handRotation(set.states[i]).coeffs();
     if (qi.dot(ref.coeffs()) < 0) qi = -qi;  // q and -q are the same rotation
     q += set.weights[i] * qi;
   }
-  setRotation(mean, Eigen::Quaterniond(q[3], q[0], q[1], q[2]));
+  setHandRotation(mean, Eigen::Quaterniond(q[3], q[0], q[1], q[2]));
   return mean;
 }
 

@@ -9,6 +9,18 @@ constexpr std::array<std::string_view, kStateDim> kNames = {
     "thumb_cmc_abd", "thumb_cmc_flex", "thumb_mcp_flex"};
 }  // namespace
 
+Eigen::Quaterniond handRotation(const HandState& s) {
+  const Eigen::Vector3d rv(s[kRx], s[kRy], s[kRz]);
+  const double a = rv.norm();
+  return a < 1e-12 ? Eigen::Quaterniond::Identity() : Eigen::Quaterniond(Eigen::AngleAxisd(a, rv / a));
+}
+
+void setHandRotation(HandState& s, const Eigen::Quaterniond& q) {
+  const Eigen::AngleAxisd aa(q.normalized());
+  const Eigen::Vector3d rv = aa.angle() * aa.axis();
+  s[kRx] = rv.x(), s[kRy] = rv.y(), s[kRz] = rv.z();
+}
+
 std::string_view stateName(int i) { return kNames.at(static_cast<size_t>(i)); }
 
 std::optional<int> stateIndexOf(std::string_view name) {

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <opencv2/core/eigen.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "handtrack/common/errors.hpp"
@@ -11,11 +12,22 @@
 
 namespace handtrack {
 
-StereoCamera defaultSyntheticCamera() {
+namespace {
+
+// Each camera of the synthetic rigs: 640x480, f = 525 px, no lens distortion.
+constexpr int kSyntheticWidth = 640, kSyntheticHeight = 480;
+CameraIntrinsics syntheticIntrinsics() {
   CameraIntrinsics in;
   in.K = cv::Matx33d(525, 0, 319.5, 0, 525, 239.5, 0, 0, 1);
   in.distortion = cv::Mat::zeros(1, 5, CV_64F);
-  return StereoCamera::fromParts({640, 480}, in, in, cv::Matx33d::eye(), cv::Vec3d(-90, 0, 0));
+  return in;
+}
+
+}  // namespace
+
+StereoCamera defaultSyntheticCamera() {
+  const CameraIntrinsics in = syntheticIntrinsics();
+  return StereoCamera::fromParts({kSyntheticWidth, kSyntheticHeight}, in, in, cv::Matx33d::eye(), cv::Vec3d(-90, 0, 0));
 }
 
 StereoCamera convergingSyntheticCamera(double degrees) {
@@ -28,13 +40,12 @@ StereoCamera convergingSyntheticCamera(double degrees) {
   const Eigen::Vector3d C(kFixationMm * std::sin(a), 0, kFixationMm * (1 - std::cos(a)));
   const Eigen::Matrix3d R = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix();
   const Eigen::Vector3d T = -R * C;  // x_right = R x_left + T
-  CameraIntrinsics in;
-  in.K = cv::Matx33d(525, 0, 319.5, 0, 525, 239.5, 0, 0, 1);
-  in.distortion = cv::Mat::zeros(1, 5, CV_64F);
   cv::Matx33d Rcv;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) Rcv(i, j) = R(i, j);
-  return StereoCamera::fromParts({640, 480}, in, in, Rcv, cv::Vec3d(T.x(), T.y(), T.z()));
+  cv::Vec3d Tcv;
+  cv::eigen2cv(R, Rcv);
+  cv::eigen2cv(T, Tcv);
+  const CameraIntrinsics in = syntheticIntrinsics();
+  return StereoCamera::fromParts({kSyntheticWidth, kSyntheticHeight}, in, in, Rcv, Tcv);
 }
 
 namespace {
@@ -42,14 +53,10 @@ namespace {
 // The state turned by `rad` about the left camera's z axis: position and orientation alike.
 HandState rolled(const HandState& s, double rad) {
   if (rad == 0) return s;
-  const Eigen::Matrix3d turn = Eigen::AngleAxisd(rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::AngleAxisd turn(rad, Eigen::Vector3d::UnitZ());
   HandState out = s;
   out.segment<3>(kTx) = turn * s.segment<3>(kTx);
-  const Eigen::Vector3d rv = s.segment<3>(kRx);
-  const Eigen::Matrix3d R = rv.norm() > 0 ? Eigen::AngleAxisd(rv.norm(), rv.normalized()).toRotationMatrix()
-                                          : Eigen::Matrix3d::Identity();
-  const Eigen::AngleAxisd aa(turn * R);
-  out.segment<3>(kRx) = aa.angle() * aa.axis();
+  setHandRotation(out, Eigen::Quaterniond(turn) * handRotation(s));
   return out;
 }
 

@@ -40,9 +40,10 @@ class StereoMatcher {
   explicit StereoMatcher(const StereoMatchParams& p);
   // Fills left.depth (the size of left.skin): the depth of the skin pixels inside `window`
   // that matched, on the stride lattice; NaN elsewhere. Empty where none matched. leftBgr, rightBgr: the undistorted
-  // processing images whose cues left and right are. Any calibrated pair: side by side,
-  // one above the other, either way round, converging. Throws handtrack::Error when the
-  // views' images differ in size or the two cameras stand at one place.
+  // processing images whose cues left and right are. Any side-by-side pair: either way
+  // round, or one camera above the other. Throws handtrack::Error when the views' images
+  // differ in size, the two cameras stand at one place, or they are turned more than a few
+  // degrees from each other (a converging pair, whose rectified images do not match).
   void match(const cv::Mat& leftBgr, const cv::Mat& rightBgr, ViewCues& left, const ViewCues& right,
              const DepthWindow& window);
 
@@ -59,6 +60,10 @@ class StereoMatcher {
   // How the rectified pair is matched: along its columns (a baseline mostly vertical),
   // mirrored (the "right" camera to the left of or above the left one).
   bool vertical_ = false, mirrored_ = false;
+  // The rectified images' size as matched (transposed where vertical_).
+  cv::Size matchedSize(cv::Size rectified) const {
+    return vertical_ ? cv::Size(rectified.height, rectified.width) : rectified;
+  }
   cv::Mat greyL_, greyR_, rectL_, rectR_, cropL_, cropR_, disparity_;
 };
 

@@ -3,6 +3,7 @@
 // is fixed, as in the paper's model; the output then names only the first 14).
 #pragma once
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <optional>
 #include <string_view>
@@ -40,6 +41,10 @@ inline Keypoints zeroKeypoints() {
 // Flexion / abduction index of finger f (0 = index ... 3 = little).
 constexpr int flexIndex(int finger) { return kIndexFlex + 2 * finger; }
 constexpr int abdIndex(int finger) { return kIndexAbd + 2 * finger; }
+
+// The hand's orientation (its rotation vector rx, ry, rz) as a rotation, and set from one.
+Eigen::Quaterniond handRotation(const HandState& s);
+void setHandRotation(HandState& s, const Eigen::Quaterniond& q);
 
 // "tx", "ty", ..., "little_abd": the JSON keys of the state object.
 std::string_view stateName(int i);
