@@ -85,7 +85,6 @@ add_library(handtrack_core STATIC
   host/filter/stereo_depth_check.cpp
   host/filter/size_check.cpp
   host/filter/refinement.cpp
-  host/filter/shape_fit.cpp
   host/filter/tracker_config.cpp
   host/filter/particle_set.cpp
   host/filter/partitioned_resampler.cpp

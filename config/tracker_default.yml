@@ -244,22 +244,24 @@ size:
   # frames' gets a second iteration (as filter.extra_iteration_drop, for those frames only).
   fitting_extra_iteration_drop: 0.01
 shape:
-  # Fit the user's hand's proportions while tracking (shape_fit.hpp): fingers (and thumb)
-  # longer or shorter, the palm wider or narrower than the hand file's. On a tracked frame
-  # the best `particles` of the rating are rated again with one factor a step up and a step
-  # down; a probe whose gain in log likelihood, summed over its factor's recent probes
-  # (each earlier one at 3/4), passes `margin` moves the factor there. Frozen after `frames`
-  # tracked frames. A --hand file with a fitted shape switches it off. Off by default: it
-  # takes fingers 10 % shorter to 0.91 and tracks them 1.5-2 mm better, but it shortens more
-  # readily than it lengthens, moves hands of the model's own shape by a step or two on some
-  # runs (up to 1 mm worse, once 3.7), and once narrowed a palm on a wrong pose
-  # (perf/RESULTS.md). For a calibration run with the hand open: with --save-hand.
+  # Fit the user's hand's proportions while tracking (shape_fit.hpp): finger length, palm
+  # width, palm length and thumb length as factors of the hand file's. On each of the first
+  # `frames` frames fitted well (after filter.per_finger_after_fitted in a row) every factor
+  # is probed a step up and down, each probed shape posed by its own `rounds`-round search
+  # from the estimate (refinement.hpp); the factor whose probes' gain in log likelihood,
+  # summed over its recent probes (each earlier one at 3/4), passes `margin` most moves
+  # there, one a frame; then the shape is frozen. A --hand file with a fitted shape switches
+  # it off. Off by default (perf/RESULTS.md, "Hands of other proportions, each shape posed
+  # by its own search"): on hands of other proportions it tracks 1.8 mm better on average
+  # and loses fewer frames, but moves hands of the model's own proportions by a step or two
+  # (0.2-0.8 mm worse; a margin of 1.5 kept them within 0.5 mm but fitted others less
+  # well). For a calibration run with the hand open: with --save-hand.
   fit: 0
-  frames: 90
+  frames: 60
   step: 0.03
   lo: 0.8
   hi: 1.2
-  particles: 150
+  rounds: 3
   margin: 0.8
 output:
   # One Euro filter (Casiez et al. 2012) on the robot joint angles, so jitter does not reach

@@ -35,9 +35,9 @@ print("largest state difference", worst)
 sys.exit(0 if worst <= 1e-6 else 1)
 PY
 # The shape fit sets a new hand model on the backend (RatingBackend::setModel): rank 0
-# sends it to the other ranks. With no margin the fit moves its factors on most frames; the
-# estimates, and the shape, are still one process's.
-printf '%%YAML:1.0\n---\nshape:\n  fit: 1\n  margin: 0\n' > "$dir/moving.yml"
+# sends it to the other ranks. With no margin, and begun after two frames fitted well, the fit
+# moves its factors on most frames; the estimates, and the shape, are still one process's.
+printf '%%YAML:1.0\n---\nfilter:\n  per_finger_after_fitted: 2\nshape:\n  fit: 1\n  margin: 0\n' > "$dir/moving.yml"
 "$bin" track --sequence "$dir/seq" --backend cpu --particles 600 --config "$dir/moving.yml" \
   --out "$dir/shape_one.jsonl" --no-progress 2>/dev/null
 ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" \
@@ -48,8 +48,9 @@ cmp "$dir/shape_one.jsonl" "$dir/shape_two.jsonl" || { echo "FAIL: the shape fit
 python3 - "$dir/shape_one.jsonl" <<'PY' || { echo "FAIL: the shape never moved"; exit 1; }
 import json, sys
 h = [json.loads(l)["hand"] for l in open(sys.argv[1])][-1]
-print("shape at the end", h["finger_length"], h["palm_width"])
-sys.exit(0 if (h["finger_length"], h["palm_width"]) != (1.0, 1.0) else 1)
+shape = tuple(h[k] for k in ("finger_length", "palm_width", "palm_length", "thumb_length"))
+print("shape at the end", shape)
+sys.exit(0 if shape != (1.0, 1.0, 1.0, 1.0) else 1)
 PY
 # Ranks of unequal speed (MPMD: rank 1 rates with the single-threaded per-pixel reference,
 # several times slower than the row masks): the shares follow the measured speeds, and the

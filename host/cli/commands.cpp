@@ -59,6 +59,7 @@ struct HandOptions {
   std::string side;
   double scale = 0;  // 0: as in the file
   std::string thumb;  // tracked | fixed; empty: as in the file
+  std::vector<double> shape;  // finger length, palm width, palm length, thumb length; empty: as in the file
 };
 
 void addHandOptions(CLI::App* cmd, HandOptions& h) {
@@ -70,6 +71,10 @@ void addHandOptions(CLI::App* cmd, HandOptions& h) {
                   "tracked (17 DOF) or fixed at rest, the paper's 14-DOF model (default: the hand "
                   "file's thumb.mode, tracked in the embedded hand)")
       ->check(CLI::IsMember({"tracked", "fixed"}));
+  cmd->add_option("--hand-shape", h.shape,
+                  "the hand's proportions as factors of the file's: finger length, palm width, palm "
+                  "length, thumb length (e.g. 1.1,0.9,1,1)")
+      ->delimiter(',')->expected(4)->check(CLI::PositiveNumber);
 }
 
 HandModel loadHand(const HandOptions& h) {
@@ -77,6 +82,7 @@ HandModel loadHand(const HandOptions& h) {
   if (!h.side.empty()) m = m.withSide(h.side == "left" ? HandSide::kLeft : HandSide::kRight);
   if (h.scale != 0) m = m.withScale(h.scale);
   if (!h.thumb.empty()) m = m.withThumbTracked(h.thumb == "tracked");
+  if (!h.shape.empty()) m = m.withShape({h.shape[0], h.shape[1], h.shape[2], h.shape[3]});
   return m;
 }
 
@@ -201,15 +207,17 @@ void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
 }
 
 void saveFittedHand(const HandModel& model, const TrackSummary& s, const std::string& path) {
-  HandGeometry g = model.withShape(s.handShape.fingerLength, s.handShape.palmWidth).geometry();
+  HandGeometry g = model.withShape(s.handShape).geometry();
   g.scale = s.handScale;
   g.sizeFitted = s.handSizeSettled;
   g.shapeFitted = s.handShapeSettled;
   std::ofstream out(path, std::ios::trunc);
   out << HandModel(g).toYaml();
   if (!out) throw Error("--save-hand " + path + ": cannot write");
-  std::fprintf(stderr, "handtrack track: hand model with scale %.3f, finger length %.3f, palm width %.3f written to %s%s\n",
-               g.scale, g.fingerLength, g.palmWidth, path.c_str(),
+  std::fprintf(stderr,
+               "handtrack track: hand model with scale %.3f, finger length %.3f, palm width %.3f, palm length %.3f, "
+               "thumb length %.3f written to %s%s\n",
+               g.scale, g.shape.fingerLength, g.shape.palmWidth, g.shape.palmLength, g.shape.thumbLength, path.c_str(),
                g.sizeFitted ? "" : " (the size fit had not settled: tracking with it fits the size again)");
 }
 

@@ -379,6 +379,8 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
                          {"size_settled", tracker->handSizeSettled()},
                          {"finger_length", tracker->handShape().fingerLength},
                          {"palm_width", tracker->handShape().palmWidth},
+                         {"palm_length", tracker->handShape().palmLength},
+                         {"thumb_length", tracker->handShape().thumbLength},
                          {"shape_settled", tracker->handShapeSettled()}};
     if (!gifuDeg.empty()) rec.extra["gifu_deg"] = jointsJson(outputs.gifu.jointNames(), gifuDeg);
     if (outputs.otherRobot && !robotDeg.empty()) {

@@ -61,7 +61,7 @@ Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBack
       rng_(config.filter.seed),
       checker_(model_, config.rating),
       shapeRater_(model_, config.rating),
-      shape_{model_.geometry().fingerLength, model_.geometry().palmWidth},
+      shape_(model_.geometry().shape),
       shapeSettled_(!config.shape.fit || model_.geometry().shapeFitted),
       fitting_(config.size.fit),
       sizeLo_(config.size.lo),
@@ -180,7 +180,6 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   q.bestArea = b.area;
   q.bestEdge = b.edge;
   q.bestCollision = b.collision;
-  if (wantProbes_) keepProbes();
   timings_.estimateMs += clock.lap();
 
   ResampledSet next = resampler.resample(set_, mean, rng_);
@@ -244,25 +243,6 @@ void Tracker::rateCascade(const ViewCues& left, const ViewCues& right, double sh
     ParticleRating& r = ratings_[i];
     r.mix = std::clamp(firstMix_[i] + median, 0.f, 1.f);
     r.pi = static_cast<float>(std::exp(-double(config_.rating.lambda) * (1.0 - r.mix)));
-  }
-}
-
-void Tracker::keepProbes() {
-  std::vector<uint32_t> order;
-  for (uint32_t i = 0; i < pi_.size(); ++i)
-    if (fullyRated_.empty() || fullyRated_[i]) order.push_back(i);
-  const size_t k = std::min(order.size(), static_cast<size_t>(config_.shape.particles));
-  // Ties by index: deterministic.
-  std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k), order.end(),
-                    [&](uint32_t a, uint32_t b) { return pi_[a] != pi_[b] ? pi_[a] > pi_[b] : a < b; });
-  order.resize(k);
-  probeStates_.clear();
-  probeSizes_.clear();
-  probeMixes_.clear();
-  for (const uint32_t i : order) {
-    probeStates_.push_back(set_.states[i]);
-    if (!set_.sizes.empty()) probeSizes_.push_back(set_.sizes[i]);
-    probeMixes_.push_back(ratings_[i].mix);
   }
 }
 
@@ -554,8 +534,6 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
     const auto step = [&] {
       lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler);
     };
-    // The shape fit probes with the particles of the frame's last iteration.
-    wantProbes_ = !shapeSettled_;
     for (int k = 0; k < config_.filter.iterationsPerFrame; ++k) step();
     // One more where this frame's best fit fell behind the recent frames'.
     double drop = config_.filter.extraIterationDrop;
@@ -566,8 +544,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
     }
     recentMix_ = recentMix_ < 0 ? lastQuality_.bestMix
                                 : (1.0 - kRecentMixWeight) * recentMix_ + kRecentMixWeight * lastQuality_.bestMix;
-    if (wantProbes_) {
-      wantProbes_ = false;
+    if (!shapeSettled_) {
       LapClock shapeClock;
       fitShape(*rated[0], *rated[1]);
       timings_.shapeMs += shapeClock.lap();

@@ -194,7 +194,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["shape.step"] = [&](auto& n, auto& k) { sh.step = p.fraction(n, k); };
   s["shape.lo"] = [&](auto& n, auto& k) { sh.lo = p.positive(n, k); };
   s["shape.hi"] = [&](auto& n, auto& k) { sh.hi = p.positive(n, k); };
-  s["shape.particles"] = [&](auto& n, auto& k) { sh.particles = p.integer(n, k, 1); };
+  s["shape.rounds"] = [&](auto& n, auto& k) { sh.rounds = p.integer(n, k, 1); };
   s["shape.margin"] = [&](auto& n, auto& k) {
     sh.margin = p.number(n, k);
     if (!(sh.margin >= 0)) throwFileError(p.source, k, "must be 0 or more (log likelihood)");

@@ -2,8 +2,10 @@
 // and how it settles, the shape probes, and the size check's sample of each frame.
 #include <algorithm>
 #include <cmath>
+#include <array>
 #include <random>
 
+#include "handtrack/filter/refinement.hpp"
 #include "handtrack/filter/tracker.hpp"
 
 namespace handtrack {
@@ -31,37 +33,59 @@ std::vector<double> initialSizes(size_t n, double size, double lo, double hi,
   return sizes;
 }
 
+namespace {
+
+// The shape's factors, in the order the fit takes them.
+constexpr std::array<double HandShape::*, kShapeFactors> kFactor = {
+    &HandShape::fingerLength, &HandShape::palmWidth, &HandShape::palmLength, &HandShape::thumbLength};
+
+}  // namespace
+
 void Tracker::fitShape(const ViewCues& left, const ViewCues& right) {
   const ShapeFitParams& p = config_.shape;
-  // A frame the estimate does not explain says nothing of the shape.
-  if (probeStates_.empty() || lastQuality_.bestMix < config_.init.lossQuality) return;
+  // A frame the estimate does not explain says nothing of the shape, nor one of a pose still
+  // settling: moved from there, a shape followed a wrong pose (perf/RESULTS.md).
+  if (lastQuality_.bestMix < config_.init.lossQuality || fitRun_ < config_.filter.perFingerAfterFitted) return;
   const std::vector<const ViewCues*> views = {&left, &right};
-  const double lambda = config_.rating.lambda;
+  const std::optional<double> size = set_.sizes.empty() ? std::nullopt : std::optional<double>(size_);
+  const HandState step = config_.filter.sigma * config_.filter.refineStep;
+  // Each shape gets its own search for the pose from the frame's estimate: rated at the
+  // particles of the current shape, another shape lacks the pose that would fit it (a longer
+  // finger bent to the same image), and the fit only ever shrank the hand (perf/RESULTS.md).
   const auto evidence = [&](const HandShape& s) {
-    shapeRater_.setModel(fileModel_.withShape(s.fingerLength, s.palmWidth));
-    shapeRater_.rate(probeStates_, views, probeRatings_, probeSizes_);
-    probeTrial_.resize(probeRatings_.size());
-    for (size_t i = 0; i < probeRatings_.size(); ++i) probeTrial_[i] = probeRatings_[i].mix;
-    return shapeEvidence(probeTrial_, lambda);
+    shapeRater_.setModel(fileModel_.withShape(s));
+    const RefinedEstimate e = refineEstimate(lastEstimate_, step, p.rounds, model_.limits(), shapeRater_, views, size);
+    return config_.rating.lambda * static_cast<double>(e.mix);
   };
-  // The factors take turns, one a frame.
-  double HandShape::*factor = shapeFrames_ % 2 == 0 ? &HandShape::fingerLength : &HandShape::palmWidth;
-  HandShape up = shape_, down = shape_;
-  up.*factor = std::min(p.hi, shape_.*factor * (1.0 + p.step));
-  down.*factor = std::max(p.lo, shape_.*factor * (1.0 - p.step));
-  // The probes' own rating is the current shape's (every backend's sums are the same).
-  const double here = shapeEvidence(probeMixes_, lambda);
-  const double eu = up.*factor != shape_.*factor ? evidence(up) : -INFINITY;
-  const double ed = down.*factor != shape_.*factor ? evidence(down) : -INFINITY;
-  // Each probe's gain over the current shape, remembered over the factor's last few probes:
-  // one frame's gain is within the noise of the particles drawn (perf/RESULTS.md).
-  const int f = shapeFrames_ % 2;
-  upGain_[f] = kShapeGainMemory * upGain_[f] + (std::isfinite(eu) ? eu - here : -p.margin);
-  downGain_[f] = kShapeGainMemory * downGain_[f] + (std::isfinite(ed) ? ed - here : -p.margin);
-  if (std::max(upGain_[f], downGain_[f]) > p.margin) {
-    shape_ = upGain_[f] > downGain_[f] ? up : down;
-    upGain_[f] = downGain_[f] = 0.0;
-    model_ = fileModel_.withShape(shape_.fingerLength, shape_.palmWidth);
+  // Every factor probed a step up and down (the thumb's only where it is tracked); the one
+  // whose probes have gained most over the recent frames moves, one a frame, so that two
+  // factors that trade against each other (a palm's length and its fingers') do not both.
+  const int factors = model_.tracksThumb() ? kShapeFactors : kShapeFactors - 1;
+  const double here = evidence(shape_);
+  int moveFactor = -1;
+  HandShape moveTo = shape_;
+  double moveGain = p.margin;
+  for (int f = 0; f < factors; ++f) {
+    double HandShape::*factor = kFactor[static_cast<size_t>(f)];
+    HandShape up = shape_, down = shape_;
+    up.*factor = std::min(p.hi, shape_.*factor * (1.0 + p.step));
+    down.*factor = std::max(p.lo, shape_.*factor * (1.0 - p.step));
+    const double eu = up.*factor != shape_.*factor ? evidence(up) : -INFINITY;
+    const double ed = down.*factor != shape_.*factor ? evidence(down) : -INFINITY;
+    // Each probe's gain over the current shape, remembered over the factor's last few
+    // probes: one frame's gain is within the noise of the search.
+    upGain_[f] = kShapeGainMemory * upGain_[f] + (std::isfinite(eu) ? eu - here : -p.margin);
+    downGain_[f] = kShapeGainMemory * downGain_[f] + (std::isfinite(ed) ? ed - here : -p.margin);
+    if (std::max(upGain_[f], downGain_[f]) > moveGain) {
+      moveGain = std::max(upGain_[f], downGain_[f]);
+      moveFactor = f;
+      moveTo = upGain_[f] > downGain_[f] ? up : down;
+    }
+  }
+  if (moveFactor >= 0) {
+    shape_ = moveTo;
+    upGain_[moveFactor] = downGain_[moveFactor] = 0.0;
+    model_ = fileModel_.withShape(shape_);
     backend_.setModel(model_);
     checker_.setModel(model_);
   }

@@ -120,11 +120,17 @@ HandGeometry parse(const std::string& text, const std::string& source) {
   g.scale = r.number(r.need(root, "scale", "scale"), "scale");
   if (!root["size_fitted"].empty()) g.sizeFitted = r.number(root["size_fitted"], "size_fitted") != 0;
   if (const cv::FileNode sh = root["shape"]; !sh.empty()) {
-    g.fingerLength = r.number(r.need(sh, "finger_length", "shape.finger_length"), "shape.finger_length");
-    g.palmWidth = r.number(r.need(sh, "palm_width", "shape.palm_width"), "shape.palm_width");
+    HandShape& f = g.shape;
+    f.fingerLength = r.number(r.need(sh, "finger_length", "shape.finger_length"), "shape.finger_length");
+    f.palmWidth = r.number(r.need(sh, "palm_width", "shape.palm_width"), "shape.palm_width");
+    // Files of two factors: the finger factor also scaled the thumb, the palm kept its length.
+    f.palmLength = sh["palm_length"].empty() ? 1.0 : r.number(sh["palm_length"], "shape.palm_length");
+    f.thumbLength = sh["thumb_length"].empty() ? f.fingerLength : r.number(sh["thumb_length"], "shape.thumb_length");
     if (!sh["fitted"].empty()) g.shapeFitted = r.number(sh["fitted"], "shape.fitted") != 0;
-    requirePositive(source, "shape.finger_length", g.fingerLength);
-    requirePositive(source, "shape.palm_width", g.palmWidth);
+    requirePositive(source, "shape.finger_length", f.fingerLength);
+    requirePositive(source, "shape.palm_width", f.palmWidth);
+    requirePositive(source, "shape.palm_length", f.palmLength);
+    requirePositive(source, "shape.thumb_length", f.thumbLength);
   }
   g.translationLo = r.vec3(r.need(root, "translation_lo", "translation_lo"), "translation_lo");
   g.translationHi = r.vec3(r.need(root, "translation_hi", "translation_hi"), "translation_hi");
@@ -268,7 +274,8 @@ std::string HandModel::toYaml() const {
   fs << "side" << (g_.side == HandSide::kLeft ? "left" : "right");
   fs << "scale" << g_.scale;
   fs << "size_fitted" << (g_.sizeFitted ? 1 : 0);
-  fs << "shape" << "{" << "finger_length" << g_.fingerLength << "palm_width" << g_.palmWidth << "fitted"
+  fs << "shape" << "{" << "finger_length" << g_.shape.fingerLength << "palm_width" << g_.shape.palmWidth
+     << "palm_length" << g_.shape.palmLength << "thumb_length" << g_.shape.thumbLength << "fitted"
      << (g_.shapeFitted ? 1 : 0) << "}";
   vec3("translation_lo", g_.translationLo);
   vec3("translation_hi", g_.translationHi);
@@ -316,12 +323,15 @@ HandModel HandModel::withScale(double scale) const {
   return HandModel(g);
 }
 
-HandModel HandModel::withShape(double fingerLength, double palmWidth) const {
-  if (!(fingerLength > 0) || !(palmWidth > 0))
-    throw Error("hand shape factors must be positive (got finger length " + std::to_string(fingerLength) +
-                ", palm width " + std::to_string(palmWidth) + ")");
+HandModel HandModel::withShape(const HandShape& shape) const {
+  const HandShape& was = g_.shape;
+  if (!(shape.fingerLength > 0) || !(shape.palmWidth > 0) || !(shape.palmLength > 0) || !(shape.thumbLength > 0))
+    throw Error("hand shape factors must be positive (got finger length " + std::to_string(shape.fingerLength) +
+                ", palm width " + std::to_string(shape.palmWidth) + ", palm length " +
+                std::to_string(shape.palmLength) + ", thumb length " + std::to_string(shape.thumbLength) + ")");
   HandGeometry g = g_;
-  const double l = fingerLength / g_.fingerLength, w = palmWidth / g_.palmWidth;
+  const double l = shape.fingerLength / was.fingerLength, w = shape.palmWidth / was.palmWidth;
+  const double pl = shape.palmLength / was.palmLength, t = shape.thumbLength / was.thumbLength;
   // Widths across the palm are measured from the middle finger's line, lengths along it
   // from the wrist.
   const double mid = g_.fingers[1].mcp.x();
@@ -329,14 +339,16 @@ HandModel HandModel::withShape(double fingerLength, double palmWidth) const {
     for (double& len : f.lengths) len *= l;
     f.mcp.x() = mid + w * (f.mcp.x() - mid);
     f.palmBase.x() = mid + w * (f.palmBase.x() - mid);
+    f.mcp.y() *= pl;
+    f.palmBase.y() *= pl;
   }
-  // The thumb's base moves with the palm's edge; its phalanges scale with the fingers'.
-  const std::array<Eigen::Vector3d, 4>& was = g_.thumb.points;
+  // The thumb's base moves with the palm's edge; its bones scale with the thumb factor.
+  const std::array<Eigen::Vector3d, 4>& before = g_.thumb.points;
   std::array<Eigen::Vector3d, 4>& p = g.thumb.points;
-  p[0].x() = mid + w * (was[0].x() - mid);
-  for (size_t j = 1; j < 4; ++j) p[j] = p[j - 1] + l * (was[j] - was[j - 1]);
-  g.fingerLength = fingerLength;
-  g.palmWidth = palmWidth;
+  p[0].x() = mid + w * (before[0].x() - mid);
+  p[0].y() *= pl;
+  for (size_t j = 1; j < 4; ++j) p[j] = p[j - 1] + t * (before[j] - before[j - 1]);
+  g.shape = shape;
   return HandModel(g);
 }
 

@@ -860,7 +860,7 @@ void addOutputKeys(std::map<std::string, std::function<double(const C&)>>& keys)
     keys["shape.step"] = [](const C& c) { return c.shape.step; };
     keys["shape.lo"] = [](const C& c) { return c.shape.lo; };
     keys["shape.hi"] = [](const C& c) { return c.shape.hi; };
-    keys["shape.particles"] = [](const C& c) { return double(c.shape.particles); };
+    keys["shape.rounds"] = [](const C& c) { return double(c.shape.rounds); };
     keys["shape.margin"] = [](const C& c) { return c.shape.margin; };
   }
 }

@@ -120,6 +120,8 @@ std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& conf
     e.extra["size"] = tracker.handSize();
     e.extra["finger_length"] = tracker.handShape().fingerLength;
     e.extra["palm_width"] = tracker.handShape().palmWidth;
+    e.extra["palm_length"] = tracker.handShape().palmLength;
+    e.extra["thumb_length"] = tracker.handShape().thumbLength;
     e.extra["size_settled"] = tracker.handSizeSettled();
     out.push_back(e);
   }
@@ -737,7 +739,7 @@ TEST(Tracking, ABareForearmStartsNoFitThatGrowsTheModel) {
 }
 
 struct ShapeFitRun {
-  double fingerLength = 1.0, palmWidth = 1.0;
+  HandShape shape;
   double tailMm = 0;  // keypoint error over frames 60-99
 };
 
@@ -753,34 +755,40 @@ ShapeFitRun shapeFitClip(const HandModel& hand, bool fit) {
   c.shape.frames = 60;
   const auto est = track(model, c, clip);
   ShapeFitRun run;
-  run.fingerLength = est.back().extra["finger_length"].get<double>();
-  run.palmWidth = est.back().extra["palm_width"].get<double>();
+  const nlohmann::json& h = est.back().extra;
+  run.shape = {h["finger_length"].get<double>(), h["palm_width"].get<double>(), h["palm_length"].get<double>(),
+               h["thumb_length"].get<double>()};
   const std::vector<FrameRecord> truthTail(clip.truth.begin() + 60, clip.truth.end());
   run.tailMm = evaluate(truthTail, {est.begin() + 60, est.end()}, EvalOptions{}).keypoints.all.mean;
-  std::printf("shape fit %s: finger length %.3f, palm width %.3f, frames 60-99 %.2f mm\n", fit ? "on" : "off",
-              run.fingerLength, run.palmWidth, run.tailMm);
+  std::printf("shape fit %s: fingers %.3f, palm width %.3f, palm length %.3f, thumb %.3f; frames 60-99 %.2f mm\n",
+              fit ? "on" : "off", run.shape.fingerLength, run.shape.palmWidth, run.shape.palmLength,
+              run.shape.thumbLength, run.tailMm);
   return run;
 }
 
-// A hand whose fingers are 10 % shorter than the model's, nothing else told to the tracker:
-// the shape fit (shape.fit, over 60 frames here) shortens the model's fingers, leaves the
-// palm's width near the hand's, and tracks the hand better than the model's proportions do;
-// a hand of the model's own proportions stays within two steps of them (a step costs it
-// accuracy: why the fit is off by default). Measured at the time of writing (margin 0.8):
-// fingers 0.913, palm 0.970, frames 60-99 at 7.3 mm against 9.2 mm without the fit; the
-// model's hand 0.970 / 1.000 and 10.4 mm (6.8 mm unmoved).
+// A hand with fingers 10 % longer and a palm 10 % narrower than the model's, nothing told
+// to the tracker: the shape fit (shape.fit, over 60 frames here), each probed shape posed by
+// its own search, lengthens the model's fingers and narrows its palm, and tracks the hand
+// better than the model's proportions do; a hand of the model's own proportions stays within
+// two steps of them. Measured at the time of writing: fingers 1.061, palm width 0.912, palm
+// length 1.030, thumb 0.999, frames 60-99 at 7.8 mm against 8.8 mm without the fit; the
+// model's own hand 0.970 / 0.999 / 1.030 / 1.028 at 6.5 mm.
 TEST(Tracking, TheHandsProportionsAreFittedOfThemselves) {
   const HandModel model = HandModel::defaultModel();
-  const ShapeFitRun shorter = shapeFitClip(model.withShape(0.9, 1.0), true);
-  const ShapeFitRun unfitted = shapeFitClip(model.withShape(0.9, 1.0), false);
-  EXPECT_LT(shorter.fingerLength, 0.95);
-  EXPECT_GE(shorter.fingerLength, 0.85);
-  EXPECT_NEAR(shorter.palmWidth, 1.0, 0.065);
-  EXPECT_LT(shorter.tailMm, unfitted.tailMm - 1.0);
-  EXPECT_EQ(unfitted.fingerLength, 1.0);
+  const HandModel other = model.withShape({1.1, 0.9, 1.0, 1.0});
+  const ShapeFitRun fitted = shapeFitClip(other, true);
+  const ShapeFitRun unfitted = shapeFitClip(other, false);
+  EXPECT_GT(fitted.shape.fingerLength, 1.05);
+  EXPECT_LT(fitted.shape.palmWidth, 0.95);
+  EXPECT_NEAR(fitted.shape.palmLength, 1.0, 0.065);
+  EXPECT_NEAR(fitted.shape.thumbLength, 1.0, 0.065);
+  EXPECT_LT(fitted.tailMm, unfitted.tailMm - 1.0);
+  EXPECT_EQ(unfitted.shape, HandShape{});
   const ShapeFitRun same = shapeFitClip(model, true);
-  EXPECT_NEAR(same.fingerLength, 1.0, 0.065);
-  EXPECT_NEAR(same.palmWidth, 1.0, 0.065);
+  EXPECT_NEAR(same.shape.fingerLength, 1.0, 0.065);
+  EXPECT_NEAR(same.shape.palmWidth, 1.0, 0.065);
+  EXPECT_NEAR(same.shape.palmLength, 1.0, 0.065);
+  EXPECT_NEAR(same.shape.thumbLength, 1.0, 0.065);
 }
 
 // A hand whose fingers the model does not match (10 % shorter, shape fit off) is lost when it
@@ -796,7 +804,7 @@ TEST(Tracking, ALostHandIsFoundAgainWhereItWas) {
   ro.background = Background::kClutter;
   ro.noiseSigma = 3.0;
   ro.seed = 5;
-  const Clip clip = renderClip(model.withShape(0.9, 1.0), makeMotion("transitions", model, 300, 5), 0, 40, ro);
+  const Clip clip = renderClip(model.withShape({0.9, 1.0, 1.0, 0.9}), makeMotion("transitions", model, 300, 5), 0, 40, ro);
   TrackerConfig c = defaultTrackerConfig();
   c.shape.fit = false;
   c.filter.seed = 2;

@@ -148,45 +148,46 @@ TEST(HandModel, SizeFactorIsTheScaleAboutTheWrist) {
   }
 }
 
-// The fitted shape (shape_fit.hpp): finger and thumb phalanges longer or shorter by one
-// factor, the knuckles and the thumb's base spread about the middle finger's line by another;
-// radii, the palm's length and the wrist stay; factors are the file's, not compounded.
-TEST(HandModel, ShapeScalesFingerLengthsAndPalmWidth) {
+// A hand's proportions: the fingers' phalanges, the knuckles and the thumb's base spread
+// about the middle finger's line, the palm's length from the wrist and the thumb's bones, each
+// by its own factor; radii and the wrist stay; factors are the file's, not compounded.
+TEST(HandModel, ShapeScalesFingersPalmAndThumbEachByItsOwnFactor) {
   const HandModel m = HandModel::defaultModel();
-  const HandModel s = m.withShape(0.9, 1.1);
+  const HandModel s = m.withShape({0.9, 1.1, 1.05, 0.95});
   const HandGeometry& a = m.geometry();
   const HandGeometry& b = s.geometry();
-  EXPECT_EQ(b.fingerLength, 0.9);
-  EXPECT_EQ(b.palmWidth, 1.1);
+  EXPECT_EQ(b.shape.fingerLength, 0.9);
+  EXPECT_EQ(b.shape.palmWidth, 1.1);
   const double mid = a.fingers[1].mcp.x();
   for (int f = 0; f < kNumFingers; ++f) {
     const FingerGeometry& fa = a.fingers[static_cast<size_t>(f)];
     const FingerGeometry& fb = b.fingers[static_cast<size_t>(f)];
     for (int k = 0; k < 3; ++k) EXPECT_DOUBLE_EQ(fb.lengths[k], 0.9 * fa.lengths[k]) << f << " " << k;
     EXPECT_DOUBLE_EQ(fb.mcp.x() - mid, 1.1 * (fa.mcp.x() - mid)) << f;
-    EXPECT_EQ(fb.mcp.y(), fa.mcp.y()) << f;  // the palm's length stays
+    EXPECT_DOUBLE_EQ(fb.mcp.y(), 1.05 * fa.mcp.y()) << f;  // the palm's length, from the wrist
+    EXPECT_DOUBLE_EQ(fb.palmBase.y(), 1.05 * fa.palmBase.y()) << f;
     EXPECT_EQ(fb.radii, fa.radii) << f;
   }
   const auto& ta = a.thumb.points;
   const auto& tb = b.thumb.points;
   EXPECT_DOUBLE_EQ(tb[0].x() - mid, 1.1 * (ta[0].x() - mid));
-  for (size_t j = 1; j < 4; ++j)
-    EXPECT_NEAR((tb[j] - tb[j - 1]).norm(), 0.9 * (ta[j] - ta[j - 1]).norm(), 1e-9) << j;
+  EXPECT_DOUBLE_EQ(tb[0].y(), 1.05 * ta[0].y());
+  for (size_t j = 1; j < 4; ++j)  // the thumb's own factor, not the fingers'
+    EXPECT_NEAR((tb[j] - tb[j - 1]).norm(), 0.95 * (ta[j] - ta[j - 1]).norm(), 1e-9) << j;
   const HandState open = m.openHand({0, 0, 500});
   EXPECT_EQ(s.keypoints(open)[0], m.keypoints(open)[0]);  // the wrist
   // Relative to the file: a second call sets the factors, it does not multiply them.
-  const HandModel again = s.withShape(1.0, 1.0);
+  const HandModel again = s.withShape({});
   const Keypoints k0 = m.keypoints(open), k1 = again.keypoints(open);
   for (int i = 0; i < kNumKeypoints; ++i) EXPECT_NEAR((k0[i] - k1[i]).norm(), 0.0, 1e-9) << i;
-  EXPECT_THROW(m.withShape(0.0, 1.0), Error);
-  EXPECT_THROW(m.withShape(1.0, -1.0), Error);
+  EXPECT_THROW(m.withShape({0.0, 1.0, 1.0, 1.0}), Error);
+  EXPECT_THROW(m.withShape({1.0, -1.0, 1.0, 1.0}), Error);
   // Written and read back: the same geometry, the factors recorded (not applied again).
   HandGeometry g = s.geometry();
   g.shapeFitted = true;
   const HandModel back = HandModel::fromYaml(HandModel(g).toYaml(), "<test>");
   EXPECT_TRUE(back.geometry().shapeFitted);
-  EXPECT_DOUBLE_EQ(back.geometry().fingerLength, 0.9);
-  EXPECT_DOUBLE_EQ(back.geometry().palmWidth, 1.1);
+  EXPECT_EQ(back.geometry().shape, (HandShape{0.9, 1.1, 1.05, 0.95}));
   const Keypoints k2 = s.keypoints(open), k3 = back.keypoints(open);
   for (int i = 0; i < kNumKeypoints; ++i) EXPECT_NEAR((k2[i] - k3[i]).norm(), 0.0, 1e-9) << i;
   EXPECT_FALSE(m.geometry().shapeFitted);
@@ -304,6 +305,14 @@ TEST(HandModel, BadFilesNameTheFileAndKey) {
   EXPECT_NE(errorOf(replaced(y, "scale: 1.0", "scale: 1.0\nshape: {finger_length: 0.9}"))
                 .find("key 'shape.palm_width'"),
             std::string::npos);
+  EXPECT_NE(errorOf(replaced(y, "scale: 1.0", "scale: 1.0\nshape: {finger_length: 0.9, palm_width: 1.0, thumb_length: 0}"))
+                .find("key 'shape.thumb_length'"),
+            std::string::npos);
+  // A record of two factors (before the palm's length and the thumb had their own): the
+  // finger factor was the thumb's too.
+  const HandModel two = HandModel::fromYaml(
+      replaced(y, "scale: 1.0", "scale: 1.0\nshape: {finger_length: 0.9, palm_width: 1.1}"), "<two>");
+  EXPECT_EQ(two.geometry().shape, (HandShape{0.9, 1.1, 1.0, 0.9}));
 }
 
 TEST(HandModel, MissingFileIsNamed) {

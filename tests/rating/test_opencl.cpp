@@ -172,7 +172,7 @@ TEST(OpenClBackend, RatesWithAModelSetLater) {
   spec.spread = 2.0;
   spec.seed = 9;
   const Workload w = makeWorkload(spec);
-  const HandModel other = w.model.withShape(0.9, 1.1);
+  const HandModel other = w.model.withShape({0.9, 1.1, 1.05, 0.95});
   ReferenceBackend truth(other, w.config.rating);
   std::vector<ParticleRating> a, before;
   truth.rate(w.particles, w.views(), a);

@@ -126,11 +126,9 @@ class Tracker {
   // This frame's size evidence (size_check.hpp), from the estimate rated at its size and
   // grown, added to the recent ones; the sample's two shares go into r.quality.
   void sampleSize(const ViewCues& left, const ViewCues& right, TrackResult& r);
-  // This frame's step of the shape fit: one factor probed a step up and down on the
-  // particles kept by keepProbes, and moved where the images say so.
+  // This frame's step of the shape fit: one factor probed a step up and down, each shape
+  // with its own search for the pose from the estimate, and moved where the images say so.
   void fitShape(const ViewCues& left, const ViewCues& right);
-  // The best fully rated particles of this iteration (states, sizes, mixes), for fitShape.
-  void keepProbes();
 
   HandModel model_;
   HandModel fileModel_;  // as given: the fitted shape's factors are relative to it
@@ -149,12 +147,7 @@ class Tracker {
   HandShape shape_;
   bool shapeSettled_ = false;
   int shapeFrames_ = 0;
-  double upGain_[2] = {0, 0}, downGain_[2] = {0, 0};  // finger length, palm width
-  bool wantProbes_ = false;  // this iteration keeps its best particles for the shape fit
-  std::vector<HandState> probeStates_;
-  std::vector<double> probeSizes_;
-  std::vector<float> probeMixes_, probeTrial_;
-  std::vector<ParticleRating> probeRatings_;
+  double upGain_[kShapeFactors] = {}, downGain_[kShapeFactors] = {};  // HandShape's order
   ZBuffer checkBuffer_;
   // The second-view cascade's work: pairs to rate, first-view mixes, which particles were
   // rated in both views (empty: all were).

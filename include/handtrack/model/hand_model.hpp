@@ -70,6 +70,16 @@ struct ThumbAxes {
                   mcpFlex = Eigen::Vector3d::Zero();
 };
 
+// A hand's proportions as factors of a hand file's (HandModel::withShape): people's fingers,
+// thumbs and palms differ by about 10 % against each other, beyond the overall size.
+struct HandShape {
+  double fingerLength = 1.0;  // every phalanx of the four fingers
+  double palmWidth = 1.0;     // the knuckles, palm cones and thumb base across the palm
+  double palmLength = 1.0;    // the knuckles and thumb base along it, from the wrist
+  double thumbLength = 1.0;   // the thumb's metacarpal and phalanges
+  bool operator==(const HandShape&) const = default;
+};
+
 struct HandGeometry {
   std::array<FingerGeometry, kNumFingers> fingers{};
   ThumbGeometry thumb;
@@ -79,10 +89,9 @@ struct HandGeometry {
   // keeps it instead of fitting again (YAML key size_fitted).
   bool sizeFitted = false;
   // The shape fitted to the user's hand (HandModel::withShape), as factors of the file's it
-  // was fitted from: finger and thumb lengths, and the palm's width at the knuckles. They are
-  // already in the lengths and points above (a record, YAML `shape:`); shapeFitted: tracking
-  // with this model keeps the shape instead of fitting it again.
-  double fingerLength = 1.0, palmWidth = 1.0;
+  // was fitted from. They are already in the lengths and points above (a record, YAML
+  // `shape:`); shapeFitted: tracking with this model keeps the shape instead of fitting it.
+  HandShape shape;
   bool shapeFitted = false;
   Eigen::Vector3d translationLo{-400, -400, 150}, translationHi{400, 400, 1500};
   double rotationLimit = 3.14159;           // per rotation-vector component, rad
@@ -103,12 +112,12 @@ class HandModel {
   HandModel withScale(double scale) const;
   // The thumb tracked (17 DOF) or fixed at its rest angles (the paper's 14).
   HandModel withThumbTracked(bool tracked) const;
-  // The hand with other proportions: every phalanx of the fingers and the thumb
-  // `fingerLength`, and the palm `palmWidth` times as long and as wide as in the file the
-  // geometry's records start from (the knuckles and palm cones spread about the middle
-  // finger's line, the thumb moved with the palm's edge). Radii stay. Throws
-  // handtrack::Error unless both are positive.
-  HandModel withShape(double fingerLength, double palmWidth) const;
+  // The hand with other proportions, each factor relative to the file the geometry's records
+  // start from: the fingers' phalanges, the palm's width (knuckles and palm cones spread about
+  // the middle finger's line, the thumb's base moved with the palm's edge), its length (the
+  // knuckles and the thumb's base along the wrist's line) and the thumb's bones. Radii and
+  // the wrist stay. Throws handtrack::Error unless every factor is positive.
+  HandModel withShape(const HandShape& shape) const;
 
   const HandGeometry& geometry() const { return g_; }
   HandSide side() const { return g_.side; }
