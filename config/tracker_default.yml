@@ -252,9 +252,9 @@ shape:
   # summed over its recent probes (each earlier one at 3/4), passes `margin` most moves
   # there, one a frame; then the shape is frozen. A --hand file with a fitted shape switches
   # it off. Off by default (perf/RESULTS.md, "Hands of other proportions, each shape posed
-  # by its own search"): on hands of other proportions it tracks 1.8 mm better on average
-  # and loses fewer frames, but moves hands of the model's own proportions by a step or two
-  # (0.2-0.8 mm worse; a margin of 1.5 kept them within 0.5 mm but fitted others less
+  # by its own search"): nine hands of other proportions 0.6 mm better on average and 40 %
+  # fewer frames lost, but hands of the model's own proportions moved by a step or two (up
+  # to 0.8 mm worse; a margin of 1.5 kept them within 0.5 mm and fitted the others less
   # well). For a calibration run with the hand open: with --save-hand.
   fit: 0
   frames: 60
