@@ -83,6 +83,7 @@ add_library(handtrack_core STATIC
   host/rating/opencl_backend.cpp
   # filter/
   host/filter/stereo_depth_check.cpp
+  host/filter/shape_fit.cpp
   host/filter/size_check.cpp
   host/filter/refinement.cpp
   host/filter/tracker_config.cpp

@@ -248,21 +248,20 @@ shape:
   # width, palm length and thumb length as factors of the hand file's. On each of the first
   # `frames` frames fitted well (after filter.per_finger_after_fitted in a row) every factor
   # is probed a step up and down, each probed shape posed by its own `rounds`-round search
-  # from the estimate (refinement.hpp); the factor whose probes' gain in log likelihood,
-  # summed over its recent probes (each earlier one at 3/4), passes `margin` most moves
-  # there, one a frame; then the shape is frozen. A --hand file with a fitted shape switches
-  # it off. Off by default (perf/RESULTS.md, "Hands of other proportions, each shape posed
-  # by its own search"): nine hands of other proportions 0.6 mm better on average and 40 %
-  # fewer frames lost, but hands of the model's own proportions moved by a step or two (up
-  # to 0.8 mm worse; a margin of 1.5 kept them within 0.5 mm and fitted the others less
-  # well). For a calibration run with the hand open: with --save-hand.
-  fit: 0
+  # from the estimate (refinement.hpp). A factor moves a step where its probes' mean gain in
+  # log likelihood, since it last moved, stands `margin` standard errors above 0 (the surest
+  # one a frame); when the fit has run its frames each factor is set where the parabola
+  # through its probes peaks, and the shape is frozen. A --hand file with a fitted shape
+  # switches it off. Measured (perf/RESULTS.md, "Hands of other proportions, each shape
+  # posed by its own search"): nine hands of other proportions 0.65 mm better on average,
+  # the model's own within 0.4 mm, the real clip's median 1.4 mm nearer MediaPipe-stereo.
+  fit: 1
   frames: 60
   step: 0.03
   lo: 0.8
   hi: 1.2
   rounds: 3
-  margin: 0.8
+  margin: 2.5
 output:
   # One Euro filter (Casiez et al. 2012) on the robot joint angles, so jitter does not reach
   # the motors: 1 to switch it on. Lower min_cutoff_hz smooths more; higher beta lags less.

@@ -557,6 +557,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
   r.estimate = refined.value_or(lastEstimate_);
   r.quality = lastQuality_;
   judge(*judged[0], *judged[1], r);
+  lastValid_ = r.valid;
   return r;
 }
 

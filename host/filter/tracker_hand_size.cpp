@@ -1,21 +1,14 @@
 // The tracker's fit of the user's hand (issue 11): the size particles carry while it is fitted
 // and how it settles, the shape probes, and the size check's sample of each frame.
 #include <algorithm>
-#include <cmath>
 #include <array>
+#include <cmath>
 #include <random>
 
 #include "handtrack/filter/refinement.hpp"
 #include "handtrack/filter/tracker.hpp"
 
 namespace handtrack {
-namespace {
-
-// Share of a shape probe's gain kept from one probe of its factor to the next
-// (ShapeFitParams::margin): a gain of m/(1 - 0.75) = 4m repeated moves the factor.
-constexpr double kShapeGainMemory = 0.75;
-
-}  // namespace
 
 std::vector<double> initialSizes(size_t n, double size, double lo, double hi,
                                  const SizeParams& p, std::mt19937_64& rng) {
@@ -44,8 +37,12 @@ constexpr std::array<double HandShape::*, kShapeFactors> kFactor = {
 void Tracker::fitShape(const ViewCues& left, const ViewCues& right) {
   const ShapeFitParams& p = config_.shape;
   // A frame the estimate does not explain says nothing of the shape, nor one of a pose still
-  // settling: moved from there, a shape followed a wrong pose (perf/RESULTS.md).
-  if (lastQuality_.bestMix < config_.init.lossQuality || fitRun_ < config_.filter.perFingerAfterFitted) return;
+  // settling: moved from there, a shape followed a wrong pose (perf/RESULTS.md). Nor one
+  // after a withheld frame: a model of another size is the size fit's to mend, and grown in
+  // its proportions past a bare forearm's wrist it was called valid 20 mm off.
+  if (!lastValid_ || lastQuality_.bestMix < config_.init.lossQuality ||
+      fitRun_ < config_.filter.perFingerAfterFitted)
+    return;
   const std::vector<const ViewCues*> views = {&left, &right};
   const std::optional<double> size = set_.sizes.empty() ? std::nullopt : std::optional<double>(size_);
   const HandState step = config_.filter.sigma * config_.filter.refineStep;
@@ -58,38 +55,49 @@ void Tracker::fitShape(const ViewCues& left, const ViewCues& right) {
     return config_.rating.lambda * static_cast<double>(e.mix);
   };
   // Every factor probed a step up and down (the thumb's only where it is tracked); the one
-  // whose probes have gained most over the recent frames moves, one a frame, so that two
-  // factors that trade against each other (a palm's length and its fingers') do not both.
+  // whose probes have gained most surely moves, one a frame, so that two factors that trade
+  // against each other (a palm's length and its fingers') do not both.
   const int factors = model_.tracksThumb() ? kShapeFactors : kShapeFactors - 1;
   const double here = evidence(shape_);
   int moveFactor = -1;
   HandShape moveTo = shape_;
-  double moveGain = p.margin;
+  double moveConfidence = p.margin;
   for (int f = 0; f < factors; ++f) {
     double HandShape::*factor = kFactor[static_cast<size_t>(f)];
-    HandShape up = shape_, down = shape_;
-    up.*factor = std::min(p.hi, shape_.*factor * (1.0 + p.step));
-    down.*factor = std::max(p.lo, shape_.*factor * (1.0 - p.step));
-    const double eu = up.*factor != shape_.*factor ? evidence(up) : -INFINITY;
-    const double ed = down.*factor != shape_.*factor ? evidence(down) : -INFINITY;
-    // Each probe's gain over the current shape, remembered over the factor's last few
-    // probes: one frame's gain is within the noise of the search.
-    upGain_[f] = kShapeGainMemory * upGain_[f] + (std::isfinite(eu) ? eu - here : -p.margin);
-    downGain_[f] = kShapeGainMemory * downGain_[f] + (std::isfinite(ed) ? ed - here : -p.margin);
-    if (std::max(upGain_[f], downGain_[f]) > moveGain) {
-      moveGain = std::max(upGain_[f], downGain_[f]);
-      moveFactor = f;
-      moveTo = upGain_[f] > downGain_[f] ? up : down;
+    ProbeGains& g = shapeGains_[static_cast<size_t>(f)];
+    HandShape probe[2] = {shape_, shape_};
+    probe[0].*factor = std::min(p.hi, shape_.*factor * (1.0 + p.step));
+    probe[1].*factor = std::max(p.lo, shape_.*factor * (1.0 - p.step));
+    for (int d = 0; d < 2; ++d) {
+      if (probe[d].*factor == shape_.*factor) continue;  // at its bound
+      g.add(d, evidence(probe[d]) - here);
+      if (g.confidence(d) > moveConfidence) {
+        moveConfidence = g.confidence(d);
+        moveFactor = f;
+        moveTo = probe[d];
+      }
     }
   }
   if (moveFactor >= 0) {
-    shape_ = moveTo;
-    upGain_[moveFactor] = downGain_[moveFactor] = 0.0;
-    model_ = fileModel_.withShape(shape_);
-    backend_.setModel(model_);
-    checker_.setModel(model_);
+    shapeGains_[static_cast<size_t>(moveFactor)] = ProbeGains{};
+    setShape(moveTo);
   }
-  if (++shapeFrames_ >= p.frames) shapeSettled_ = true;
+  if (++shapeFrames_ < p.frames) return;
+  // Frozen where each factor's evidence peaks between its probes.
+  HandShape last = shape_;
+  for (int f = 0; f < factors; ++f) {
+    double HandShape::*factor = kFactor[static_cast<size_t>(f)];
+    last.*factor = std::clamp(shape_.*factor * (1.0 + p.step * shapeGains_[static_cast<size_t>(f)].peak()), p.lo, p.hi);
+  }
+  if (!(last == shape_)) setShape(last);
+  shapeSettled_ = true;
+}
+
+void Tracker::setShape(const HandShape& shape) {
+  shape_ = shape;
+  model_ = fileModel_.withShape(shape_);
+  backend_.setModel(model_);
+  checker_.setModel(model_);
 }
 
 void Tracker::diffuseSizes(double sigmaScale) {

@@ -30,6 +30,7 @@
 #include "handtrack/model/hand_model.hpp"
 #include "handtrack/filter/particle_set.hpp"
 #include "handtrack/filter/partitioned_resampler.hpp"
+#include "handtrack/filter/shape_fit.hpp"
 #include "handtrack/filter/tracker_config.hpp"
 #include "handtrack/synth/workload.hpp"
 
@@ -1409,3 +1410,43 @@ TEST(HandDetector, FindsTheHandOfTheRealFrameBesideALargerFace) {
 }
 
 }  // namespace
+
+using handtrack::ProbeGains;
+
+// The shape fit's test of a probe (ShapeFitParams::margin): the mean gain in standard
+// errors, nothing before kMinProbes probes; gains that go either way by chance stay below a
+// margin however large they are, the same gain made steadily passes it.
+TEST(ShapeFit, AProbeMovesOnASteadyGainNotOnALargeNoisyOne) {
+  ProbeGains steady, noisy;
+  const double noise[] = {1.5, -1.2, 1.8, -1.0, 1.1, -1.6, 1.4, -0.9};
+  for (int i = 0; i < ProbeGains::kMinProbes - 1; ++i) steady.add(0, 0.3 + 0.02 * i);
+  EXPECT_EQ(steady.confidence(0), 0.0) << "too few probes";
+  steady.add(0, 0.32);
+  for (const double g : noise) noisy.add(0, g);
+  EXPECT_GT(steady.confidence(0), 2.5);
+  EXPECT_LT(std::abs(noisy.confidence(0)), 1.0);
+  EXPECT_NEAR(noisy.mean(0), 0.1375, 1e-12);
+  EXPECT_EQ(steady.confidence(1), 0.0) << "the other direction has no probes";
+}
+
+// The fit's last word: where the parabola through the mean gains of the two probes (a step
+// up, a step down) and the current value peaks, in steps; nowhere unless it curves down.
+TEST(ShapeFit, TheShapeFreezesWhereTheEvidencePeaksBetweenItsProbes) {
+  const auto gains = [](double up, double down) {
+    ProbeGains g;
+    for (int i = 0; i < ProbeGains::kMinProbes; ++i) {
+      g.add(0, up);
+      g.add(1, down);
+    }
+    return g;
+  };
+  EXPECT_DOUBLE_EQ(gains(-1.0, -1.0).peak(), 0.0);           // at the peak
+  EXPECT_DOUBLE_EQ(gains(-0.5, -1.5).peak(), 0.25);          // a quarter step up
+  EXPECT_DOUBLE_EQ(gains(-1.5, -0.5).peak(), -0.25);
+  EXPECT_DOUBLE_EQ(gains(0.9, -1.0).peak(), 0.5);            // beyond the probe: held at half a step
+  EXPECT_DOUBLE_EQ(gains(0.5, 0.5).peak(), 0.0);             // a dip: no peak
+  ProbeGains few;
+  few.add(0, -0.5);
+  few.add(1, -1.5);
+  EXPECT_DOUBLE_EQ(few.peak(), 0.0);
+}

@@ -8,18 +8,38 @@
 // at those, the fit only ever shrank the hand). The factor that gains most over recent
 // frames moves, one a frame, until the fit has run its frames.
 #pragma once
+#include <array>
 
 namespace handtrack {
 
 struct ShapeFitParams {
-  bool fit = false;      // false: the hand file's proportions (the default: perf/RESULTS.md)
+  bool fit = true;       // false: the hand file's proportions
   int frames = 60;       // frames fitted well the fit runs over (then the shape is frozen)
   double step = 0.03;    // relative step of a factor's probes and of its moves
   double lo = 0.8, hi = 1.2;  // bounds of each factor
   int rounds = 3;        // rounds of each shape's search for the pose (refinement.hpp)
-  // A probe's gain in log likelihood over the current shape, summed over its factor's recent
-  // probes (each earlier one kept at 3/4), above which the factor moves there.
-  double margin = 0.8;
+  // How many standard errors a probe's mean gain in log likelihood over the current shape,
+  // over its factor's probes since it last moved, must stand above 0 for the factor to move.
+  double margin = 2.5;
+};
+
+// One factor's probe gains (lambda times the cue mix of the probed shape less the current
+// shape's, each posed by its own search) since the factor last moved; direction 0 is the
+// step up, 1 the step down.
+struct ProbeGains {
+  static constexpr int kMinProbes = 4;  // fewer tell no spread
+  std::array<int, 2> count{};
+  std::array<double, 2> sum{}, squares{};
+  void add(int direction, double gain);
+  double mean(int direction) const;
+  // The mean gain in standard errors (0 with fewer than kMinProbes): the one frame's gain is
+  // within the noise of the search, and a factor at the hand's own value gains nothing
+  // either way on average, so a fixed threshold on the gain moved it by chance.
+  double confidence(int direction) const;
+  // Where between the two probes the evidence peaks, in steps from the current value, from
+  // the parabola through the mean gains (-0.5..0.5; 0 unless it curves down): the fit's last
+  // word, finer than its step.
+  double peak() const;
 };
 
 // The factors of HandShape the fit moves: finger length, palm width, palm length, thumb length.

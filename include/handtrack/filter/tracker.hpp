@@ -129,6 +129,8 @@ class Tracker {
   // This frame's step of the shape fit: one factor probed a step up and down, each shape
   // with its own search for the pose from the estimate, and moved where the images say so.
   void fitShape(const ViewCues& left, const ViewCues& right);
+  // The model, the backend's and the size check's, with this shape.
+  void setShape(const HandShape& shape);
 
   HandModel model_;
   HandModel fileModel_;  // as given: the fitted shape's factors are relative to it
@@ -147,7 +149,7 @@ class Tracker {
   HandShape shape_;
   bool shapeSettled_ = false;
   int shapeFrames_ = 0;
-  double upGain_[kShapeFactors] = {}, downGain_[kShapeFactors] = {};  // HandShape's order
+  std::array<ProbeGains, kShapeFactors> shapeGains_{};  // HandShape's order
   ZBuffer checkBuffer_;
   // The second-view cascade's work: pairs to rate, first-view mixes, which particles were
   // rated in both views (empty: all were).
@@ -166,6 +168,7 @@ class Tracker {
   HandState previousEstimate_ = HandState::Zero();  // the frame before's, for the motion
   bool hasMotion_ = false;  // both estimates are of this tracking run
   bool tracking_ = false;
+  bool lastValid_ = false;  // the last frame's estimate was called valid
   bool fitting_ = false;  // the size is fitted (size.fit, or since the auto fit began)
   int largerRun_ = 0;     // frames in a row withheld as a model larger than the hand
   int smallerRun_ = 0;    // ... as a model smaller than the hand, with no bare forearm seen
