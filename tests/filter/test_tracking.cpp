@@ -423,6 +423,7 @@ TEST(Tracking, AHandOfAnotherSizeIsWithheldByTheStereoDepthCheck) {
   std::vector<std::string> reasons;
   TrackerConfig c = defaultTrackerConfig();
   c.size.autoFitFrames = 0;  // the checks alone, not the fit they start
+  c.shape.fit = false;       // nor the shape fit, which waits for frames called valid
   const auto checked = track(model, c, clip, &reasons);
   int withheld = 0;
   for (size_t i = 5; i < reasons.size(); ++i) withheld += reasons[i].rfind("stereo depth:", 0) == 0;
