@@ -253,8 +253,9 @@ shape:
   # one a frame); when the fit has run its frames each factor is set where the parabola
   # through its probes peaks, and the shape is frozen. A --hand file with a fitted shape
   # switches it off. Measured (perf/RESULTS.md, "Hands of other proportions, each shape
-  # posed by its own search"): nine hands of other proportions 0.65 mm better on average,
-  # the model's own within 0.4 mm, the real clip's median 1.4 mm nearer MediaPipe-stereo.
+  # posed by its own search"): nine hands of other proportions 0.6 mm better on average,
+  # the model's own within 0.4 mm, the STB hand 0.7 mm better, the real clip's median 1.1
+  # mm nearer MediaPipe-stereo with more frames valid.
   fit: 1
   frames: 60
   step: 0.03

@@ -73,7 +73,7 @@ void addHandOptions(CLI::App* cmd, HandOptions& h) {
       ->check(CLI::IsMember({"tracked", "fixed"}));
   cmd->add_option("--hand-shape", h.shape,
                   "the hand's proportions as factors of the file's: finger length, palm width, palm "
-                  "length, thumb length (e.g. 1.1,0.9,1,1)")
+                  "length, thumb length (e.g. 1.1,0.9,1,1); kept while tracking")
       ->delimiter(',')->expected(4)->check(CLI::PositiveNumber);
 }
 
@@ -82,7 +82,12 @@ HandModel loadHand(const HandOptions& h) {
   if (!h.side.empty()) m = m.withSide(h.side == "left" ? HandSide::kLeft : HandSide::kRight);
   if (h.scale != 0) m = m.withScale(h.scale);
   if (!h.thumb.empty()) m = m.withThumbTracked(h.thumb == "tracked");
-  if (!h.shape.empty()) m = m.withShape({h.shape[0], h.shape[1], h.shape[2], h.shape[3]});
+  if (!h.shape.empty()) {
+    // A shape given by hand is kept, as a fitted one is (the shape fit does not move it).
+    HandGeometry g = m.withShape({h.shape[0], h.shape[1], h.shape[2], h.shape[3]}).geometry();
+    g.shapeFitted = true;
+    m = HandModel(g);
+  }
   return m;
 }
 

@@ -1697,7 +1697,7 @@ TEST_F(TrackCommand, UnwritableOutputsAreRefusedBeforeTheFirstFrame) {
 }
 
 // Every line says the hand's scale; --save-hand fits the hand and writes it, and --hand then
-// uses it as it is (no fit); --hand-scale fixes the size too.
+// uses it as it is (no fit); --hand-scale fixes the size too, --hand-shape the proportions.
 TEST_F(TrackCommand, SavesTheFittedHandForTheNextRun) {
   const fs::path cfg = dir_ / "settle.yml";
   // No auto fit: with 60 particles a rough fit trips the size check now and then (a fit to
@@ -1729,6 +1729,18 @@ TEST_F(TrackCommand, SavesTheFittedHandForTheNextRun) {
   ASSERT_EQ(track("--fit-hand --hand-scale 0.9", err), 0) << err;
   est = readJsonLines(out().string());
   for (const FrameRecord& r : est) EXPECT_DOUBLE_EQ(r.extra["hand"]["scale"].get<double>(), 0.9);
+  // --hand-shape sets the proportions and keeps them: every line says them, settled.
+  ASSERT_EQ(track("--hand-shape 1.1,0.9,1.05,0.95", err), 0) << err;
+  for (const FrameRecord& r : readJsonLines(out().string())) {
+    const nlohmann::json& h = r.extra["hand"];
+    EXPECT_EQ(h["finger_length"].get<double>(), 1.1);
+    EXPECT_EQ(h["palm_width"].get<double>(), 0.9);
+    EXPECT_EQ(h["palm_length"].get<double>(), 1.05);
+    EXPECT_EQ(h["thumb_length"].get<double>(), 0.95);
+    EXPECT_TRUE(h["shape_settled"].get<bool>());
+  }
+  EXPECT_NE(track("--hand-shape 1.1,0.9,1", err), 0);
+  EXPECT_NE(err.find("--hand-shape"), std::string::npos) << err;
   // A file that cannot be written is refused before tracking.
   EXPECT_NE(track("--save-hand " + (dir_ / "no" / "such" / "dir.yml").string(), err), 0);
   EXPECT_NE(err.find("--save-hand"), std::string::npos) << err;
