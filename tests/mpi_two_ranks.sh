@@ -35,9 +35,10 @@ print("largest state difference", worst)
 sys.exit(0 if worst <= 1e-6 else 1)
 PY
 # The shape fit sets a new hand model on the backend (RatingBackend::setModel): rank 0
-# sends it to the other ranks. With no margin, and begun after two frames fitted well, the fit
-# moves its factors on most frames; the estimates, and the shape, are still one process's.
-printf '%%YAML:1.0\n---\nfilter:\n  per_finger_after_fitted: 2\nshape:\n  fit: 1\n  margin: 0\n' > "$dir/moving.yml"
+# sends it to the other ranks. With no margin, begun after two frames fitted well and frozen
+# after six (where each factor's evidence peaks), the fit moves its factors; the estimates,
+# and the shape, are still one process's.
+printf '%%YAML:1.0\n---\nfilter:\n  per_finger_after_fitted: 2\nshape:\n  fit: 1\n  frames: 6\n  margin: 0\n' > "$dir/moving.yml"
 "$bin" track --sequence "$dir/seq" --backend cpu --particles 600 --config "$dir/moving.yml" \
   --out "$dir/shape_one.jsonl" --no-progress 2>/dev/null
 ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" \
