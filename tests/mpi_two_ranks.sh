@@ -36,9 +36,10 @@ sys.exit(0 if worst <= 1e-6 else 1)
 PY
 # The shape fit sets a new hand model on the backend (RatingBackend::setModel): rank 0
 # sends it to the other ranks. With no margin, begun after two frames fitted well and frozen
-# after six (where each factor's evidence peaks), the fit moves its factors; the estimates,
-# and the shape, are still one process's.
-printf '%%YAML:1.0\n---\nfilter:\n  per_finger_after_fitted: 2\nshape:\n  fit: 1\n  frames: 6\n  margin: 0\n' > "$dir/moving.yml"
+# after six (where each factor's evidence peaks), the fit moves its factors; the checks that
+# withhold frames are off, because the fit waits for frames called valid and 600 particles
+# track this clip roughly. The estimates, and the shape, are still one process's.
+printf '%%YAML:1.0\n---\nfilter:\n  per_finger_after_fitted: 2\ninit:\n  min_edge: 0\n  max_depth_gap_mm: 0\n  size_check_frames: 0\nshape:\n  fit: 1\n  frames: 6\n  margin: 0\n' > "$dir/moving.yml"
 "$bin" track --sequence "$dir/seq" --backend cpu --particles 600 --config "$dir/moving.yml" \
   --out "$dir/shape_one.jsonl" --no-progress 2>/dev/null
 ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" \
