@@ -370,13 +370,17 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
 // The reported estimate refined from the weighted mean (refinement.hpp). The filter goes on
 // from its own mean: fed back, the refined state held the particles at a wrong local optimum
 // near a first estimate that was off (perf/RESULTS.md).
-HandState Tracker::refine(const ViewCues& left, const ViewCues& right) {
-  LapClock clock;
+RefinedEstimate Tracker::searchPose(int rounds, RatingBackend& backend, const ViewCues& left,
+                                    const ViewCues& right) const {
   // A fixed thumb's limits hold it at rest, so the search leaves it there.
   const HandState step = config_.filter.sigma * config_.filter.refineStep;
   const std::optional<double> size = set_.sizes.empty() ? std::nullopt : std::optional<double>(size_);
-  const RefinedEstimate e = refineEstimate(lastEstimate_, step, config_.filter.refineRounds, model_.limits(),
-                                           backend_, {&left, &right}, size);
+  return refineEstimate(lastEstimate_, step, rounds, model_.limits(), backend, {&left, &right}, size);
+}
+
+HandState Tracker::refine(const ViewCues& left, const ViewCues& right) {
+  LapClock clock;
+  const RefinedEstimate e = searchPose(config_.filter.refineRounds, backend_, left, right);
   timings_.refineMs += clock.lap();
   return e.state;
 }

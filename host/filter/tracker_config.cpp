@@ -197,7 +197,7 @@ std::map<std::string, Setter> setters(TrackerConfig& c, const Parser& p) {
   s["shape.rounds"] = [&](auto& n, auto& k) { sh.rounds = p.integer(n, k, 1); };
   s["shape.margin"] = [&](auto& n, auto& k) {
     sh.margin = p.number(n, k);
-    if (!(sh.margin >= 0)) throwFileError(p.source, k, "must be 0 or more (log likelihood)");
+    if (!(sh.margin >= 0)) throwFileError(p.source, k, "must be 0 or more (standard errors of the probes' mean gain)");
   };
   OutputParams& out = c.output;
   s["output.smoothing"] = [&](auto& n, auto& k) { out.smoothing = p.integer(n, k, 0) != 0; };

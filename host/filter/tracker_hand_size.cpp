@@ -5,7 +5,6 @@
 #include <cmath>
 #include <random>
 
-#include "handtrack/filter/refinement.hpp"
 #include "handtrack/filter/tracker.hpp"
 
 namespace handtrack {
@@ -43,16 +42,12 @@ void Tracker::fitShape(const ViewCues& left, const ViewCues& right) {
   if (!lastValid_ || lastQuality_.bestMix < config_.init.lossQuality ||
       fitRun_ < config_.filter.perFingerAfterFitted)
     return;
-  const std::vector<const ViewCues*> views = {&left, &right};
-  const std::optional<double> size = set_.sizes.empty() ? std::nullopt : std::optional<double>(size_);
-  const HandState step = config_.filter.sigma * config_.filter.refineStep;
   // Each shape gets its own search for the pose from the frame's estimate: rated at the
   // particles of the current shape, another shape lacks the pose that would fit it (a longer
   // finger bent to the same image), and the fit only ever shrank the hand (perf/RESULTS.md).
   const auto evidence = [&](const HandShape& s) {
     shapeRater_.setModel(fileModel_.withShape(s));
-    const RefinedEstimate e = refineEstimate(lastEstimate_, step, p.rounds, model_.limits(), shapeRater_, views, size);
-    return config_.rating.lambda * static_cast<double>(e.mix);
+    return config_.rating.lambda * static_cast<double>(searchPose(p.rounds, shapeRater_, left, right).mix);
   };
   // Every factor probed a step up and down (the thumb's only where it is tracked); the one
   // whose probes have gained most surely moves, one a frame, so that two factors that trade

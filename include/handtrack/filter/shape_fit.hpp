@@ -5,8 +5,9 @@
 // frame fitted well, each factor of HandShape is probed a step up and a step down, and each
 // probed shape gets its own short search for the pose from the frame's estimate, so that a
 // shape is judged at the pose that suits it, not at poses found for the current one (rated
-// at those, the fit only ever shrank the hand). The factor that gains most over recent
-// frames moves, one a frame, until the fit has run its frames.
+// at those, the fit only ever shrank the hand). The factor whose gain is surest (ProbeGains)
+// moves, one a frame; when the fit has run its frames each factor is set where its evidence
+// peaks, and the shape is frozen.
 #pragma once
 #include <array>
 

@@ -13,6 +13,7 @@
 #include "handtrack/cues/stereo_matching.hpp"
 #include "handtrack/filter/particle_set.hpp"
 #include "handtrack/filter/partitioned_resampler.hpp"
+#include "handtrack/filter/refinement.hpp"
 #include "handtrack/rating/rating_backend.hpp"
 #include "handtrack/filter/size_check.hpp"
 #include "handtrack/common/stage_timings.hpp"
@@ -110,6 +111,10 @@ class Tracker {
                     double lambdaScale, double secondViewShare, const PartitionedResampler& resampler);
   // The weighted mean refined for the output (filter.refine_rounds), the views as rated.
   HandState refine(const ViewCues& left, const ViewCues& right);
+  // The pattern search of refinement.hpp from the frame's estimate, with the filter's steps,
+  // its limits and the fitted size, rated by `backend` (the output's refinement, the shape
+  // fit's probes).
+  RefinedEstimate searchPose(int rounds, RatingBackend& backend, const ViewCues& left, const ViewCues& right) const;
   // Rates every particle in one view and the best share of them also in the other.
   void rateCascade(const ViewCues& left, const ViewCues& right, double share);
   void predictParticle(size_t i, const HandState& sigma);
@@ -126,8 +131,8 @@ class Tracker {
   // This frame's size evidence (size_check.hpp), from the estimate rated at its size and
   // grown, added to the recent ones; the sample's two shares go into r.quality.
   void sampleSize(const ViewCues& left, const ViewCues& right, TrackResult& r);
-  // This frame's step of the shape fit: one factor probed a step up and down, each shape
-  // with its own search for the pose from the estimate, and moved where the images say so.
+  // This frame's step of the shape fit: every factor probed a step up and down, each shape
+  // with its own search for the pose from the estimate; the surest gain moves its factor.
   void fitShape(const ViewCues& left, const ViewCues& right);
   // The model, the backend's and the size check's, with this shape.
   void setShape(const HandShape& shape);
