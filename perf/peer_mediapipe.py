@@ -1,7 +1,17 @@
 #!/usr/bin/env python3
-"""The peer benchmark: MediaPipe Hands on both views of a stereo sequence folder, its 21
-landmarks triangulated with the sequence's calibration, timed; then `handtrack track` on
-the same frames in the same invocation; both frame rates and their ratio printed.
+"""The peer benchmark: MediaPipe Hands on both views of a stereo sequence, its 21 landmarks
+triangulated with the sequence's calibration, timed; then `handtrack track` on the same
+frames in the same invocation; both frame rates and their ratio printed, with the share of
+frames where MediaPipe finds the hand beside it. A ratio counts where the peer tracks (finds
+the hand on at least 90 % of the frames, as a user's hand in view is tracked frame to
+frame): on the others it runs its palm detector on every frame, at its slowest, and the
+ratio flatters handtrack. The CPU (model, cores, vector width) and handtrack's OpenCL device
+head the report: machines of one kind differ (MediaPipe's XNNPACK uses AVX-512 where it is).
+
+A sequence is a folder with left/ and right/ PNG frames and calib.yml (a synthetic one, with
+truth.jsonl), or one with left.mp4, right.mp4 and calib.yml (a recording such as
+tests/data/real_webcam_pair): there handtrack's valid share and keypoint distance are
+measured against this run's MediaPipe-stereo.
 
 Run it through perf/peer_benchmark.sh, which makes the virtual environment. MediaPipe is
 the legacy `solutions.hands` graph of mediapipe==0.10.14, whose models ship in the wheel
@@ -25,6 +35,10 @@ import cv2
 import numpy as np
 
 
+# The share of frames on which MediaPipe must find the hand for a ratio to count (issue 38).
+PEER_TRACKS = 0.9
+
+
 def read_calibration(path):
     """The project's calib.yml (DESIGN.md): M1 D1 M2 D2 R T, T in mm."""
     fs = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
@@ -40,9 +54,77 @@ def read_calibration(path):
     return cal
 
 
+def is_video_pair(seq):
+    return os.path.isfile(os.path.join(seq, "left.mp4")) and os.path.isfile(os.path.join(seq, "right.mp4"))
+
+
 def frame_count(seq):
+    if is_video_pair(seq):
+        counts = []
+        for side in ("left", "right"):
+            cap = cv2.VideoCapture(os.path.join(seq, f"{side}.mp4"))
+            if not cap.isOpened():
+                sys.exit(f"peer benchmark: {seq}/{side}.mp4: cannot open the video")
+            n = 0
+            while cap.grab():
+                n += 1
+            counts.append(n)
+        return min(counts)
     names = [n for n in os.listdir(os.path.join(seq, "left")) if re.fullmatch(r"\d+\.png", n)]
     return max(int(n[:-4]) for n in names) + 1 if names else 0
+
+
+def stereo_frames(seq, frames):
+    """Yields (left, right) BGR images: decoded from the two videos or read from the PNGs."""
+    if is_video_pair(seq):
+        caps = [cv2.VideoCapture(os.path.join(seq, f"{side}.mp4")) for side in ("left", "right")]
+        for f in range(frames):
+            views = []
+            for side, cap in zip(("left", "right"), caps):
+                ok, img = cap.read()
+                if not ok:
+                    sys.exit(f"peer benchmark: {seq}/{side}.mp4: frame {f} unreadable")
+                views.append(img)
+            yield views
+        return
+    for f in range(frames):
+        views = []
+        for side in ("left", "right"):
+            img = cv2.imread(os.path.join(seq, side, f"{f:06d}.png"), cv2.IMREAD_COLOR)
+            if img is None:
+                sys.exit(f"peer benchmark: {seq}/{side}/{f:06d}.png: unreadable")
+            views.append(img)
+        yield views
+
+
+def handtrack_input(seq):
+    if is_video_pair(seq):
+        return ["--left", os.path.join(seq, "left.mp4"), "--right", os.path.join(seq, "right.mp4"),
+                "--calib", os.path.join(seq, "calib.yml")]
+    return ["--sequence", seq]
+
+
+def cpu_description():
+    """The CPU model, its cores and its widest vector unit (from /proc/cpuinfo)."""
+    info, flags = {}, set()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                key = key.strip()
+                if key == "flags" and not flags:
+                    flags = set(value.split())
+                elif key in ("model name", "cpu family", "model") and key not in info:
+                    info[key] = value.strip()
+    except OSError:
+        pass
+    # A VM may name only the vendor ("AMD EPYC"): the family and model numbers tell its generation.
+    model = info.get("model name", "unknown CPU")
+    if "cpu family" in info and "model" in info:
+        model += f" (family {info['cpu family']}, model {info['model']})"
+    width = ("AVX-512 (512-bit)" if "avx512f" in flags else "AVX2 (256-bit)" if "avx2" in flags
+             else "SSE (128-bit)" if "sse2" in flags else "vector width unknown")
+    return f"{model}, {os.cpu_count()} cores, {width}"
 
 
 def pixels(result, width, height):
@@ -75,14 +157,10 @@ def run_mediapipe(seq, frames, out_path):
     latencies, found, first_found_ms = [], 0, None
     start = time.perf_counter()
     with open(out_path, "w") as out:
+        frames_in = stereo_frames(seq, frames)
         for f in range(frames):
             t0 = time.perf_counter()
-            views = []
-            for side in ("left", "right"):
-                img = cv2.imread(os.path.join(seq, side, f"{f:06d}.png"), cv2.IMREAD_COLOR)
-                if img is None:
-                    sys.exit(f"peer benchmark: {seq}/{side}/{f:06d}.png: unreadable")
-                views.append(img)
+            views = next(frames_in)
             px = []
             for graph, img in zip(graphs, views):
                 rgb = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
@@ -106,7 +184,7 @@ def run_mediapipe(seq, frames, out_path):
 
 
 def run_handtrack(binary, seq, frames, out_path, extra):
-    cmd = [binary, "track", "--sequence", seq, "--out", out_path, "--max-frames", str(frames),
+    cmd = [binary, "track", *handtrack_input(seq), "--out", out_path, "--max-frames", str(frames),
            "--no-progress", "--timings", *extra]
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True)
@@ -116,10 +194,13 @@ def run_handtrack(binary, seq, frames, out_path, extra):
     def grab(pattern):
         m = re.search(pattern, p.stderr)
         return float(m.group(1)) if m else None
+    device = re.search(r"with \d+ particles on (.+?): [0-9.]+ frames/s", p.stderr)
     return {"fps": grab(r"([0-9.]+) frames/s"), "p50_ms": grab(r"p50 ([0-9.]+) ms"),
             "p95_ms": grab(r"p95 ([0-9.]+) ms"), "first_valid_ms": grab(r"first valid estimate ([0-9.]+) ms"),
             "first_valid_since_start_ms": grab(r"([0-9.]+) ms after the program started"),
-            "setup_ms": grab(r"setup before it ([0-9.]+) ms"), "process_s": wall, "log": p.stderr}
+            "setup_ms": grab(r"setup before it ([0-9.]+) ms"), "process_s": wall,
+            "device": device.group(1) if device else None,
+            "log": p.stderr}
 
 
 def mean_keypoint_error(binary, seq, estimate):
@@ -130,6 +211,21 @@ def mean_keypoint_error(binary, seq, estimate):
                        capture_output=True, text=True)
     m = re.search(r"all \(0-20\)\s+\d+\s+([0-9.]+)", p.stdout)
     return float(m.group(1)) if m else None
+
+
+def agreement(peer_out, estimate):
+    """On a recording (no truth): handtrack's valid share of the frames where MediaPipe found
+    the hand, and the median of the mean keypoint distance between them there (mm)."""
+    def read(path):
+        with open(path) as f:
+            return {j["frame"]: j for j in map(json.loads, f)}
+    ref, est = read(peer_out), read(estimate)
+    found = [f for f, j in ref.items() if j["valid"]]
+    both = [f for f in found if est.get(f, {}).get("valid")]
+    dist = [float(np.mean(np.linalg.norm(np.array(est[f]["keypoints_mm"]) - np.array(ref[f]["keypoints_mm"]), axis=1)))
+            for f in both]
+    return {"valid_where_found": len(both) / max(1, len(found)),
+            "median_distance_mm": float(np.median(dist)) if dist else None}
 
 
 def main():
@@ -148,6 +244,8 @@ def main():
     a = ap.parse_args(argv[:cut])
     extra = argv[cut + 1:]
     os.makedirs(a.out, exist_ok=True)
+    cpu = cpu_description()
+    print(f"CPU: {cpu}")
     report = []
     for seq in a.sequences:
         n = frame_count(seq)
@@ -170,7 +268,12 @@ def main():
         mp, ht, ratio = mps[median], hts[median], ratios[median]
         mp["keypoint_error_mm"] = mean_keypoint_error(a.handtrack, seq, mp_out)
         ht["keypoint_error_mm"] = mean_keypoint_error(a.handtrack, seq, ht_out)
-        print(f"{name}: {frames} stereo frames, {len(ratios)} rounds (the median round's figures)")
+        if mp["keypoint_error_mm"] is None:
+            ht.update(agreement(mp_out, ht_out))
+        found = mp["found"] / max(1, frames)
+        tracks = found >= PEER_TRACKS
+        print(f"{name}: {frames} stereo frames, {len(ratios)} rounds (the median round's figures); "
+              f"handtrack on {ht['device'] or 'its default backend'}")
         print(f"  MediaPipe Hands x2 + triangulation: {mp['fps']:.2f} frames/s, p50 {mp['p50_ms']:.1f} ms, "
               f"p95 {mp['p95_ms']:.1f} ms; hand in both views on {mp['found']} frames; "
               f"models loaded in {mp['load_s']:.2f} s"
@@ -179,13 +282,22 @@ def main():
               f"p95 {ht['p95_ms']:.1f} ms; first valid estimate {ht['first_valid_ms']:.0f} ms after the first "
               f"frame, {ht['first_valid_since_start_ms']:.0f} ms after the program started (set-up {ht['setup_ms']:.0f} ms)"
               + (f"; keypoint error {ht['keypoint_error_mm']:.1f} mm" if ht["keypoint_error_mm"] else ""))
-        print(f"  handtrack / MediaPipe frame rate: {ratio:.2f}x (rounds: "
-              + ", ".join(f"{m['fps']:.2f} vs {h['fps']:.2f} = {q:.2f}x" for m, h, q in zip(mps, hts, ratios)) + ")")
+        if ht.get("median_distance_mm") is not None:
+            print(f"  handtrack against MediaPipe-stereo: valid on {100 * ht['valid_where_found']:.1f} % of the frames "
+                  f"where MediaPipe finds the hand, median keypoint distance {ht['median_distance_mm']:.1f} mm")
+        print(f"  handtrack / MediaPipe frame rate: {ratio:.2f}x with MediaPipe finding the hand on {100 * found:.0f} % "
+              f"of frames ({'the peer tracks' if tracks else 'the peer mostly searches: not a peer comparison'}) "
+              "(rounds: " + ", ".join(f"{m['fps']:.2f} vs {h['fps']:.2f} = {q:.2f}x" for m, h, q in zip(mps, hts, ratios)) + ")")
         for h in hts:
             h.pop("log")
-        report.append({"sequence": seq, "frames": frames, "mediapipe": mp, "handtrack": ht, "ratio": ratio,
+        report.append({"sequence": seq, "frames": frames, "cpu": cpu, "mediapipe": mp, "handtrack": ht, "ratio": ratio,
+                       "mediapipe_found_share": found, "peer_tracks": tracks,
                        "rounds": [{"mediapipe_fps": m["fps"], "handtrack_fps": h["fps"], "ratio": q}
                                   for m, h, q in zip(mps, hts, ratios)]})
+    tracked = [r for r in report if r["peer_tracks"]]
+    print(f"where the peer tracks (MediaPipe finds the hand on >= {100 * PEER_TRACKS:.0f} % of frames), on {cpu}: "
+          + (", ".join(f"{os.path.basename(os.path.normpath(r['sequence']))} {r['ratio']:.2f}x" for r in tracked)
+             if tracked else "no sequence"))
     if a.json:
         with open(a.json, "w") as f:
             json.dump(report, f, indent=2)
