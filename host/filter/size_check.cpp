@@ -18,11 +18,6 @@ double median(std::vector<double> v) {
 
 SizeSample sizeSample(const std::vector<CueSums>& atSize, const std::vector<CueSums>& grown,
                       double gapMm, bool depthHeld, int rowStep) {
-  return sizeSample(atSize, atSize, grown, gapMm, depthHeld, rowStep);
-}
-
-SizeSample sizeSample(const std::vector<CueSums>& atSize, const std::vector<CueSums>& shellInner,
-                      const std::vector<CueSums>& grown, double gapMm, bool depthHeld, int rowStep) {
   SizeSample s;
   s.gapMm = gapMm;
   s.depthHeld = depthHeld;
@@ -32,16 +27,15 @@ SizeSample sizeSample(const std::vector<CueSums>& atSize, const std::vector<CueS
     return a.areaPixels < b.areaPixels;
   });
   s.modelPixels = smallest == atSize.end() ? 0.0 : double(smallest->areaPixels) * rowStep;
-  const size_t views = std::min({atSize.size(), shellInner.size(), grown.size()});
+  const size_t views = std::min(atSize.size(), grown.size());
   for (size_t v = 0; v < views; ++v) {
     const CueSums& a = atSize[v];
-    const CueSums& in = shellInner[v];
     const CueSums& g = grown[v];
     if (a.areaPixels > 0) s.onSkin = std::min(s.onSkin, double(a.skinHits) / a.areaPixels);
-    // The shell: what the grown model covers beyond the inner one. Its skin may be negative
+    // The shell: what the grown model covers beyond the model. Its skin may be negative
     // (the grown fingers hide skin the model's palm covered); no shell, no skin beyond.
-    const double shell = double(g.areaPixels) - in.areaPixels;
-    const double beyond = shell > 0 ? (double(g.skinHits) - in.skinHits) / shell : 0.0;
+    const double shell = double(g.areaPixels) - a.areaPixels;
+    const double beyond = shell > 0 ? (double(g.skinHits) - a.skinHits) / shell : 0.0;
     s.skinBeyond = std::min(s.skinBeyond, beyond);
   }
   if (views == 0) s.skinBeyond = 0.0;

@@ -31,13 +31,6 @@ namespace {
 constexpr std::array<double HandShape::*, kShapeFactors> kFactor = {
     &HandShape::fingerLength, &HandShape::palmWidth, &HandShape::palmLength, &HandShape::thumbLength};
 
-// The shape with each fitted factor at `bound` (the fit's lo or hi): the first `factors` of
-// kFactor (the thumb's only where it is tracked).
-HandShape boundShape(HandShape s, double bound, int factors) {
-  for (int f = 0; f < factors; ++f) s.*kFactor[static_cast<size_t>(f)] = bound;
-  return s;
-}
-
 }  // namespace
 
 void Tracker::fitShape(const ViewCues& left, const ViewCues& right) {
@@ -128,25 +121,15 @@ void Tracker::sampleSize(const ViewCues& left, const ViewCues& right, TrackResul
   if (p.frames <= 0 || std::isnan(r.quality.depthGapMm)) return;
   // Rated on the host: two poses are not worth a device launch (on PoCL one costs more than
   // the two rated here), and every backend's sums are the reference's.
-  // While the shape is being fitted the hand may have any proportions within the fit's
-  // range: the share on skin is taken of the model at the range's smallest shape and the skin
-  // beyond in the shell past its largest, so a hand is not refused for proportions the fit
-  // is still finding (a forearm's or a face's skin lies beyond any of them).
-  const bool fitting = !shapeSettled_;
-  const int factors = model_.tracksThumb() ? kShapeFactors : kShapeFactors - 1;
-  const HandModel small = fitting ? fileModel_.withShape(boundShape(shape_, config_.shape.lo, factors)) : model_;
-  const HandModel large = fitting ? fileModel_.withShape(boundShape(shape_, config_.shape.hi, factors)) : model_;
-  const Segments at = small.segments(r.estimate, size_);
-  const Segments inner = large.segments(r.estimate, size_);
-  const Segments grownLarge = large.segments(r.estimate, size_ * kShellGrowth);
-  std::vector<CueSums> atSize, shellInner, grown;
+  const Segments at = model_.segments(r.estimate, size_);
+  const Segments larger = model_.segments(r.estimate, size_ * kShellGrowth);
+  std::vector<CueSums> atSize, grown;
   for (const ViewCues* v : {&left, &right}) {
     atSize.push_back(checker_.rateView(at, *v, checkBuffer_));
-    shellInner.push_back(fitting ? checker_.rateView(inner, *v, checkBuffer_) : atSize.back());
-    grown.push_back(checker_.rateView(grownLarge, *v, checkBuffer_));
+    grown.push_back(checker_.rateView(larger, *v, checkBuffer_));
   }
   const bool depthHeld = config_.rating.weightDepth > 0.f && (!left.depth.empty() || !right.depth.empty());
-  const SizeSample s = sizeSample(atSize, shellInner, grown, r.quality.depthGapMm, depthHeld, config_.rating.zbuffer.rowStep);
+  const SizeSample s = sizeSample(atSize, grown, r.quality.depthGapMm, depthHeld, config_.rating.zbuffer.rowStep);
   r.quality.onSkin = s.onSkin;
   r.quality.skinBeyond = s.skinBeyond;
   sizeSamples_.push_back(s);

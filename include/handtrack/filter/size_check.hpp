@@ -49,12 +49,6 @@ struct SizeSample {
 // rowStep: the z-buffer's (its sums count every rowStep-th row).
 SizeSample sizeSample(const std::vector<CueSums>& atSize, const std::vector<CueSums>& grown,
                       double gapMm, bool depthHeld = false, int rowStep = 1);
-// The same with the shell grown from another model than the one on skin (shellInner: its
-// sums; grown: it kShellGrowth times the size): while the hand's proportions are unsettled,
-// the share on skin of the smallest shape they may have, the skin beyond of the largest.
-SizeSample sizeSample(const std::vector<CueSums>& atSize, const std::vector<CueSums>& shellInner,
-                      const std::vector<CueSums>& grown, double gapMm, bool depthHeld = false,
-                      int rowStep = 1);
 
 struct SizeMismatch {
   bool modelLarger = false;  // the model is larger than the hand (else smaller)
