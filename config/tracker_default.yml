@@ -251,8 +251,9 @@ shape:
   # from the estimate (refinement.hpp). A factor moves a step where its probes' mean gain in
   # log likelihood, since it last moved, stands `margin` standard errors above 0 (the surest
   # one a frame); when the fit has run its frames each factor is set where the parabola
-  # through its probes peaks, and the shape is frozen. A --hand file with a fitted shape
-  # switches it off. Measured (perf/RESULTS.md, "Hands of other proportions, each shape
+  # through its probes peaks, and the shape is frozen; a hand found again after 90 frames
+  # without a valid estimate is fitted again from there. A --hand file with a fitted shape
+  # (or --hand-shape) switches it off. Measured (perf/RESULTS.md, "Hands of other proportions, each shape
   # posed by its own search"): nine hands of other proportions 0.6 mm better on average,
   # the model's own within 0.4 mm, the STB hand 0.7 mm better, the real clip's median 1.1
   # mm nearer MediaPipe-stereo with more frames valid.

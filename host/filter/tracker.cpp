@@ -469,6 +469,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
       r.reason = "no hand found in both views";
       return r;
     }
+    refitShapeAfterLoss();
     initialise(*d, left, right);
     lastFound_ = d->palmCentre;
     palmFrame_ = d->palmPoints ? frame_ : -1;
@@ -562,6 +563,7 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
   r.quality = lastQuality_;
   judge(*judged[0], *judged[1], r);
   lastValid_ = r.valid;
+  if (r.valid) lastValidFrame_ = frame_;
   return r;
 }
 

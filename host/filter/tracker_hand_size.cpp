@@ -88,6 +88,16 @@ void Tracker::fitShape(const ViewCues& left, const ViewCues& right) {
   shapeSettled_ = true;
 }
 
+void Tracker::refitShapeAfterLoss() {
+  const bool fittedHere = config_.shape.fit && !fileModel_.geometry().shapeFitted;
+  if (!fittedHere || !shapeSettled_ || lastValidFrame_ < 0 ||
+      frame_ - lastValidFrame_ <= kShapeRefitAfterLostFrames)
+    return;
+  shapeSettled_ = false;
+  shapeFrames_ = 0;
+  shapeGains_ = {};
+}
+
 void Tracker::setShape(const HandShape& shape) {
   shape_ = shape;
   model_ = fileModel_.withShape(shape_);

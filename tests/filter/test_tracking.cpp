@@ -123,6 +123,7 @@ std::vector<FrameRecord> track(const HandModel& model, const TrackerConfig& conf
     e.extra["palm_length"] = tracker.handShape().palmLength;
     e.extra["thumb_length"] = tracker.handShape().thumbLength;
     e.extra["size_settled"] = tracker.handSizeSettled();
+    e.extra["shape_settled"] = tracker.handShapeSettled();
     out.push_back(e);
   }
   return out;
@@ -792,6 +793,40 @@ TEST(Tracking, TheHandsProportionsAreFittedOfThemselves) {
   EXPECT_NEAR(same.shape.palmWidth, 1.0, 0.065);
   EXPECT_NEAR(same.shape.palmLength, 1.0, 0.065);
   EXPECT_NEAR(same.shape.thumbLength, 1.0, 0.065);
+}
+
+// A hand found again after a long loss (over kShapeRefitAfterLostFrames without a valid
+// estimate) may be another person's: the shape the fit settled is fitted again, from where it
+// was; after a short loss it is kept. The fit runs over 6 frames here, so it settles within
+// each stretch of the hand in view.
+TEST(Tracking, TheShapeIsFittedAgainAfterALongLossNotAfterAShortOne) {
+  const HandModel model = HandModel::defaultModel();
+  RenderOptions ro;
+  ro.seed = 5;
+  const auto motion = makeMotion("transitions", model, 300, 5);
+  TrackerConfig c = defaultTrackerConfig();
+  c.shape.frames = 6;
+  const auto settledAt = [&](size_t absentFrames) {
+    const size_t back = 30 + absentFrames;
+    const Clip clip = renderClip(model, motion, 0, back + 30, ro, 30, back);
+    const auto est = track(model, c, clip);
+    int firstValidBack = -1;
+    for (size_t i = back; i < est.size() && firstValidBack < 0; ++i)
+      if (est[i].valid) firstValidBack = static_cast<int>(i);
+    std::printf("hand away %zu frames: shape settled at frame 29 %d, found again valid at %d, settled then %d, "
+                "at the end %d\n", absentFrames, est[29].extra["shape_settled"].get<bool>(), firstValidBack,
+                firstValidBack >= 0 && est[firstValidBack].extra["shape_settled"].get<bool>(),
+                est.back().extra["shape_settled"].get<bool>());
+    EXPECT_TRUE(est[29].extra["shape_settled"].get<bool>()) << "the fit did not settle before the loss";
+    EXPECT_GE(firstValidBack, 0) << "the hand was not found again";
+    return std::make_pair(firstValidBack >= 0 && est[firstValidBack].extra["shape_settled"].get<bool>(),
+                          est.back().extra["shape_settled"].get<bool>());
+  };
+  const auto longLoss = settledAt(kShapeRefitAfterLostFrames + 10);
+  EXPECT_FALSE(longLoss.first) << "the shape was kept after a long loss";
+  EXPECT_TRUE(longLoss.second) << "the refit did not settle";
+  const auto shortLoss = settledAt(20);
+  EXPECT_TRUE(shortLoss.first) << "the shape was fitted again after a short loss";
 }
 
 // A hand whose fingers the model does not match (10 % shorter, shape fit off) is lost when it

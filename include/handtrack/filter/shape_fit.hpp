@@ -13,6 +13,11 @@
 
 namespace handtrack {
 
+// Frames without a valid estimate after which a hand found again has its shape fitted
+// again (from the shape it had): after three seconds at 30 frames/s the hand in view may be
+// another person's. A shape the user gave (--hand-shape, a --hand file's fitted one) stays.
+inline constexpr int kShapeRefitAfterLostFrames = 90;
+
 struct ShapeFitParams {
   bool fit = true;       // false: the hand file's proportions
   int frames = 60;       // frames fitted well the fit runs over (then the shape is frozen)

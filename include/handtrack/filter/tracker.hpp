@@ -136,6 +136,9 @@ class Tracker {
   void fitShape(const ViewCues& left, const ViewCues& right);
   // The model, the backend's and the size check's, with this shape.
   void setShape(const HandShape& shape);
+  // A hand found again after kShapeRefitAfterLostFrames without a valid estimate: a shape
+  // the fit settled is fitted again, from where it was.
+  void refitShapeAfterLoss();
 
   HandModel model_;
   HandModel fileModel_;  // as given: the fitted shape's factors are relative to it
@@ -174,6 +177,7 @@ class Tracker {
   bool hasMotion_ = false;  // both estimates are of this tracking run
   bool tracking_ = false;
   bool lastValid_ = false;  // the last frame's estimate was called valid
+  int lastValidFrame_ = -1; // frame_ of the last estimate called valid (-1: none yet)
   bool fitting_ = false;  // the size is fitted (size.fit, or since the auto fit began)
   int largerRun_ = 0;     // frames in a row withheld as a model larger than the hand
   int smallerRun_ = 0;    // ... as a model smaller than the hand, with no bare forearm seen
