@@ -68,6 +68,7 @@ add_library(handtrack_core STATIC
   host/cues/wrist_cut.cpp
   host/cues/hand_detector.cpp
   host/cues/palm_detector.cpp
+  host/cues/depthwise_convolution.cpp
   host/cues/pixel_budget.cpp
   # model/
   host/model/hand_state.cpp

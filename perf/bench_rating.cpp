@@ -4,6 +4,8 @@
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
+#include <opencv2/videoio.hpp>
+#include <string>
 
 #include "handtrack/cues/cue_images.hpp"
 #include "handtrack/synth/motion.hpp"
@@ -11,6 +13,7 @@
 #include "handtrack/synth/synthetic_sequence.hpp"
 #include "handtrack/rating/opencl_backend.hpp"
 #include "handtrack/rating/parallel_backend.hpp"
+#include "handtrack/cues/palm_detector.hpp"
 #include "handtrack/cues/pixel_budget.hpp"
 #include "handtrack/cli/track_session.hpp"
 #include "handtrack/cues/stereo_matching.hpp"
@@ -290,5 +293,31 @@ void BM_Rating_OpenCl_Depth(benchmark::State& state) {
 BENCHMARK(BM_Rating_OpenCl_Depth)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
+
+// The palm detector on one 720x720 view (the real clip's left frame 60, hand in view), with
+// handtrack's 5x5 depthwise convolution (arg 1) and with OpenCV's own (arg 0). The tracker
+// runs it on both views while no hand is tracked and every init.palm_check_frames frames.
+void BM_PalmDetector(benchmark::State& state) {
+  const std::string model = handtrack::defaultPalmModelPath();
+  if (model.empty()) {
+    state.SkipWithError("no palm model");
+    return;
+  }
+  handtrack::PalmDetectorParams p;
+  p.fastDepthwise = state.range(0) != 0;
+  handtrack::PalmDetector detector(model, p);
+  cv::VideoCapture video(std::string(HANDTRACK_SOURCE_DIR) + "/tests/data/real_webcam_pair/left.mp4");
+  cv::Mat frame;
+  for (int i = 0; i <= 60; ++i) video.read(frame);
+  if (frame.empty()) {
+    state.SkipWithError("cannot read tests/data/real_webcam_pair/left.mp4");
+    return;
+  }
+  size_t palms = 0;
+  for (auto _ : state) palms += detector.detect(frame).size();
+  state.counters["views/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["palms"] = static_cast<double>(palms) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_PalmDetector)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK_MAIN();

@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "depthwise_convolution.hpp"
 #include "handtrack/common/errors.hpp"
 
 namespace handtrack {
@@ -80,12 +82,15 @@ struct PalmDetector::Net {
   std::vector<std::string> outputs;
   std::vector<Anchor> anchors = makeAnchors();
   cv::Mat square, input, rgb, blob;
+  int fastLayers = 0;
 };
 
 PalmDetector::PalmDetector(const std::string& onnxPath, PalmDetectorParams params)
     : net_(std::make_unique<Net>()), path_(onnxPath), params_(params) {
   if (!std::filesystem::is_regular_file(onnxPath))
     throw Error("palm detector " + onnxPath + ": no such file");
+  std::optional<FastDepthwiseScope> fast;
+  if (params.fastDepthwise) fast.emplace();
   try {
     net_->net = cv::dnn::readNetFromONNX(onnxPath);
   } catch (const cv::Exception& e) {
@@ -95,12 +100,16 @@ PalmDetector::PalmDetector(const std::string& onnxPath, PalmDetectorParams param
   net_->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
   net_->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
   net_->outputs = net_->net.getUnconnectedOutLayersNames();
+  // Every layer made while the scope lives (getLayer makes it), so the network keeps them.
+  for (const std::string& name : net_->net.getLayerNames())
+    if (isFastDepthwise(*net_->net.getLayer(net_->net.getLayerId(name)))) ++net_->fastLayers;
   if (net_->outputs.size() != 2)
     throw Error("palm detector " + onnxPath + ": expected 2 outputs (boxes, scores), got " +
                 std::to_string(net_->outputs.size()));
 }
 
 PalmDetector::~PalmDetector() = default;
+int PalmDetector::fastDepthwiseLayers() const { return net_->fastLayers; }
 PalmDetector::PalmDetector(PalmDetector&&) noexcept = default;
 PalmDetector& PalmDetector::operator=(PalmDetector&&) noexcept = default;
 

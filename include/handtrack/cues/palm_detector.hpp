@@ -32,6 +32,10 @@ struct PalmDetectorParams {
   float minScore = 0.5f;        // MediaPipe's own threshold
   float suppressionIou = 0.3f;  // weighted non-maximum suppression, as MediaPipe's graph
   int maxPalms = 4;
+  // The network's 5x5 depthwise convolutions by handtrack's own layer (OpenCV 4.6 runs them
+  // through its generic convolution, three quarters of the network's time); false: OpenCV's,
+  // the tests' oracle.
+  bool fastDepthwise = true;
 };
 
 class PalmDetector {
@@ -47,6 +51,8 @@ class PalmDetector {
   std::vector<PalmObservation> detect(const cv::Mat& frameBgr);
 
   const std::string& path() const { return path_; }
+  // How many of the network's layers are handtrack's depthwise convolution.
+  int fastDepthwiseLayers() const;
 
  private:
   struct Net;
