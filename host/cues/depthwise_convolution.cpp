@@ -5,7 +5,6 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/dnn.hpp>
 #include <opencv2/dnn/all_layers.hpp>
-#include <opencv2/dnn/layer.details.hpp>
 #include <string>
 #include <vector>
 
@@ -27,7 +26,7 @@ class DepthwiseConvolution5x5 final : public cv::dnn::Layer {
         channels_(conv.numOutput) {
     conv.blobs[0].convertTo(weights_, CV_32F);
     bias_.assign(static_cast<size_t>(channels_), 0.f);
-    if (conv.blobs.size() > 1 && conv.blobs[1].total() == static_cast<size_t>(channels_)) {
+    if (conv.blobs.size() > 1) {  // one value a channel (isDepthwise5x5)
       cv::Mat b;
       conv.blobs[1].convertTo(b, CV_32F);
       std::copy(b.ptr<float>(), b.ptr<float>() + channels_, bias_.begin());
@@ -107,7 +106,7 @@ bool isDepthwise5x5(const cv::dnn::LayerParams& params, const cv::dnn::BaseConvo
          conv.strides[0] == conv.strides[1] && (conv.strides[0] == 1 || conv.strides[0] == 2) &&
          conv.pads_begin.size() == 2 && conv.pads_end.size() == 2 && conv.padMode.empty() &&
          params.get<int>("group", 1) == conv.numOutput && w.dims == 4 && w.size[0] == conv.numOutput &&
-         w.size[1] == 1;
+         w.size[1] == 1 && (conv.blobs.size() < 2 || conv.blobs[1].total() == static_cast<size_t>(conv.numOutput));
 }
 
 cv::Ptr<cv::dnn::Layer> makeConvolution(cv::dnn::LayerParams& params) {
