@@ -34,6 +34,8 @@ import time
 import cv2
 import numpy as np
 
+import real_clip  # beside this file
+
 
 # The share of frames on which MediaPipe must find the hand for a ratio to count (issue 38).
 PEER_TRACKS = 0.9
@@ -215,16 +217,10 @@ def mean_keypoint_error(binary, seq, estimate):
 
 def agreement(peer_out, estimate):
     """On a recording (no truth): handtrack's valid share of the frames where MediaPipe found
-    the hand, and the median of the mean keypoint distance between them there (mm)."""
-    def read(path):
-        with open(path) as f:
-            return {j["frame"]: j for j in map(json.loads, f)}
-    ref, est = read(peer_out), read(estimate)
-    found = [f for f, j in ref.items() if j["valid"]]
-    both = [f for f in found if est.get(f, {}).get("valid")]
-    dist = [float(np.mean(np.linalg.norm(np.array(est[f]["keypoints_mm"]) - np.array(ref[f]["keypoints_mm"]), axis=1)))
-            for f in both]
-    return {"valid_where_found": len(both) / max(1, len(found)),
+    the hand, and the median of the mean keypoint distance between them there (mm), as
+    perf/real_clip.py scores it."""
+    found, _, dist = real_clip.agreement(real_clip.read(peer_out), real_clip.read(estimate))
+    return {"valid_where_found": len(dist) / max(1, len(found)),
             "median_distance_mm": float(np.median(dist)) if dist else None}
 
 

@@ -20,18 +20,23 @@ def read(path):
         return {j["frame"]: j for j in map(json.loads, f)}
 
 
+def agreement(ref, est):
+    """The frames where the reference finds the hand, those of them the estimate calls valid
+    (sorted), and the mean keypoint distance (mm, 21 keypoints) on each of those."""
+    found = [f for f, j in ref.items() if j["valid"]]
+    both = sorted(f for f, j in est.items() if j["valid"] and ref.get(f, {}).get("valid"))
+    dist = [sum(math.dist(p, q) for p, q in zip(est[f]["keypoints_mm"], ref[f]["keypoints_mm"]))
+            / len(est[f]["keypoints_mm"]) for f in both]
+    return found, both, dist
+
+
 def main():
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     if len(args) != 2:
         sys.exit(__doc__)
     ref, est = read(args[0]), read(args[1])
-    found = [f for f, j in ref.items() if j["valid"]]
     valid = [f for f, j in est.items() if j["valid"]]
-    both = sorted(f for f in valid if ref.get(f, {}).get("valid"))
-    dist = []
-    for f in both:
-        a, b = est[f]["keypoints_mm"], ref[f]["keypoints_mm"]
-        dist.append(sum(math.dist(p, q) for p, q in zip(a, b)) / len(a))
+    found, both, dist = agreement(ref, est)
     print(f"MediaPipe-stereo finds the hand on {len(found)} of {len(ref)} frames; "
           f"handtrack valid on {len(valid)} of {len(est)}")
     print(f"  valid where MediaPipe finds it: {len(both)} of {len(found)} "
