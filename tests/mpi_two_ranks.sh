@@ -34,16 +34,23 @@ for x, y in zip(a, b):
 print("largest state difference", worst)
 sys.exit(0 if worst <= 1e-6 else 1)
 PY
+# A longer clip, for the shape fit and the faults: the 12 frames three times over (rendering
+# more is slow under the sanitizers).
+mkdir -p "$dir/long/left" "$dir/long/right"
+cp "$dir/seq/calib.yml" "$dir/long/"
+for k in $(seq 0 35); do
+  for v in left right; do cp "$dir/seq/$v/$(printf %06d $((k % 12))).png" "$dir/long/$v/$(printf %06d "$k").png"; done
+done
 # The shape fit sets a new hand model on the backend (RatingBackend::setModel): rank 0
-# sends it to the other ranks. With no margin, begun after two frames fitted well and frozen
-# after six (where each factor's evidence peaks), the fit moves its factors; the checks that
-# withhold frames are off, because the fit waits for frames called valid and 600 particles
-# track this clip roughly. The estimates, and the shape, are still one process's.
-printf '%%YAML:1.0\n---\nfilter:\n  per_finger_after_fitted: 2\ninit:\n  min_edge: 0\n  max_depth_gap_mm: 0\n  size_check_frames: 0\nshape:\n  fit: 1\n  frames: 6\n  margin: 0\n' > "$dir/moving.yml"
-"$bin" track --sequence "$dir/seq" --backend cpu --particles 600 --config "$dir/moving.yml" \
+# sends it to the other ranks. Begun after ten frames fitted well and frozen after six
+# (where each factor's evidence peaks), the fit moves its factors; the checks that withhold
+# frames are off, because the fit waits for frames called valid and 600 particles track this
+# clip roughly. The estimates, and the shape, are still one process's.
+printf '%%YAML:1.0\n---\ninit:\n  min_edge: 0\n  max_depth_gap_mm: 0\n  size_check_frames: 0\nshape:\n  fit: 1\n  frames: 6\n' > "$dir/moving.yml"
+"$bin" track --sequence "$dir/long" --backend cpu --particles 600 --config "$dir/moving.yml" \
   --out "$dir/shape_one.jsonl" --no-progress 2>/dev/null
 ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" \
-  "$mpiexec" "${flags[@]}" -np 2 "$bin" track --sequence "$dir/seq" --backend cpu --particles 600 \
+  "$mpiexec" "${flags[@]}" -np 2 "$bin" track --sequence "$dir/long" --backend cpu --particles 600 \
     --config "$dir/moving.yml" --out "$dir/shape_two.jsonl" --no-progress 2>"$dir/shape_two.log" ||
   { echo "FAIL: mpirun (shape fit):"; cat "$dir/shape_two.log"; exit 1; }
 cmp "$dir/shape_one.jsonl" "$dir/shape_two.jsonl" || { echo "FAIL: the shape fit's estimates differ across ranks"; exit 1; }
@@ -73,13 +80,6 @@ rank1() {
     tr '\0' '\n' < "/proc/$p/environ" 2>/dev/null | grep -qx 'OMPI_COMM_WORLD_RANK=1' && echo "$p"
   done
 }
-# A longer clip for the faults, so that the fault comes well before the end: the 12 frames
-# three times over (rendering more is slow under the sanitizers).
-mkdir -p "$dir/long/left" "$dir/long/right"
-cp "$dir/seq/calib.yml" "$dir/long/"
-for k in $(seq 0 35); do
-  for v in left right; do cp "$dir/seq/$v/$(printf %06d $((k % 12))).png" "$dir/long/$v/$(printf %06d "$k").png"; done
-done
 "$bin" track --sequence "$dir/long" --backend cpu --particles 600 --out "$dir/long.jsonl" --no-progress 2>/dev/null
 # Starts a 2-rank run into OUT in the background (bounded: a hang fails the test) and waits
 # for its third line.

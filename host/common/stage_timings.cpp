@@ -14,7 +14,6 @@ StageTimings& StageTimings::operator+=(const StageTimings& o) {
   rateMs += o.rateMs;
   estimateMs += o.estimateMs;
   resampleMs += o.resampleMs;
-  refineMs += o.refineMs;
   shapeMs += o.shapeMs;
   outputMs += o.outputMs;
   initialiseMs += o.initialiseMs;
@@ -30,7 +29,7 @@ std::string formatStageTimings(const StageTimings& t, double wallSeconds) {
   const std::vector<std::pair<const char*, double>> stages = {
       {"read (decode)", t.readMs},    {"cue images", t.cuesMs},     {"hand detection", t.detectMs},
       {"diffusion", t.diffuseMs},     {"rating", t.rateMs},         {"weights and mean", t.estimateMs},
-      {"resampling", t.resampleMs},   {"refinement", t.refineMs},   {"shape fit", t.shapeMs},
+      {"resampling", t.resampleMs},   {"shape fit", t.shapeMs},
       {"output", t.outputMs}};
   const double wallMs = wallSeconds * 1000.0;
   const double frames = t.frames > 0 ? t.frames : 1;

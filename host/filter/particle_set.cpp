@@ -12,9 +12,7 @@ bool explores(Explore what, int dof) {
   switch (what) {
     case Explore::kAll: return true;
     case Explore::kPose: return dof < kIndexFlex;
-    case Explore::kFingers: return dof >= kIndexFlex && dof < kThumbCmcAbd;
     case Explore::kHand: return dof >= kIndexFlex;
-    case Explore::kThumb: return dof >= kThumbCmcAbd;
   }
   return false;
 }
@@ -69,19 +67,6 @@ double weightedMeanSize(const ParticleSet& set) {
   double s = 0;
   for (size_t i = 0; i < set.size(); ++i) s += set.weights[i] * set.sizes[i];
   return s;
-}
-
-double thumbPaceScale(const std::vector<HandState>& trail, const HandState& sigma, double full,
-                      double floor) {
-  if (trail.size() < 2 || full <= 0) return 1.0;
-  double sum2 = 0;
-  for (int i = kStateDim - kNumThumbDof; i < kStateDim; ++i) {
-    if (sigma[i] <= 0) continue;  // a thumb DOF not diffused has no pace
-    const double d = (trail.back()[i] - trail.front()[i]) / sigma[i];
-    sum2 += d * d;
-  }
-  const double pace = std::sqrt(sum2) / std::sqrt(double(kNumThumbDof)) / static_cast<double>(trail.size());
-  return std::clamp(pace / full, std::min(floor, 1.0), 1.0);
 }
 
 double effectiveSampleSize(const std::vector<double>& weights) {

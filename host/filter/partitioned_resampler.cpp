@@ -44,21 +44,16 @@ ResampledSet PartitionedResampler::resample(const ParticleSet& rated, const Hand
     out.set.states.push_back(s);
     if (sized) out.set.sizes.push_back(rated.sizes[i]);
   }
-  // Set 2: fingers drawn by weight, pose (and size) and the tracked thumb at the mean; set 3
-  // (a share of it, when the thumb is tracked): the thumb drawn by weight, the rest at the
-  // mean. Each set's particles then differ only in what they search, so their weights tell
-  // about it alone: a thumb that varies across the finger set adds noise to the fingers'
-  // weights (perf/RESULTS.md).
+  // Set 2: fingers and thumb drawn by weight, pose (and size) at the mean.
   const double meanSize = weightedMeanSize(rated);
-  const size_t nThumb = static_cast<size_t>(std::lround(thumbShare_ * static_cast<double>(n - nPose)));
-  const size_t nFingers = n - nPose - nThumb;
+  const size_t nFingers = n - nPose;
   std::vector<size_t> drawn = systematicResample(rated.weights, nFingers, rng);
   // The last perFingerShare of them: every other finger (and the thumb) from a draw of its
   // own, shuffled so that the draws pair at random (and the first draw shuffled too, so that
   // both parts are drawn by weight from every rated particle, not from one end of the set).
   const size_t nOwn = static_cast<size_t>(std::lround(perFingerShare_ * static_cast<double>(nFingers)));
   if (nOwn > 0) std::shuffle(drawn.begin(), drawn.end(), rng);
-  const int chains = nOwn > 0 ? kNumFingers + (nThumb > 0 ? 0 : 1) : 1;
+  const int chains = nOwn > 0 ? kNumFingers + 1 : 1;
   std::vector<std::vector<size_t>> own(static_cast<size_t>(chains - 1));
   for (auto& o : own) {
     o = systematicResample(rated.weights, nOwn, rng);
@@ -73,19 +68,11 @@ ResampledSet PartitionedResampler::resample(const ParticleSet& rated, const Hand
       if (c < kNumFingers) s.segment<2>(flexIndex(c)) = from.segment<2>(flexIndex(c));
       else s.tail<kNumThumbDof>() = from.tail<kNumThumbDof>();
     }
-    if (nThumb > 0) s.tail<kNumThumbDof>() = mean.tail<kNumThumbDof>();
-    out.set.states.push_back(s);
-    if (sized) out.set.sizes.push_back(meanSize);
-  }
-  for (size_t i : systematicResample(rated.weights, nThumb, rng)) {
-    HandState s = mean;
-    s.tail<kNumThumbDof>() = rated.states[i].tail<kNumThumbDof>();
     out.set.states.push_back(s);
     if (sized) out.set.sizes.push_back(meanSize);
   }
   out.explore.assign(nPose, Explore::kPose);
-  out.explore.resize(nPose + nFingers, nThumb > 0 ? Explore::kFingers : Explore::kHand);
-  out.explore.resize(n, Explore::kThumb);
+  out.explore.resize(n, Explore::kHand);
   return out;
 }
 

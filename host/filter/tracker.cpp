@@ -41,8 +41,8 @@ constexpr double kPalmProposalShare = 0.5;
 // 45-65 mm across, so half its width lies within it wherever the arm is.
 constexpr double kForearmHalfWidthMm = 20.0;
 
-// Weight of a frame in the recent frames' average cue mix (filter.extra_iteration_drop): a
-// few frames' memory, so a slow change of the cues is not taken for falling behind.
+// Weight of a frame in the recent frames' average cue mix (SizeParams::
+// fittingExtraIterationDrop): a few frames' memory, so a slow change of the cues is not taken for falling behind.
 constexpr double kRecentMixWeight = 0.2;
 
 }  // namespace
@@ -52,8 +52,7 @@ Tracker::Tracker(const HandModel& model, const TrackerConfig& config, RatingBack
       fileModel_(model_),
       config_(config),
       backend_(backend),
-      resampler_(config.filter.resampling, config.filter.poseFraction,
-                 model_.tracksThumb() ? config.filter.thumbShare : 0.0, config.filter.perFingerDraws),
+      resampler_(config.filter.resampling, config.filter.poseFraction, config.filter.perFingerDraws),
       jointResampler_(resampler_.joint()),
       // While the pose is still uncertain, searching fingers at the mean pose is futile:
       // the first iterations after (re)initialisation resample whole states.
@@ -115,8 +114,6 @@ void Tracker::initialise(const HandDetection& d, const ViewCues& leftIn, const V
                               : initialSizes(n, size_, sizeLo_, sizeHi_, config_.size, rng_);
   }
   explore_.assign(n, Explore::kAll);
-  thumbTrail_.clear();  // a hand found afresh: the thumb searched at its full sigma
-  thumbPace_ = 1.0;
   const int iters = std::max(1, config_.init.iterations);
   // Anneal the spread from sigmaScale and the likelihood from lambdaScale down to 1 over the
   // initial iterations.
@@ -138,19 +135,16 @@ HandState Tracker::iterate(const ViewCues& left, const ViewCues& right, double s
   LapClock clock;
   HandState sigma = config_.filter.sigma * sigmaScale;
   if (thumbHeld_) sigma.tail<kNumThumbDof>().setZero();
-  sigma.tail<kNumThumbDof>() *= thumbPace_;  // 1 while a hand is being found (initialise)
   for (size_t i = 0; i < set_.size(); ++i) predictParticle(i, sigma);
   diffuseSizes(sigmaScale);
 
-  std::vector<const ViewCues*> views = {&left, &right};
-  if (config_.filter.interleaveViews) views = {iteration_ % 2 == 0 ? &left : &right};
   ++iteration_;
   timings_.diffuseMs += clock.lap();
   fullyRated_.clear();
-  if (views.size() == 2 && secondViewShare < 1.0) {
+  if (secondViewShare < 1.0) {
     rateCascade(left, right, secondViewShare);
   } else {
-    backend_.rate(set_.states, views, ratings_, set_.sizes);
+    backend_.rate(set_.states, {&left, &right}, ratings_, set_.sizes);
   }
   timings_.rateMs += clock.lap();
   ++timings_.iterations;
@@ -367,22 +361,11 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
   }
 }
 
-// The reported estimate refined from the weighted mean (refinement.hpp). The filter goes on
-// from its own mean: fed back, the refined state held the particles at a wrong local optimum
-// near a first estimate that was off (perf/RESULTS.md).
 RefinedEstimate Tracker::searchPose(int rounds, RatingBackend& backend, const ViewCues& left,
                                     const ViewCues& right) const {
   // A fixed thumb's limits hold it at rest, so the search leaves it there.
-  const HandState step = config_.filter.sigma * config_.filter.refineStep;
   const std::optional<double> size = set_.sizes.empty() ? std::nullopt : std::optional<double>(size_);
-  return refineEstimate(lastEstimate_, step, rounds, model_.limits(), backend, {&left, &right}, size);
-}
-
-HandState Tracker::refine(const ViewCues& left, const ViewCues& right) {
-  LapClock clock;
-  const RefinedEstimate e = searchPose(config_.filter.refineRounds, backend_, left, right);
-  timings_.refineMs += clock.lap();
-  return e.state;
+  return refineEstimate(lastEstimate_, config_.filter.sigma, rounds, model_.limits(), backend, {&left, &right}, size);
 }
 
 DetectorParams Tracker::detectorParams(const ViewCues& left) {
@@ -424,7 +407,6 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
   // estimate is judged (cut alone).
   const ViewCues* rated[2] = {&left, &right};
   const ViewCues* judged[2] = {&left, &right};
-  std::optional<HandState> refined;  // the estimate reported, where it is refined
   std::optional<HandDetection> d;
   std::optional<HandDetection> seenPalm;  // a palm near the estimate, from this frame's check
   if (tracking_ && palms) {
@@ -540,9 +522,9 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
       lastEstimate_ = iterate(*rated[0], *rated[1], 1.0, 1.0, config_.filter.secondViewShare, resampler);
     };
     for (int k = 0; k < config_.filter.iterationsPerFrame; ++k) step();
-    // One more where this frame's best fit fell behind the recent frames'.
-    double drop = config_.filter.extraIterationDrop;
-    if (sizing) drop = std::max(drop, config_.size.fittingExtraIterationDrop);
+    // One more while a size is fitted, where this frame's best fit fell behind the recent
+    // frames'.
+    const double drop = sizing ? config_.size.fittingExtraIterationDrop : 0.0;
     if (drop > 0 && recentMix_ >= 0 && lastQuality_.bestMix < recentMix_ - drop) {
       step();
       ++timings_.extraIterations;
@@ -556,10 +538,8 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
     }
     previousEstimate_ = before;
     hasMotion_ = true;
-    followThumbPace();
-    if (config_.filter.refineRounds > 0) refined = refine(*rated[0], *rated[1]);
   }
-  r.estimate = refined.value_or(lastEstimate_);
+  r.estimate = lastEstimate_;
   r.quality = lastQuality_;
   judge(*judged[0], *judged[1], r);
   lastValid_ = r.valid;

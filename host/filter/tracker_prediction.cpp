@@ -29,40 +29,21 @@ void Tracker::predictParticle(size_t i, const HandState& sigma) {
   const JointLimits& lim = model_.limits();
   HandState& s = set_.states[i];
   const Explore what = explore_[i];
-  // While tracking, only a share of the particles move the thumb: the others keep theirs
-  // (neither diffused nor drawn toward rest), so a thumb the images do not move stays put.
-  const bool thumbStill = model_.tracksThumb() && !thumbHeld_ && tracking_ &&
-                          config_.filter.thumbMoveShare < 1.0 && u(rng_) >= config_.filter.thumbMoveShare;
-  HandState still;
-  const HandState* spread = &sigma;
-  if (thumbStill) {
-    still = sigma;
-    still.tail<kNumThumbDof>().setZero();
-    spread = &still;
-  } else if (model_.tracksThumb() && !thumbHeld_ && what != Explore::kPose && what != Explore::kFingers) {
+  if (model_.tracksThumb() && !thumbHeld_ && what != Explore::kPose) {
     // The thumb drifts back toward rest unless the images hold it away: in front of the palm
     // it changes the silhouette little, and a free random walk there ends up explaining the
     // fingers' pixels.
     thumbTowardRest(s, model_.geometry().thumb.rest, 1.0 - config_.filter.thumbReturn);
   }
-  diffuse(s, *spread, what, lim, rng_);
+  diffuse(s, sigma, what, lim, rng_);
   if (what == Explore::kPose) return;
-  // A share put back at rest: a thumb come to rest is then rated there at once, not only
-  // after thumb_return's slow pull (filter.thumb_rest_jump; the finger jumps still follow).
-  if (model_.tracksThumb() && !thumbHeld_ && tracking_ && config_.filter.thumbRestJump > 0 &&
-      u(rng_) < config_.filter.thumbRestJump)
-    thumbTowardRest(s, model_.geometry().thumb.rest, 0.0);
   // A share whose thumb is redrawn anywhere in its range, all three DOF at once: a thumb that
   // swings across the palm in a few frames (CMC flexion) is otherwise followed by bending its
   // MCP instead, a pose that fits nearly as well and that diffusion alone does not leave.
   if (model_.tracksThumb() && !thumbHeld_ && thumbJumps_ && config_.filter.thumbJumpFraction > 0 &&
-      (what == Explore::kHand || what == Explore::kThumb) && u(rng_) < config_.filter.thumbJumpFraction)
+      what == Explore::kHand && u(rng_) < config_.filter.thumbJumpFraction)
     for (int d = kThumbCmcAbd; d < kThumbCmcAbd + kNumThumbDof; ++d) s[d] = atShare(lim, d, u(rng_));
   const double jump = u(rng_);
-  if (what == Explore::kThumb) {
-    if (jump < config_.filter.fingerJumpFraction) s[kThumbMcpFlex] = atShare(lim, kThumbMcpFlex, u(rng_));
-    return;
-  }
   // Searching all DOF (while a hand is found), the tracked thumb is a fifth chain.
   const bool withThumb = what == Explore::kAll && model_.tracksThumb() && !thumbHeld_;
   const int chains = kNumFingers + (withThumb ? 1 : 0);
@@ -78,20 +59,6 @@ void Tracker::predictParticle(size_t i, const HandState& sigma) {
     for (int f = 0; f < kNumFingers; ++f) s[flexIndex(f)] = atShare(lim, flexIndex(f), q);
     if (withThumb) s[kThumbMcpFlex] = atShare(lim, kThumbMcpFlex, q);
   }
-}
-
-// A thumb at rest needs little search, and a thumb searched at its full sigma while it rests
-// shakes every finger's selection: set 2's weights carry its three diffused DOF. A moving
-// thumb's estimate moves steadily, one at rest only jitters about its place, so the pace of
-// the last estimates (from the first to the last, not summed steps) tells them apart.
-void Tracker::followThumbPace() {
-  const int frames = config_.filter.thumbPaceFrames;
-  if (frames <= 0 || !model_.tracksThumb()) return;
-  thumbTrail_.push_back(lastEstimate_);
-  if (static_cast<int>(thumbTrail_.size()) <= frames) return;  // the window not yet full
-  thumbTrail_.erase(thumbTrail_.begin());
-  thumbPace_ = thumbPaceScale(thumbTrail_, config_.filter.sigma, config_.filter.thumbPaceFull,
-                              config_.filter.thumbPaceFloor);
 }
 
 void Tracker::predict() {

@@ -152,23 +152,18 @@ TEST(PixelBudget, UndistortionIsSkippedOnlyWithoutDistortion) {
   EXPECT_EQ(cv::norm(remapped, frame, cv::NORM_INF), 0.0);
 }
 
-TEST(PixelBudget, ConfigKeysAreReadAndChecked) {
+TEST(PixelBudget, ConfigKeyIsReadAndChecked) {
   const TrackerConfig d = defaultTrackerConfig();
-  const TrackerConfig c = parseTrackerConfig(
-      "%YAML:1.0\n---\ncues:\n  hand_pixel_budget: 5000\n  budget_min_scale: 0.5\n"
-      "  budget_max_scale: 2.0\n  search_scale: 0.75\n", "test.yml", d);
+  EXPECT_EQ(d.cues.budget.handPixels, 9000);
+  EXPECT_EQ(d.cues.budget.searchScale, 0.5);  // no key: a hand being found is seen at half size
+  const TrackerConfig c = parseTrackerConfig("%YAML:1.0\n---\ncues:\n  hand_pixel_budget: 5000\n", "test.yml", d);
   EXPECT_EQ(c.cues.budget.handPixels, 5000);
-  EXPECT_EQ(c.cues.budget.minScale, 0.5);
-  EXPECT_EQ(c.cues.budget.maxScale, 2.0);
-  EXPECT_EQ(c.cues.budget.searchScale, 0.75);
-  for (const char* bad : {"  budget_min_scale: 0.01\n", "  search_scale: 0\n", "  budget_max_scale: 0.05\n",
-                          "  hand_pixel_budget: -1\n"}) {
-    try {
-      parseTrackerConfig(std::string("%YAML:1.0\n---\ncues:\n") + bad, "bad.yml", d);
-      ADD_FAILURE() << "accepted " << bad;
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find("bad.yml"), std::string::npos) << e.what();
-    }
+  EXPECT_EQ(c.cues.budget.minScale, d.cues.budget.minScale);
+  try {
+    parseTrackerConfig("%YAML:1.0\n---\ncues:\n  hand_pixel_budget: -1\n", "bad.yml", d);
+    ADD_FAILURE() << "accepted a negative budget";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.yml"), std::string::npos) << e.what();
   }
 }
 

@@ -167,37 +167,6 @@ TEST(ParticleSet, EffectiveSampleSize) {
   EXPECT_NEAR(handtrack::effectiveSampleSize({0.25, 0.75}), 1.0 / (0.0625 + 0.5625), 1e-12);
 }
 
-// filter.thumb_pace_*: the thumb's sigma scale is its net move over the trail, in sigmas
-// per entry (RMS over the thumb's three DOF), over `full`, within [floor, 1].
-TEST(ParticleSet, ThumbPaceScaleFollowsHowFarTheThumbMoved) {
-  using handtrack::HandState;
-  using handtrack::thumbPaceScale;
-  const HandState sigma = HandState::Constant(0.1);
-  std::vector<HandState> trail(10, HandState::Zero());
-  // Jitter that ends where it began: at rest, the floor.
-  for (size_t i = 1; i + 1 < trail.size(); ++i) trail[i][handtrack::kThumbMcpFlex] = i % 2 ? 0.3 : -0.3;
-  EXPECT_DOUBLE_EQ(thumbPaceScale(trail, sigma, 0.1, 0.35), 0.35);
-  // All three DOF 0.5 sigma further over 10 entries: a pace of 0.05, half of `full`.
-  for (int i = handtrack::kThumbCmcAbd; i <= handtrack::kThumbMcpFlex; ++i) trail.back()[i] = 0.05;
-  EXPECT_NEAR(thumbPaceScale(trail, sigma, 0.1, 0.35), 0.5, 1e-12);
-  // One DOF alone that far: RMS over the three.
-  HandState one = HandState::Zero();
-  one[handtrack::kThumbCmcFlex] = 0.05;
-  std::vector<HandState> single = {HandState::Zero(), one};
-  single.resize(10, one);
-  EXPECT_NEAR(thumbPaceScale(single, sigma, 0.1, 0.1), 0.5 / std::sqrt(3.0), 1e-12);
-  EXPECT_DOUBLE_EQ(thumbPaceScale(single, sigma, 0.1, 0.35), 0.35);
-  // Faster than `full`: the whole sigma; the pose and fingers do not count.
-  trail.back()[handtrack::kThumbMcpFlex] = 1.0;
-  EXPECT_DOUBLE_EQ(thumbPaceScale(trail, sigma, 0.1, 0.35), 1.0);
-  std::vector<HandState> still(10, HandState::Zero());
-  still.back()[handtrack::kTx] = 50.0;
-  still.back()[handtrack::kIndexFlex] = 1.0;
-  EXPECT_DOUBLE_EQ(thumbPaceScale(still, sigma, 0.1, 0.35), 0.35);
-  // Too short a trail to tell: the whole sigma.
-  EXPECT_DOUBLE_EQ(thumbPaceScale({HandState::Zero()}, sigma, 0.1, 0.35), 1.0);
-}
-
 // ---------------------------------------------------------------------------------------
 // ParticleSet: weighted mean (eq. 6)
 
@@ -301,15 +270,12 @@ TEST(ParticleSet, DiffuseRespectsExploreSets) {
   const HandState sigma = defaultSigma();
   std::mt19937_64 rng(3);
   for (int k = 0; k < 100; ++k) {
-    HandState pose = start, hand = start, fingers = start, thumb = start, all = start;
+    HandState pose = start, hand = start, all = start;
     handtrack::diffuse(pose, sigma, Explore::kPose, limits(), rng);
     handtrack::diffuse(hand, sigma, Explore::kHand, limits(), rng);
-    handtrack::diffuse(fingers, sigma, Explore::kFingers, limits(), rng);
-    handtrack::diffuse(thumb, sigma, Explore::kThumb, limits(), rng);
     handtrack::diffuse(all, sigma, Explore::kAll, limits(), rng);
     for (int i = 0; i < kStateDim; ++i) {
       SCOPED_TRACE(handtrack::stateName(i));
-      const bool isThumb = i >= handtrack::kThumbCmcAbd;
       if (isPoseDof(i)) {
         EXPECT_NE(pose[i], start[i]);
         EXPECT_EQ(hand[i], start[i]);
@@ -317,8 +283,6 @@ TEST(ParticleSet, DiffuseRespectsExploreSets) {
         EXPECT_EQ(pose[i], start[i]);
         EXPECT_NE(hand[i], start[i]);
       }
-      EXPECT_EQ(fingers[i] != start[i], !isPoseDof(i) && !isThumb);
-      EXPECT_EQ(thumb[i] != start[i], isThumb);
       EXPECT_NE(all[i], start[i]);
     }
   }
@@ -359,7 +323,7 @@ TEST(ParticleSet, DiffuseIsDeterministicForASeed) {
   auto run = [&](uint64_t seed) {
     std::mt19937_64 rng(seed);
     std::vector<HandState> out;
-    for (const Explore e : {Explore::kAll, Explore::kPose, Explore::kFingers, Explore::kAll}) {
+    for (const Explore e : {Explore::kAll, Explore::kPose, Explore::kHand, Explore::kAll}) {
       for (int k = 0; k < 20; ++k) {
         HandState s = start;
         handtrack::diffuse(s, sigma, e, limits(), rng);
@@ -616,8 +580,7 @@ TEST(Resampler, PerFingerDrawsTakeEachFingerFromItsOwnParticle) {
   };
   for (const double share : {0.0, 0.5, 1.0}) {
     SCOPED_TRACE(share);
-    const handtrack::PartitionedResampler resampler(handtrack::ResamplingMode::kPartitioned, 0.5, 0.0,
-                                                    share);
+    const handtrack::PartitionedResampler resampler(handtrack::ResamplingMode::kPartitioned, 0.5, share);
     std::mt19937_64 rng(5);
     const auto out = resampler.resample(rated, mean, rng);
     ASSERT_EQ(out.set.states.size(), n);
@@ -752,126 +715,51 @@ const std::string kDefaultYml = std::string(HANDTRACK_SOURCE_DIR) + "/config/tra
 
 using handtrack::TrackerConfig;
 
-// Every numeric key of the config file and the field it sets. filter.sigma and
-// filter.resampling are compared separately.
-std::map<std::string, std::function<double(const TrackerConfig&)>> baseKeys() {
-  return {
-      {"filter.particles", [](const TrackerConfig& c) { return double(c.filter.particles); }},
-      {"filter.seed", [](const TrackerConfig& c) { return double(c.filter.seed); }},
-      {"filter.pose_fraction", [](const TrackerConfig& c) { return c.filter.poseFraction; }},
-      {"filter.thumb_share", [](const TrackerConfig& c) { return c.filter.thumbShare; }},
-      {"filter.per_finger_draws", [](const TrackerConfig& c) { return c.filter.perFingerDraws; }},
-      {"filter.per_finger_after_fitted", [](const TrackerConfig& c) { return double(c.filter.perFingerAfterFitted); }},
-      {"filter.thumb_return", [](const TrackerConfig& c) { return c.filter.thumbReturn; }},
-      {"filter.thumb_pace_frames", [](const TrackerConfig& c) { return double(c.filter.thumbPaceFrames); }},
-      {"filter.thumb_pace_full", [](const TrackerConfig& c) { return c.filter.thumbPaceFull; }},
-      {"filter.thumb_pace_floor", [](const TrackerConfig& c) { return c.filter.thumbPaceFloor; }},
-      {"filter.thumb_move_share", [](const TrackerConfig& c) { return c.filter.thumbMoveShare; }},
-      {"filter.thumb_rest_jump", [](const TrackerConfig& c) { return c.filter.thumbRestJump; }},
-      {"filter.thumb_jump_fraction", [](const TrackerConfig& c) { return c.filter.thumbJumpFraction; }},
-      {"init.thumb_from", [](const TrackerConfig& c) { return c.init.thumbFrom; }},
-      {"filter.iterations_per_frame", [](const TrackerConfig& c) { return double(c.filter.iterationsPerFrame); }},
-      {"filter.extra_iteration_drop", [](const TrackerConfig& c) { return c.filter.extraIterationDrop; }},
-      {"filter.finger_jump_fraction", [](const TrackerConfig& c) { return c.filter.fingerJumpFraction; }},
-      {"filter.hand_jump_fraction", [](const TrackerConfig& c) { return c.filter.handJumpFraction; }},
-      {"filter.velocity_fraction", [](const TrackerConfig& c) { return c.filter.velocityFraction; }},
-      {"filter.interleave_views", [](const TrackerConfig& c) { return c.filter.interleaveViews ? 1.0 : 0.0; }},
-      {"filter.second_view_share", [](const TrackerConfig& c) { return c.filter.secondViewShare; }},
-      {"filter.refine_rounds", [](const TrackerConfig& c) { return double(c.filter.refineRounds); }},
-      {"filter.refine_step", [](const TrackerConfig& c) { return c.filter.refineStep; }},
-      {"init.min_blob_pixels", [](const TrackerConfig& c) { return double(c.init.minBlobPixels); }},
-      {"init.iterations", [](const TrackerConfig& c) { return double(c.init.iterations); }},
-      {"init.second_view_share", [](const TrackerConfig& c) { return c.init.secondViewShare; }},
-      {"init.sigma_scale", [](const TrackerConfig& c) { return c.init.sigmaScale; }},
-      {"init.lambda_scale", [](const TrackerConfig& c) { return c.init.lambdaScale; }},
-      {"init.palm_centre_depth_mm", [](const TrackerConfig& c) { return c.init.palmCentreDepthMm; }},
-      {"init.palm_check_frames", [](const TrackerConfig& c) { return double(c.init.palmCheckFrames); }},
-      {"init.loss_quality", [](const TrackerConfig& c) { return c.init.lossQuality; }},
-      {"init.min_edge", [](const TrackerConfig& c) { return c.init.minEdge; }},
-      {"init.max_depth_gap_mm", [](const TrackerConfig& c) { return c.init.maxDepthGapMm; }},
-      {"init.loss_frames", [](const TrackerConfig& c) { return double(c.init.lossFrames); }},
-      {"init.size_check_frames", [](const TrackerConfig& c) { return double(c.init.sizeCheck.frames); }},
-      {"init.min_on_skin", [](const TrackerConfig& c) { return c.init.sizeCheck.minOnSkin; }},
-      {"init.far_gap_mm", [](const TrackerConfig& c) { return c.init.sizeCheck.farGapMm; }},
-      {"init.max_skin_beyond", [](const TrackerConfig& c) { return c.init.sizeCheck.maxSkinBeyond; }},
-      {"init.near_gap_mm", [](const TrackerConfig& c) { return c.init.sizeCheck.nearGapMm; }},
-      {"rating.lambda", [](const TrackerConfig& c) { return double(c.rating.lambda); }},
-      {"rating.weight_edge", [](const TrackerConfig& c) { return double(c.rating.weightEdge); }},
-      {"rating.weight_area", [](const TrackerConfig& c) { return double(c.rating.weightArea); }},
-      {"rating.weight_collision", [](const TrackerConfig& c) { return double(c.rating.weightCollision); }},
-      {"init.held_min_on_skin", [](const TrackerConfig& c) { return c.init.sizeCheck.heldMinOnSkin; }},
-      {"init.held_max_skin_beyond", [](const TrackerConfig& c) { return c.init.sizeCheck.heldMaxSkinBeyond; }},
-      {"init.held_min_pixels", [](const TrackerConfig& c) { return c.init.sizeCheck.heldMinPixels; }},
-      {"rating.weight_depth", [](const TrackerConfig& c) { return double(c.rating.weightDepth); }},
-      {"rating.depth_cap_mm", [](const TrackerConfig& c) { return double(c.rating.zbuffer.depthCapMm); }},
-      {"rating.edge_depth_gap_mm", [](const TrackerConfig& c) { return double(c.rating.zbuffer.edgeDepthGapMm); }},
-      {"rating.row_step", [](const TrackerConfig& c) { return double(c.rating.zbuffer.rowStep); }},
-      {"rating.collision_tolerance_mm", [](const TrackerConfig& c) { return double(c.rating.collision.toleranceMm); }},
-      {"rating.collision_scale_mm", [](const TrackerConfig& c) { return double(c.rating.collision.scaleMm); }},
-      {"cues.processing_width", [](const TrackerConfig& c) { return double(c.cues.processing.width); }},
-      {"cues.processing_height", [](const TrackerConfig& c) { return double(c.cues.processing.height); }},
-      {"cues.hand_pixel_budget", [](const TrackerConfig& c) { return double(c.cues.budget.handPixels); }},
-      {"cues.budget_min_scale", [](const TrackerConfig& c) { return c.cues.budget.minScale; }},
-      {"cues.budget_max_scale", [](const TrackerConfig& c) { return c.cues.budget.maxScale; }},
-      {"cues.search_scale", [](const TrackerConfig& c) { return c.cues.budget.searchScale; }},
-      {"cues.hue_lo", [](const TrackerConfig& c) { return double(c.cues.skin.hueLo); }},
-      {"cues.hue_hi", [](const TrackerConfig& c) { return double(c.cues.skin.hueHi); }},
-      {"cues.sat_lo", [](const TrackerConfig& c) { return double(c.cues.skin.satLo); }},
-      {"cues.sat_hi", [](const TrackerConfig& c) { return double(c.cues.skin.satHi); }},
-      {"cues.val_lo", [](const TrackerConfig& c) { return double(c.cues.skin.valLo); }},
-      {"cues.val_hi", [](const TrackerConfig& c) { return double(c.cues.skin.valHi); }},
-      {"cues.skin_learn_rate", [](const TrackerConfig& c) { return c.cues.skinLearnRate; }},
-      {"cues.morphology_radius", [](const TrackerConfig& c) { return double(c.cues.morphologyRadius); }},
-      {"cues.edge_mask_dilation", [](const TrackerConfig& c) { return double(c.cues.edgeMaskDilation); }},
-      {"cues.stereo_block_size", [](const TrackerConfig& c) { return double(c.cues.stereo.blockSize); }},
-      {"cues.stereo_uniqueness", [](const TrackerConfig& c) { return double(c.cues.stereo.uniqueness); }},
-      {"cues.stereo_stride", [](const TrackerConfig& c) { return double(c.cues.stereo.stride); }},
-      {"cues.stereo_margin_mm", [](const TrackerConfig& c) { return c.cues.stereo.marginMm; }},
-      {"cues.wrist_cut_mm", [](const TrackerConfig& c) { return c.wristCut.marginMm; }},
-      {"cues.wrist_cut_min_foreshortening", [](const TrackerConfig& c) { return c.wristCut.minForeshortening; }},
-      {"cues.wrist_cut_min_forearm_mm", [](const TrackerConfig& c) { return c.wristCut.minForearmMm; }},
-  };
-}
-
-// The output section (robot joint smoothing) where this TrackerConfig has one: it is being
-// added while this is written, and the test must build with and without it.
-template <class C>
-void addOutputKeys(std::map<std::string, std::function<double(const C&)>>& keys) {
-  if constexpr (requires(const C& c) {
-                  c.output.smoothing;
-                  c.output.minCutoffHz;
-                  c.output.beta;
-                  c.output.dCutoffHz;
-                }) {
-    keys["output.smoothing"] = [](const C& c) { return c.output.smoothing ? 1.0 : 0.0; };
-    keys["output.min_cutoff_hz"] = [](const C& c) { return double(c.output.minCutoffHz); };
-    keys["output.beta"] = [](const C& c) { return double(c.output.beta); };
-    keys["output.d_cutoff_hz"] = [](const C& c) { return double(c.output.dCutoffHz); };
-    keys["size.fit"] = [](const C& c) { return c.size.fit ? 1.0 : 0.0; };
-    keys["size.sigma"] = [](const C& c) { return c.size.sigma; };
-    keys["size.initial_spread"] = [](const C& c) { return c.size.initialSpread; };
-    keys["size.lo"] = [](const C& c) { return c.size.lo; };
-    keys["size.hi"] = [](const C& c) { return c.size.hi; };
-    keys["size.settle_frames"] = [](const C& c) { return double(c.size.settleFrames); };
-    keys["size.auto_fit_frames"] = [](const C& c) { return double(c.size.autoFitFrames); };
-    keys["size.auto_fit_larger"] = [](const C& c) { return c.size.autoFitLarger ? 1.0 : 0.0; };
-    keys["size.fitting_extra_iteration_drop"] = [](const C& c) { return c.size.fittingExtraIterationDrop; };
-    keys["shape.fit"] = [](const C& c) { return c.shape.fit ? 1.0 : 0.0; };
-    keys["shape.frames"] = [](const C& c) { return double(c.shape.frames); };
-    keys["shape.step"] = [](const C& c) { return c.shape.step; };
-    keys["shape.lo"] = [](const C& c) { return c.shape.lo; };
-    keys["shape.hi"] = [](const C& c) { return c.shape.hi; };
-    keys["shape.rounds"] = [](const C& c) { return double(c.shape.rounds); };
-    keys["shape.margin"] = [](const C& c) { return c.shape.margin; };
-  }
-}
-
+// Every numeric key of the config file and the field it sets. filter.sigma and hand.thumb
+// are compared separately.
 const std::map<std::string, std::function<double(const TrackerConfig&)>>& numericKeys() {
-  static const std::map<std::string, std::function<double(const TrackerConfig&)>> keys = [] {
-    std::map<std::string, std::function<double(const TrackerConfig&)>> k = baseKeys();
-    addOutputKeys(k);
-    return k;
-  }();
+  using C = TrackerConfig;
+  static const std::map<std::string, std::function<double(const C&)>> keys = {
+      {"filter.particles", [](const C& c) { return double(c.filter.particles); }},
+      {"filter.seed", [](const C& c) { return double(c.filter.seed); }},
+      {"filter.iterations_per_frame", [](const C& c) { return double(c.filter.iterationsPerFrame); }},
+      {"filter.second_view_share", [](const C& c) { return c.filter.secondViewShare; }},
+      {"init.iterations", [](const C& c) { return double(c.init.iterations); }},
+      {"init.palm_check_frames", [](const C& c) { return double(c.init.palmCheckFrames); }},
+      {"init.loss_quality", [](const C& c) { return c.init.lossQuality; }},
+      {"init.min_edge", [](const C& c) { return c.init.minEdge; }},
+      {"init.loss_frames", [](const C& c) { return double(c.init.lossFrames); }},
+      {"init.max_depth_gap_mm", [](const C& c) { return c.init.maxDepthGapMm; }},
+      {"init.size_check_frames", [](const C& c) { return double(c.init.sizeCheck.frames); }},
+      {"rating.lambda", [](const C& c) { return double(c.rating.lambda); }},
+      {"rating.weight_edge", [](const C& c) { return double(c.rating.weightEdge); }},
+      {"rating.weight_area", [](const C& c) { return double(c.rating.weightArea); }},
+      {"rating.weight_collision", [](const C& c) { return double(c.rating.weightCollision); }},
+      {"rating.weight_depth", [](const C& c) { return double(c.rating.weightDepth); }},
+      {"rating.row_step", [](const C& c) { return double(c.rating.zbuffer.rowStep); }},
+      {"cues.processing_width", [](const C& c) { return double(c.cues.processing.width); }},
+      {"cues.processing_height", [](const C& c) { return double(c.cues.processing.height); }},
+      {"cues.hand_pixel_budget", [](const C& c) { return double(c.cues.budget.handPixels); }},
+      {"cues.hue_lo", [](const C& c) { return double(c.cues.skin.hueLo); }},
+      {"cues.hue_hi", [](const C& c) { return double(c.cues.skin.hueHi); }},
+      {"cues.sat_lo", [](const C& c) { return double(c.cues.skin.satLo); }},
+      {"cues.sat_hi", [](const C& c) { return double(c.cues.skin.satHi); }},
+      {"cues.val_lo", [](const C& c) { return double(c.cues.skin.valLo); }},
+      {"cues.val_hi", [](const C& c) { return double(c.cues.skin.valHi); }},
+      {"cues.skin_learn_rate", [](const C& c) { return c.cues.skinLearnRate; }},
+      {"cues.wrist_cut_mm", [](const C& c) { return c.wristCut.marginMm; }},
+      {"size.fit", [](const C& c) { return c.size.fit ? 1.0 : 0.0; }},
+      {"size.lo", [](const C& c) { return c.size.lo; }},
+      {"size.hi", [](const C& c) { return c.size.hi; }},
+      {"size.settle_frames", [](const C& c) { return double(c.size.settleFrames); }},
+      {"size.auto_fit_frames", [](const C& c) { return double(c.size.autoFitFrames); }},
+      {"shape.fit", [](const C& c) { return c.shape.fit ? 1.0 : 0.0; }},
+      {"shape.frames", [](const C& c) { return double(c.shape.frames); }},
+      {"output.smoothing", [](const C& c) { return c.output.smoothing ? 1.0 : 0.0; }},
+      {"output.min_cutoff_hz", [](const C& c) { return double(c.output.minCutoffHz); }},
+      {"output.beta", [](const C& c) { return double(c.output.beta); }},
+      {"output.d_cutoff_hz", [](const C& c) { return double(c.output.dCutoffHz); }},
+  };
   return keys;
 }
 
@@ -890,9 +778,7 @@ void expectSameExcept(const TrackerConfig& a, const TrackerConfig& b, const std:
   if (!skipped("filter.sigma")) {
     for (int i = 0; i < kStateDim; ++i) EXPECT_EQ(a.filter.sigma[i], b.filter.sigma[i]) << "filter.sigma " << i;
   }
-  if (!skipped("filter.resampling")) {
-    EXPECT_EQ(a.filter.resampling, b.filter.resampling) << "filter.resampling";
-  }
+  if (!skipped("hand.thumb")) EXPECT_EQ(a.hand.thumb, b.hand.thumb) << "hand.thumb";
 }
 
 TEST(TrackerConfig, DefaultsMatchTheConfigFile) {
@@ -900,17 +786,19 @@ TEST(TrackerConfig, DefaultsMatchTheConfigFile) {
   // A few values spelled out, so a change of the file is a deliberate one.
   EXPECT_EQ(c.filter.particles, 3000);
   EXPECT_EQ(c.filter.iterationsPerFrame, 1);
-  EXPECT_DOUBLE_EQ(c.filter.velocityFraction, 0.5);
-  EXPECT_DOUBLE_EQ(c.filter.handJumpFraction, 0.05);
   EXPECT_EQ(c.rating.zbuffer.rowStep, 2);
   EXPECT_FLOAT_EQ(c.rating.lambda, 150.f);
+  EXPECT_EQ(c.hand.thumb, handtrack::HandParams::Thumb::kAsHandFile);
+  // Internals without a key keep the values they were measured at.
   EXPECT_EQ(c.filter.resampling, handtrack::ResamplingMode::kPartitioned);
   EXPECT_DOUBLE_EQ(c.filter.poseFraction, 0.5);
   EXPECT_DOUBLE_EQ(c.filter.perFingerDraws, 0.5);
   EXPECT_EQ(c.filter.perFingerAfterFitted, 10);
-  EXPECT_EQ(c.filter.thumbPaceFrames, 0);
-  EXPECT_DOUBLE_EQ(c.filter.thumbPaceFull, 0.1);
-  EXPECT_DOUBLE_EQ(c.filter.thumbPaceFloor, 0.35);
+  EXPECT_DOUBLE_EQ(c.filter.velocityFraction, 0.5);
+  EXPECT_DOUBLE_EQ(c.filter.handJumpFraction, 0.05);
+  EXPECT_DOUBLE_EQ(c.filter.fingerJumpFraction, 0.1);
+  EXPECT_DOUBLE_EQ(c.filter.thumbJumpFraction, 0.1);
+  EXPECT_DOUBLE_EQ(c.init.sizeCheck.minOnSkin, 0.87);
   EXPECT_DOUBLE_EQ(c.filter.sigma[kTz], 8.0);
   EXPECT_DOUBLE_EQ(c.filter.sigma[kIndexFlex], 0.2);
 
@@ -928,11 +816,8 @@ TEST(TrackerConfig, DefaultsMatchTheConfigFile) {
         ASSERT_EQ(value.size(), size_t{kStateDim});
         for (int i = 0; i < kStateDim; ++i)
           EXPECT_DOUBLE_EQ(c.filter.sigma[i], static_cast<double>(value[i])) << "filter.sigma " << i;
-      } else if (key == "filter.resampling") {
-        const std::string v = static_cast<std::string>(value);
-        EXPECT_EQ(c.filter.resampling, v == "factored" ? handtrack::ResamplingMode::kFactored
-                                                       : handtrack::ResamplingMode::kPartitioned)
-            << v;
+      } else if (key == "hand.thumb") {
+        EXPECT_EQ(static_cast<std::string>(value), "hand_file");
       } else {
         const auto it = numericKeys().find(key);
         if (it == numericKeys().end()) {
@@ -945,8 +830,29 @@ TEST(TrackerConfig, DefaultsMatchTheConfigFile) {
   }
   for (const auto& [key, get] : numericKeys())
     EXPECT_NE(std::find(seen.begin(), seen.end(), key), seen.end()) << key << " missing from " << kDefaultYml;
-  EXPECT_NE(std::find(seen.begin(), seen.end(), "filter.sigma"), seen.end());
-  EXPECT_NE(std::find(seen.begin(), seen.end(), "filter.resampling"), seen.end());
+  // Every key the parser accepts is in the file, in its order, and every key of the file is
+  // one the parser reads: no key is hidden from a user reading the file, none is dead.
+  EXPECT_EQ(seen, handtrack::trackerConfigKeys());
+  // At most 60 keys with the section names, each with a comment line of its own above it.
+  std::vector<std::string> sections;
+  for (const std::string& k : seen) {
+    const std::string section = k.substr(0, k.find('.'));
+    if (std::find(sections.begin(), sections.end(), section) == sections.end()) sections.push_back(section);
+  }
+  EXPECT_LE(seen.size() + sections.size(), 60u);
+  std::ifstream file(kDefaultYml);
+  std::string line, previous;
+  int keyLines = 0;
+  while (std::getline(file, line)) {
+    const size_t start = line.find_first_not_of(' ');
+    // A key line: indented, a name and a colon (the sigma list's second line is no key).
+    if (start == 2 && line.find(':') != std::string::npos && line[start] != '#') {
+      ++keyLines;
+      EXPECT_EQ(previous.find_first_not_of(' '), previous.find('#')) << "no comment above: " << line;
+    }
+    previous = line;
+  }
+  EXPECT_EQ(keyLines, static_cast<int>(seen.size()));
 }
 
 TEST(TrackerConfig, AccurateConfigForRecordedSequencesLoads) {
@@ -956,7 +862,7 @@ TEST(TrackerConfig, AccurateConfigForRecordedSequencesLoads) {
   EXPECT_EQ(c.rating.zbuffer.rowStep, 1);
   const TrackerConfig d = handtrack::defaultTrackerConfig();
   EXPECT_EQ(c.filter.particles, d.filter.particles);  // the rest as the defaults
-  EXPECT_DOUBLE_EQ(c.filter.handJumpFraction, d.filter.handJumpFraction);
+  EXPECT_DOUBLE_EQ(c.init.iterations, d.init.iterations);
 }
 
 TEST(TrackerConfig, EveryKeyOfTheFileReachesItsField) {
@@ -977,16 +883,15 @@ TEST(TrackerConfig, EveryKeyOfTheFileReachesItsField) {
       double changed = 0;
       if (value.isInt()) {
         const int v = static_cast<int>(value);
-        // row_step 2 -> 1: 3 is not a valid step; the size switches flip (1 -> 0).
-        const bool sw = key == "size.fit" || key == "size.auto_fit_larger" || key == "shape.fit";
-        // The stereo block must stay odd: 5 -> 3.
-        const int w = sw ? 1 - v : key == "cues.stereo_block_size" ? v - 2 : v > 1 ? v - 1 : v + 1;
+        // row_step 2 -> 1: 3 is not a valid step; the switches flip (1 -> 0).
+        const bool sw = key == "size.fit" || key == "shape.fit" || key == "output.smoothing";
+        const int w = sw ? 1 - v : v > 1 ? v - 1 : v + 1;
         text << w;
         changed = w;
       } else {
         const double v = static_cast<double>(value);
         // size.hi must stay at or above 1 (and size.lo): it is doubled instead.
-        changed = key == "size.hi" || key == "shape.hi" ? 2.0 * v : v > 0 ? 0.5 * v : 0.5;
+        changed = key == "size.hi" ? 2.0 * v : v > 0 ? 0.5 * v : 0.5;
         text.precision(17);
         text << std::showpoint << changed;
       }
@@ -1010,15 +915,15 @@ TEST(TrackerConfig, PartialFileOverridesOnlyItsKeys) {
   const TrackerConfig base = handtrack::defaultTrackerConfig();
   const std::string yaml =
       "%YAML:1.0\n---\n"
-      "filter:\n  particles: 500\n  resampling: factored\n"
+      "filter:\n  particles: 500\n  iterations_per_frame: 2\n"
       "rating:\n  lambda: 42.\n"
       "cues:\n  hue_lo: 3\n";
   const TrackerConfig c = handtrack::parseTrackerConfig(yaml, "partial.yml", base);
   EXPECT_EQ(c.filter.particles, 500);
-  EXPECT_EQ(c.filter.resampling, handtrack::ResamplingMode::kFactored);
+  EXPECT_EQ(c.filter.iterationsPerFrame, 2);
   EXPECT_FLOAT_EQ(c.rating.lambda, 42.f);
   EXPECT_EQ(c.cues.skin.hueLo, 3);
-  expectSameExcept(c, base, {"filter.particles", "filter.resampling", "rating.lambda", "cues.hue_lo"});
+  expectSameExcept(c, base, {"filter.particles", "filter.iterations_per_frame", "rating.lambda", "cues.hue_lo"});
 
   // The base need not be the defaults: what the file leaves out stays the base's.
   TrackerConfig other = base;
@@ -1043,6 +948,8 @@ TEST(TrackerConfig, PartialFileOverridesOnlyItsKeys) {
   EXPECT_EQ(f.hand.thumb, handtrack::HandParams::Thumb::kFixed);
   EXPECT_FALSE(handtrack::withHandParams(handtrack::HandModel::defaultModel(), f.hand).tracksThumb());
   EXPECT_EQ(other.hand.thumb, handtrack::HandParams::Thumb::kAsHandFile);
+  EXPECT_EQ(handtrack::parseTrackerConfig("%YAML:1.0\n---\nhand:\n  thumb: hand_file\n", "partial.yml", f).hand.thumb,
+            handtrack::HandParams::Thumb::kAsHandFile);
   EXPECT_TRUE(handtrack::withHandParams(handtrack::HandModel::defaultModel(), other.hand).tracksThumb());
 
   // An empty file changes nothing.
@@ -1076,34 +983,28 @@ TEST(TrackerConfig, ErrorsNameTheSourceAndTheKey) {
   expectError("filter:\n  sigma: [6, 6, 8, 0.06, 0.06, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2, 0.06, 0.2]\n",
               {"filter.sigma"});
   expectError("filter:\n  sigma: 6\n", {"filter.sigma"});
-  expectError("filter:\n  resampling: bogus\n", {"filter.resampling"});
   expectError("rating:\n  weight_edge: 0\n  weight_area: 0\n  weight_collision: 0\n", {"weight"});
   expectError("cues:\n  sat_lo: 200\n  sat_hi: 100\n", {"sat_lo"});
   expectError("cues:\n  hue_lo: 180\n", {"cues.hue_lo"});
   expectError("cues:\n  hue_hi: 200\n", {"cues.hue_hi"});
   expectError("filter:\n  particles: 0\n", {"filter.particles"});
   expectError("filter:\n  particles: 2.5\n", {"filter.particles"});
-  expectError("filter:\n  pose_fraction: 1.5\n", {"filter.pose_fraction"});
   expectError("filter:\n  sigma: [1, 2, 3]\n", {"filter.sigma", "14 or 17"});
-  expectError("filter:\n  thumb_return: 2\n", {"filter.thumb_return"});
-  expectError("filter:\n  thumb_move_share: -0.1\n", {"filter.thumb_move_share"});
-  expectError("filter:\n  extra_iteration_drop: 2\n", {"filter.extra_iteration_drop"});
+  expectError("filter:\n  second_view_share: 2\n", {"filter.second_view_share"});
   expectError("hand:\n  thumb: loose\n", {"hand.thumb", "'tracked' or 'fixed'"});
   expectError("rating:\n  row_step: 3\n", {"rating.row_step", "1, 2 or 4"});
-  expectError("filter:\n  finger_jump_fraction: 0.6\n  hand_jump_fraction: 0.5\n",
-              {"finger_jump_fraction", "hand_jump_fraction", "above 1"});
   expectError("cues:\n  wrist_cut_mm: -5\n", {"cues.wrist_cut_mm"});
-  expectError("cues:\n  stereo_block_size: 4\n", {"cues.stereo_block_size", "odd"});
-  expectError("cues:\n  stereo_stride: 0\n", {"cues.stereo_stride"});
-  expectError("rating:\n  depth_cap_mm: 0\n", {"rating.depth_cap_mm"});
+  expectError("cues:\n  hand_pixel_budget: -1\n", {"cues.hand_pixel_budget"});
   expectError("rating:\n  weight_depth: 1.5\n", {"rating.weight_depth"});
-  expectError("cues:\n  wrist_cut_min_foreshortening: 1.5\n", {"cues.wrist_cut_min_foreshortening"});
-  expectError("cues:\n  wrist_cut_min_forearm_mm: -1\n", {"cues.wrist_cut_min_forearm_mm"});
   expectError("init:\n  size_check_frames: -1\n", {"init.size_check_frames"});
-  expectError("init:\n  min_on_skin: 1.2\n", {"init.min_on_skin"});
-  expectError("init:\n  far_gap_mm: -5\n", {"init.far_gap_mm", "0 or more"});
-  expectError("init:\n  near_gap_mm: .nan\n", {"init.near_gap_mm"});
-  expectError("init:\n  max_skin_beyond: 2\n", {"init.max_skin_beyond"});
+  expectError("init:\n  loss_frames: 0\n", {"init.loss_frames"});
+  expectError("size:\n  lo: 1.2\n", {"size.lo", "size.hi"});
+  expectError("output:\n  min_cutoff_hz: 0\n", {"output.min_cutoff_hz"});
+  // Keys of experiments that lost, and internals that became fixed values, are unknown.
+  for (const char* gone : {"filter:\n  refine_rounds: 5\n", "filter:\n  thumb_pace_frames: 20\n",
+                           "filter:\n  resampling: factored\n", "cues:\n  stereo_block_size: 7\n",
+                           "init:\n  min_on_skin: 0.9\n"})
+    expectError(gone, {"unknown key"});
   expectError("filter: [\n", {});
 }
 

@@ -873,42 +873,6 @@ TEST(Tracking, SameSeedSameEstimatesOtherSeedOther) {
   EXPECT_NE(a.back().state, other.back().state);
 }
 
-// The refinement (filter.refine_rounds) changes the reported estimate only: the filter goes
-// on from its own weighted mean, so its particles (seen through the best particle's cue
-// mix) are those of a run without it, and the estimates reported are nearer the truth.
-TEST(Tracking, RefinementMovesTheReportedEstimateNotTheFilter) {
-  const HandModel model = HandModel::defaultModel();
-  const auto motion = makeMotion("transitions", model, 300, 1);
-  const Clip clip = renderClip(model, motion, 0, 10, RenderOptions{});
-  TrackerConfig plain = smallConfig(300);
-  plain.init.iterations = 5;
-  plain.filter.refineRounds = 0;
-  TrackerConfig refining = plain;
-  refining.filter.refineRounds = 5;
-  ParallelCpuBackend b1(model, plain.rating), b2(model, plain.rating);
-  Tracker t1(model, plain, b1), t2(model, refining, b2);
-  double errPlain = 0, errRefined = 0;
-  int moved = 0;
-  for (size_t i = 0; i < clip.cues.size(); ++i) {
-    const TrackResult a = trackFrame(t1, clip, i), b = trackFrame(t2, clip, i);
-    ASSERT_EQ(a.quality.bestMix, b.quality.bestMix) << "frame " << i;
-    if (i == 0) {
-      EXPECT_EQ(a.estimate, b.estimate) << "the frame the hand is found on is not refined";
-      continue;
-    }
-    moved += a.estimate != b.estimate ? 1 : 0;
-    const Keypoints ka = model.keypoints(a.estimate, t1.handSize()), kb = model.keypoints(b.estimate, t2.handSize());
-    for (size_t k = 0; k < ka.size(); ++k) {
-      errPlain += (ka[k] - clip.truth[i].keypoints[k]).norm();
-      errRefined += (kb[k] - clip.truth[i].keypoints[k]).norm();
-    }
-  }
-  std::cout << "refinement: keypoint error sums " << errRefined << " mm refined, " << errPlain << " mm plain\n";
-  EXPECT_EQ(moved, static_cast<int>(clip.cues.size()) - 1);
-  // 0.78 of it in the GCC build, 0.94 in the sanitizers' clang build (another trajectory).
-  EXPECT_LT(errRefined, 0.97 * errPlain) << "keypoint error sums: refined " << errRefined << ", plain " << errPlain;
-}
-
 // The wrist cut is made where a forearm goes on past the wrist, and only there: with the
 // forearm run asked for out of reach, tracking is what it is without the cut.
 TEST(Tracking, WristCutOnlyWhereAForearmGoesOn) {
@@ -931,21 +895,17 @@ TEST(Tracking, WristCutOnlyWhereAForearmGoesOn) {
   EXPECT_TRUE(differs) << "the forearm should have been cut";
 }
 
-// Factored resampling and interleaved views (IV.E, IV.F) still track, if less precisely: the
-// paper's variants on the paper's model (the thumb fixed, in the images and the tracker).
-TEST(Tracking, FactoredResamplingAndInterleavedViewsTrack) {
+// Factored resampling (IV.E's comparison) still tracks, if less precisely: on the paper's
+// model (the thumb fixed, in the images and the tracker).
+TEST(Tracking, FactoredResamplingTracks) {
   const HandModel model = HandModel::defaultModel().withThumbTracked(false);
   const auto motion = makeMotion("transitions", model, 300, 1);
-  RenderOptions ro;
-  const Clip clip = renderClip(model, motion, 0, 12, ro);
-  for (int variant = 0; variant < 2; ++variant) {
-    TrackerConfig c = defaultTrackerConfig();
-    if (variant == 0) c.filter.resampling = ResamplingMode::kFactored;
-    else c.filter.interleaveViews = true;
-    const EvalReport r = evaluate(clip.truth, track(model, c, clip), EvalOptions{});
-    std::printf("variant %d: %.2f mm\n", variant, r.keypoints.all.mean);
-    EXPECT_LT(r.keypoints.all.mean, 15.0) << (variant == 0 ? "factored" : "interleaved");
-  }
+  const Clip clip = renderClip(model, motion, 0, 12, RenderOptions{});
+  TrackerConfig c = defaultTrackerConfig();
+  c.filter.resampling = ResamplingMode::kFactored;
+  const EvalReport r = evaluate(clip.truth, track(model, c, clip), EvalOptions{});
+  std::printf("factored: %.2f mm\n", r.keypoints.all.mean);
+  EXPECT_LT(r.keypoints.all.mean, 15.0);
 }
 
 // 1500 particles, one iteration a frame: the motion-model tests' tracker.
@@ -1009,7 +969,8 @@ TEST(Tracking, HandJumpsCatchASuddenFist) {
   EXPECT_LT(with, 0.8 * without);
 }
 
-// A frame whose best fit falls behind the recent frames' gets a second iteration: the frame
+// While a size is fitted, a frame whose best fit falls behind the recent frames' gets a
+// second iteration: the frame
 // a held hand jumps 25 mm sideways does, the held frames mostly do not; asked for a drop no
 // frame can show (the cue mix lies in [0, 1]), tracking is exactly one iteration a frame's.
 TEST(Tracking, ExtraIterationWhereAFrameFallsBehind) {
@@ -1022,11 +983,12 @@ TEST(Tracking, ExtraIterationWhereAFrameFallsBehind) {
     motion.push_back({s, "hold", 1, 1});
   }
   const Clip clip = renderClip(model, motion, 0, motion.size(), RenderOptions{});
+  // While a size is fitted (never frozen here), a frame that falls behind gets a second
+  // iteration.
   TrackerConfig c = oneIterationConfig();
-  c.filter.extraIterationDrop = 0.01;
-  // No auto fit: its second iterations while fitting would part `never` from `off` below
-  // (the sanitizers' build, tracking a little differently, began one here).
-  c.size.autoFitFrames = 0;
+  c.size.fit = true;
+  c.size.settleFrames = 0;
+  c.size.fittingExtraIterationDrop = 0.01;
   ParallelCpuBackend backend(model, c.rating);
   Tracker tracker(model, c, backend);
   std::vector<int> extraAt;
@@ -1043,8 +1005,8 @@ TEST(Tracking, ExtraIterationWhereAFrameFallsBehind) {
   EXPECT_EQ(jump, 1) << "the jump should fall behind";
   EXPECT_LE(held, 2) << "a held hand should mostly not";
   TrackerConfig never = c, off = c;
-  never.filter.extraIterationDrop = 1.0;
-  off.filter.extraIterationDrop = 0.0;
+  never.size.fittingExtraIterationDrop = 1.0;
+  off.size.fittingExtraIterationDrop = 0.0;
   const auto a = track(model, never, clip), b = track(model, off, clip);
   for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].state, b[i].state) << i;
 }
@@ -1164,73 +1126,6 @@ TEST(Tracking, HandJumpsSetAllFourFlexionsToOneShare) {
   }
 }
 
-// filter.thumb_move_share: while tracking, only that share of the finger-searching particles
-// move their thumb; the others rate the thumb they were resampled with.
-TEST(Tracking, ThumbMoveShareHoldsTheOtherThumbsStill) {
-  const HandModel model = HandModel::defaultModel();
-  const auto motion = makeMotion("transitions", model, 300, 1);
-  const Clip clip = renderClip(model, motion, 0, 3, RenderOptions{});
-  for (const double share : {0.0, 0.5, 1.0}) {
-    TrackerConfig c = smallConfig(200);
-    c.init.iterations = 2;
-    c.filter.velocityFraction = 0.0;
-    c.filter.thumbMoveShare = share;
-    c.filter.thumbRestJump = 0.0;  // thumbs put back at rest are "kept" ones too
-    c.filter.thumbJumpFraction = 0.0;  // and a thumb redrawn over its range moves whatever the share
-    c.filter.secondViewShare = 1.0;  // one rating a frame: batches are frames
-    RecordingBackend backend(model, c.rating);
-    Tracker tracker(model, c, backend);
-    for (int f = 0; f < 3; ++f) tracker.track(clip.cues[static_cast<size_t>(f)][0], clip.cues[static_cast<size_t>(f)][1]);
-    const std::vector<HandState>& before = backend.batches[backend.batches.size() - 2];
-    const std::vector<HandState>& last = backend.batches.back();
-    ASSERT_EQ(last.size(), 200u);
-    std::set<std::array<double, kNumThumbDof>> seen;
-    for (const HandState& s : before) seen.insert({s[kThumbCmcAbd], s[kThumbCmcFlex], s[kThumbMcpFlex]});
-    int kept = 0;  // of the 100 searching the fingers and thumb (the second half)
-    for (size_t i = 100; i < last.size(); ++i)
-      kept += seen.count({last[i][kThumbCmcAbd], last[i][kThumbCmcFlex], last[i][kThumbMcpFlex]}) > 0;
-    if (share == 0.0) {
-      EXPECT_EQ(kept, 100);
-    } else if (share == 0.5) {
-      EXPECT_GT(kept, 30);
-      EXPECT_LT(kept, 70);
-    } else {
-      EXPECT_LE(kept, 2);
-    }
-  }
-}
-
-// filter.thumb_rest_jump: while tracking, that share of the finger-searching particles put
-// their thumb back at rest, so a thumb that has come to rest is found again at once.
-TEST(Tracking, ThumbRestJumpPutsThatShareOfThumbsAtRest) {
-  const HandModel model = HandModel::defaultModel();
-  const auto motion = makeMotion("transitions", model, 300, 1);
-  const Clip clip = renderClip(model, motion, 0, 3, RenderOptions{});
-  const auto& rest = model.geometry().thumb.rest;
-  for (const double share : {0.0, 0.3}) {
-    TrackerConfig c = smallConfig(200);
-    c.init.iterations = 2;
-    c.filter.velocityFraction = 0.0;
-    c.filter.thumbRestJump = share;
-    c.filter.secondViewShare = 1.0;  // one rating a frame: batches are frames
-    RecordingBackend backend(model, c.rating);
-    Tracker tracker(model, c, backend);
-    for (size_t f = 0; f < 3; ++f) tracker.track(clip.cues[f][0], clip.cues[f][1]);
-    const std::vector<HandState>& last = backend.batches.back();
-    ASSERT_EQ(last.size(), 200u);
-    int atRest = 0;  // of the 100 searching the fingers and thumb (the second half)
-    for (size_t i = 100; i < last.size(); ++i)
-      atRest += last[i][kThumbCmcAbd] == rest[0] && last[i][kThumbCmcFlex] == rest[1] &&
-                last[i][kThumbMcpFlex] == rest[2];
-    if (share == 0.0) {
-      EXPECT_EQ(atRest, 0);
-    } else {
-      EXPECT_GT(atRest, 15);
-      EXPECT_LT(atRest, 45);
-    }
-  }
-}
-
 // filter.thumb_jump_fraction: once filter.per_finger_after_fitted frames have been fitted
 // well since the hand was found, that share of the finger-searching particles redraw their
 // thumb over its whole range; before, and without it, every thumb stays within the diffusion
@@ -1278,52 +1173,6 @@ TEST(Tracking, ThumbJumpRedrawsThatShareOfThumbsOverTheirRange) {
       EXPECT_LT(jumped, 50);
     }
   }
-}
-
-// filter.thumb_pace_*: once the window of estimates is full, a thumb at rest is searched with
-// less than its full sigma; until the scale first drops the run is the one with the pace off.
-TEST(Tracking, AThumbAtRestIsSearchedLessOnceItsPaceIsKnown) {
-  const HandModel model = HandModel::defaultModel();
-  const auto motion = makeMotion("transitions", model, 300, 1);  // the open hand held first
-  constexpr size_t kFrames = 14;
-  constexpr int kWindow = 4;
-  const Clip clip = renderClip(model, motion, 0, kFrames, RenderOptions{});
-  for (int d = kThumbCmcAbd; d <= kThumbMcpFlex; ++d)
-    ASSERT_EQ(motion[0].state[d], motion[kFrames - 1].state[d]) << "the truth's thumb moved";
-  TrackerConfig c = smallConfig(300);
-  c.init.iterations = 2;
-  c.filter.secondViewShare = 1.0;  // one rating a frame: batches are frames
-  auto run = [&](int window, std::vector<double>& scales) {
-    TrackerConfig k = c;
-    k.filter.thumbPaceFrames = window;
-    RecordingBackend backend(model, k.rating);
-    Tracker tracker(model, k, backend);
-    for (size_t f = 0; f < kFrames; ++f) {
-      tracker.track(clip.cues[f][0], clip.cues[f][1]);
-      scales.push_back(tracker.thumbSigmaScale());
-    }
-    return backend.batches;
-  };
-  std::vector<double> offScale, onScale;
-  const auto off = run(0, offScale), on = run(kWindow, onScale);
-  ASSERT_EQ(off.size(), on.size());
-  for (const double s : offScale) EXPECT_EQ(s, 1.0);
-  // The scale is 1 until the window has been filled (kWindow + 1 estimates after the find)...
-  for (size_t f = 0; f <= static_cast<size_t>(kWindow); ++f) EXPECT_EQ(onScale[f], 1.0) << "frame " << f;
-  // ... and drops below it for the thumb at rest (it may rise again while the estimate still
-  // settles after the find), never under the floor.
-  size_t drop = 0;
-  while (drop < kFrames && onScale[drop] == 1.0) ++drop;
-  ASSERT_LT(drop, kFrames) << "a thumb at rest kept its full sigma";
-  for (const double s : onScale) EXPECT_GE(s, c.filter.thumbPaceFloor);
-  // The particles are the pace-off run's until the frame after the drop, and differ there.
-  const size_t initBatches = off.size() - (kFrames - 1);  // frame 0's, then one a frame
-  const size_t firstChanged = initBatches + drop;        // frame drop + 1's batch
-  std::printf("thumb pace: scale below 1 from frame %zu (%.2f), %.2f on the last\n", drop, onScale[drop],
-              onScale.back());
-  for (size_t b = 0; b < firstChanged; ++b) ASSERT_TRUE(off[b] == on[b]) << "batch " << b;
-  ASSERT_LT(firstChanged, on.size());
-  EXPECT_FALSE(off[firstChanged] == on[firstChanged]);
 }
 
 namespace {

@@ -15,14 +15,13 @@ struct StageTimings {
   double rateMs = 0;      // the rating backend: projection, z-buffers, cue sums, eq. 5
   double estimateMs = 0;  // weights, weighted mean, quality
   double resampleMs = 0;  // partitioned resampling
-  double refineMs = 0;    // the pattern search from the weighted mean (filter.refine_rounds)
   double shapeMs = 0;     // the hand shape fit's probes (shape_fit.hpp), while it runs
   double outputMs = 0;    // keypoints, robot commands, JSON Lines, sinks, overlays
   double initialiseMs = 0;  // frames on which the hand was (re)found: detection + annealing
   int frames = 0;
   int initialisations = 0;
   int iterations = 0;       // particle-filter iterations (ratings of the whole set)
-  int extraIterations = 0;  // of them, second iterations on frames that fell behind
+  int extraIterations = 0;  // of them, second iterations on frames that fell behind (size fit)
   double processingPixels = 0;  // summed over frames: the pixel budget's choice of image size
 
   // Adds another part of the pipeline's timings (the tracker's to the session's).

@@ -21,8 +21,8 @@ struct CueParams {
   // How far one frame moves the skin model (skin_model.hpp) toward its sample, 0..1; 0 keeps
   // the prior's fixed box.
   double skinLearnRate = 0.2;
-  int morphologyRadius = 1;  // opening then closing of the skin mask, pixels
-  int edgeMaskDilation = 2;  // the edge image keeps gradients this close to skin, pixels
+  int morphologyRadius = 1;  // no key: opening then closing of the skin mask, pixels
+  int edgeMaskDilation = 2;  // no key: the edge image keeps gradients this close to skin, pixels
   PixelBudget budget{9000, 0.25, 1.0, 0.5};  // per-frame processing size (pixel_budget.hpp)
   StereoMatchParams stereo;  // the depth cue's stereo matching (stereo_matching.hpp)
 };

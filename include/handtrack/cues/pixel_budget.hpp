@@ -11,6 +11,7 @@
 
 namespace handtrack {
 
+// Only handPixels is a config key (cues.hand_pixel_budget); the scales are measured values.
 struct PixelBudget {
   int handPixels = 0;        // the box's pixels to aim at; 0: no budget (the processing size)
   double minScale = 0.25;    // never coarser than this share of the processing size ...

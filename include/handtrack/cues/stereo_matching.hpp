@@ -15,6 +15,7 @@
 
 namespace handtrack {
 
+// No config keys: values measured for the depth cue (perf/history/).
 struct StereoMatchParams {
   int blockSize = 5;      // SGBM's matched block, pixels (odd)
   int uniqueness = 5;     // SGBM's uniqueness ratio, percent

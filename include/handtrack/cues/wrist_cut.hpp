@@ -15,6 +15,7 @@
 
 namespace handtrack {
 
+// Only marginMm is a config key (cues.wrist_cut_mm); the rest are measured values.
 struct WristCutParams {
   // Distance of the cut beyond the estimate's palm as it is seen (the outline of its palm
   // cones' wrist ends), mm at the wrist's depth; 0 switches the cut off. A wider margin

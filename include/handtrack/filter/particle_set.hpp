@@ -19,21 +19,13 @@ struct ParticleSet {
 };
 
 // Which DOFs a particle explores: set 1 of the partitioned resampler moves the global pose,
-// set 2 the fingers (kFingers), set 3 the tracked thumb (kThumb); without a set 3 set 2
-// moves fingers and thumb (kHand); plain (factored) resampling moves all.
-enum class Explore { kAll, kPose, kFingers, kThumb, kHand };
+// set 2 the fingers and thumb (kHand); plain (factored) resampling moves all.
+enum class Explore { kAll, kPose, kHand };
 
 // Diffusion of one frame: s += N(0, sigma) per DOF (the rotation composed as a small
 // rotation rather than added to the rotation vector), then clamped to the limits.
 void diffuse(HandState& s, const HandState& sigma, Explore what, const JointLimits& limits,
              std::mt19937_64& rng);
-
-// The tracked thumb's diffusion scale from its pace (filter.thumb_pace_*): how far the
-// estimate's thumb moved from the first to the last of `trail` (the last estimates, oldest
-// first), in sigmas per entry of the trail and RMS over its three DOF, over `full`, clamped to
-// [floor, 1]. 1 for a trail of fewer than two estimates.
-double thumbPaceScale(const std::vector<HandState>& trail, const HandState& sigma, double full,
-                      double floor);
 
 // pi_n -> weights summing to 1. All-zero ratings give uniform weights.
 void normaliseWeights(const std::vector<float>& pi, std::vector<double>& weights);

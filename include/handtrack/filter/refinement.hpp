@@ -1,9 +1,7 @@
-// Refinement of the estimate (beyond the paper). The weighted mean of eq. 6 averages the
-// particles' errors, and with one filter iteration a frame the set stops short of the
-// likelihood's optimum nearby: on rendered frames the truth out-rates the estimate
-// (perf/RESULTS.md). A pattern search from the mean, on the same likelihood and with the
-// tracker's rating backend, moves to that optimum. That helps only where the optimum is
-// the hand, as on hands rendered from the model; on a real hand it was not (off by default).
+// A pattern search on the likelihood from a state (beyond the paper): the shape fit poses
+// each probed hand shape with it (shape_fit.hpp). As a refinement of the reported estimate
+// it was 0.04-0.55 mm better on renders of the model and 2.2 mm worse on the real STB frame,
+// whose hand is not the model, and left the code (perf/history/).
 // Each round tries every searched DOF a step up and a step down, then all the gaining steps
 // at once, and moves to the better of that and the best single step; a round where no step
 // gains halves the steps. No random choice: the same input gives the same result.

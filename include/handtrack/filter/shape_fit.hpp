@@ -18,6 +18,8 @@ namespace handtrack {
 // another person's. A shape the user gave (--hand-shape, a --hand file's fitted one) stays.
 inline constexpr int kShapeRefitAfterLostFrames = 90;
 
+// fit and frames are config keys (shape.fit, shape.frames); the rest are measured values
+// (perf/history/, the shape fit's experiments).
 struct ShapeFitParams {
   bool fit = true;       // false: the hand file's proportions
   int frames = 60;       // frames fitted well the fit runs over (then the shape is frozen)

@@ -21,6 +21,7 @@ namespace handtrack {
 // whether the skin goes on beyond it.
 inline constexpr double kShellGrowth = 1.1;
 
+// Only `frames` is a config key (init.size_check_frames); the thresholds are measured values.
 struct SizeCheckParams {
   int frames = 3;               // median over the last this many measured frames; 0: off
   double minOnSkin = 0.87;      // less of the model on skin than this, and ...

@@ -78,8 +78,6 @@ class Tracker {
   // The fitted size of the user's hand, as a factor of the model's (1 when not fitted), and
   // whether it has settled (is frozen). Keypoints are model.keypoints(estimate(), handSize()).
   double handSize() const { return size_; }
-  // The tracked thumb's sigma scale from its pace (filter.thumb_pace_*): 1 with it off.
-  double thumbSigmaScale() const { return thumbPace_; }
   bool handSizeSettled() const { return sizeSettled_; }
   // The hand model as it stands: the given one with the fitted shape (shape_fit.hpp), and
   // whether the shape is fitted: a fit ran and froze, or the hand file's shape was fitted
@@ -109,16 +107,13 @@ class Tracker {
   // secondViewShare: of the particles rated in both views (rateCascade).
   HandState iterate(const ViewCues& left, const ViewCues& right, double sigmaScale,
                     double lambdaScale, double secondViewShare, const PartitionedResampler& resampler);
-  // The weighted mean refined for the output (filter.refine_rounds), the views as rated.
-  HandState refine(const ViewCues& left, const ViewCues& right);
-  // The pattern search of refinement.hpp from the frame's estimate, with the filter's steps,
-  // its limits and the fitted size, rated by `backend` (the output's refinement, the shape
-  // fit's probes).
+  // The pattern search of refinement.hpp from the frame's estimate, one diffusion sigma the
+  // first step of each DOF, with the model's limits and the fitted size, rated by `backend`
+  // (the shape fit's probes).
   RefinedEstimate searchPose(int rounds, RatingBackend& backend, const ViewCues& left, const ViewCues& right) const;
   // Rates every particle in one view and the best share of them also in the other.
   void rateCascade(const ViewCues& left, const ViewCues& right, double share);
   void predictParticle(size_t i, const HandState& sigma);
-  void followThumbPace();  // after a tracked frame: thumbPace_ from the last estimates
   // Moves the velocity share of the particles by the last frame's motion.
   void predict();
   // Sets r.valid and r.reason from this frame's evidence; counts and declares a loss.
@@ -164,9 +159,6 @@ class Tracker {
   std::vector<uint32_t> pairs_;
   std::vector<float> firstMix_;
   std::vector<char> fullyRated_;
-  // The last filter.thumb_pace_frames estimates, and the thumb's sigma scale from them.
-  std::vector<HandState> thumbTrail_;
-  double thumbPace_ = 1.0;
   std::vector<float> pi_;
   ViewCues cut_[2];     // this frame's cues cut at the wrist
   ViewCues banded_[2];  // and with the neutral band before the cut (WristCutParams::neutralMm)

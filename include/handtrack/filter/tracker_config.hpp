@@ -3,6 +3,7 @@
 #pragma once
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "handtrack/cues/cue_images.hpp"
 #include "handtrack/model/hand_model.hpp"
@@ -14,64 +15,68 @@
 
 namespace handtrack {
 
+// Fields without a config key (the comment says so) are the tracker's internals: their
+// values were measured (perf/RESULTS.md and perf/history/) and a user has no reason to
+// turn them; tests and the perf harness may still set them in code.
 struct FilterParams {
   int particles = 3000;
   uint64_t seed = 1;
   HandState sigma = HandState::Zero();  // per-DOF diffusion per iteration
+  // No key. Partitioned (paper IV.E): set 1 searches the pose, set 2 the fingers and thumb;
+  // factored (plain resampling) is the comparison, and the search on a newly found hand.
   ResamplingMode resampling = ResamplingMode::kPartitioned;
-  double poseFraction = 0.5;  // share of set 1 (pose) in partitioned resampling
-  double thumbShare = 0.0;    // share of set 2 that searches the tracked thumb alone (a set 3)
-  double perFingerDraws = 0.5;  // share of set 2 drawing each finger and the thumb from its own particle
-  // Frames fitted well in a row (no poor fit: init.loss_quality, init.min_edge) before those
-  // draws begin: a pose still settling after the hand is found is drawn whole, as the paper's.
+  double poseFraction = 0.5;  // no key: share of set 1 (pose), the paper's half
+  // No key. Share of set 2 drawing each finger and the thumb from a particle of its own, by
+  // weight; the rest draw all five from one particle (the paper's). Where the fingers are
+  // seen apart the weight is nearly a product over them; on a fist it is not. Over filter
+  // seeds 1-4, 0.5 was 0.04-0.78 mm better on six of eight synthetic sequences, the same on
+  // one, 0.6 worse on the moving sweep S7cn, at the same frame rate.
+  double perFingerDraws = 0.5;
+  // No key. Frames fitted well in a row (no poor fit: init.loss_quality, init.min_edge) before
+  // those draws begin: a pose still settling after the hand is found is drawn whole, as the
+  // paper's. 3 failed a test of a hand found again after a loss.
   int perFingerAfterFitted = 10;
-  double thumbMoveShare = 1.0;  // share of particles whose thumb moves in an iteration while tracking
-  double thumbRestJump = 0.0;   // share of finger-set particles whose thumb jumps to rest while tracking
-  double thumbJumpFraction = 0.0;  // share of them whose thumb is redrawn over its whole range
-  double thumbReturn = 0.1;   // share of its way back to rest the tracked thumb goes per iteration
-  // The tracked thumb's sigma follows its pace (thumbPaceScale): over the last
-  // thumbPaceFrames estimates (0: off, the default), a pace of thumbPaceFull sigmas a frame or
-  // more keeps the full sigma, a thumb at rest goes down to thumbPaceFloor of it.
-  int thumbPaceFrames = 0;
-  double thumbPaceFull = 0.1;
-  double thumbPaceFloor = 0.35;
+  // No key. Share of the finger-searching particles whose thumb is redrawn anywhere in its
+  // range, once perFingerAfterFitted frames were fitted well since the hand was found and no
+  // size is being fitted: a thumb swinging across the palm is otherwise followed by bending
+  // its MCP, a pose that fits nearly as well. 0.1 took the moving thumbs' tips from 1.15-2.32
+  // to 0.97-1.81 times the index tip's (filter seeds 1-4), at the same frame rate.
+  double thumbJumpFraction = 0.1;
+  // No key. Share of its way back to rest the tracked thumb goes per iteration before
+  // diffusion: in front of the palm the thumb barely changes the silhouette, and a free
+  // random walk there drifts until it explains the fingers' pixels.
+  double thumbReturn = 0.1;
   int iterationsPerFrame = 1;
-  // A second iteration on a frame whose best cue mix fell more than this below the recent
-  // frames' (their exponential average): the search catches up where one iteration fell
-  // behind (a turn, a posture change) at no cost on the other frames. 0: never.
-  double extraIterationDrop = 0.0;
-  // Share of the finger-exploring particles that redraw one finger's flexion uniformly over
-  // its range: diffusion alone follows a fast closing or opening of the hand only slowly.
-  double fingerJumpFraction = 0.0;
-  // Share that redraws all four flexions together, to one share of their ranges: fingers
-  // mostly close and open together (postural synergies), which one-finger jumps miss.
-  double handJumpFraction = 0.0;
-  // Share of the particles whose diffusion at a frame's first iteration is centred on the
-  // state moved by the last frame's motion (last estimate minus the one before): a hand in
-  // steady motion is then followed without lag, while the rest still cover a stop.
-  double velocityFraction = 0.0;
-  bool interleaveViews = false;  // rate one view per iteration, alternating (IV.F)
+  // No key. Share of the finger-exploring particles that redraw one finger's flexion
+  // uniformly over its range: diffusion alone follows a fast closing or opening only slowly.
+  double fingerJumpFraction = 0.1;
+  // No key. Share that redraws all four flexions together, to one share of their ranges:
+  // fingers mostly close and open together (postural synergies), which one-finger jumps miss.
+  double handJumpFraction = 0.05;
+  // No key. Share of the particles whose diffusion at a frame's first iteration is centred on
+  // the state moved by the last frame's motion: steady motion is followed without lag, while
+  // the rest still cover a stop or a turn.
+  double velocityFraction = 0.5;
   // Share of the particles rated in the second view: all are rated in one view (alternating
   // per iteration), the best of them by that view also in the other (1: all in both).
   double secondViewShare = 0.5;
-  // The estimate reported on a tracked frame is the weighted mean refined by a pattern
-  // search on the likelihood (refinement.hpp): this many rounds, each trying every searched
-  // DOF refine_step diffusion sigmas up and down (halved where no step gains), then all
-  // gaining steps at once. The weighted mean averages the particles' errors; the
-  // likelihood's optimum near it is closer to the hand. The filter itself goes on from its
-  // mean (perf/RESULTS.md). 0: the weighted mean, as the paper reports it.
-  int refineRounds = 0;
-  double refineStep = 1.0;
 };
 
 struct InitParams {
-  int minBlobPixels = 150;          // at processing resolution, per view
+  int minBlobPixels = 150;          // no key: smallest skin blob looked at, processing pixels per view
   int iterations = 10;              // filter iterations on the frame where the hand is found
-  double secondViewShare = 0.5;     // FilterParams::secondViewShare for those iterations
-  double thumbFrom = 0.5;           // share of those iterations that hold the tracked thumb at rest
-  double sigmaScale = 3.0;          // initial spread, in units of FilterParams::sigma, annealed to 1
-  double lambdaScale = 0.25;        // initial lambda, as a share of rating.lambda, annealed to 1
-  double palmCentreDepthMm = 10.0;  // palm axis behind the skin seen at the palm centre
+  // No key: FilterParams::secondViewShare for those iterations; a quarter found the hand
+  // about 100 ms sooner but left the fingers off for many frames after.
+  double secondViewShare = 0.5;
+  // No key: share of those iterations that hold the tracked thumb at rest: searched from the
+  // first, its three DOF trade against the hand's orientation.
+  double thumbFrom = 0.5;
+  // No key: initial spread, in units of FilterParams::sigma, and initial lambda, as a share of
+  // rating.lambda, both annealed to 1 over those iterations (Deutscher's annealed particle
+  // filter), so particles do not collapse onto a wrong pose.
+  double sigmaScale = 3.0;
+  double lambdaScale = 0.25;
+  double palmCentreDepthMm = 10.0;  // no key: palm axis behind the skin seen at the palm centre
   // While a hand is tracked, the palm detector (palm_detector.hpp) looks on every this many
   // frames: a palm it finds in both views away from the estimate's is where the hand is (the
   // estimate slid onto the arm, or onto another blob), and the hand is found there again.
@@ -101,23 +106,24 @@ struct InitParams {
 // open, and keeps the result (--save-hand, then --hand).
 struct SizeParams {
   bool fit = false;           // false: the model's size (the paper's fixed hand)
-  double sigma = 0.02;        // relative diffusion per iteration while tracking
-  double initialSpread = 0.08;  // relative spread of the sizes when a hand is first found
+  double sigma = 0.02;        // no key: relative diffusion per iteration while tracking
+  double initialSpread = 0.08;  // no key: relative spread of the sizes when a hand is first found
   double lo = 0.75, hi = 1.35;  // bounds of the factor
   int settleFrames = 60;      // valid frames after which the size is frozen (0: never)
   // Without fit: after this many frames in a row withheld by the depth or size check as a
   // model larger than the hand, the hand is found again with the fit on, the size bounded
   // above by the model's. 0: never.
   int autoFitFrames = 5;
-  // The same for a model smaller than the hand (the size then bounded below by the model's),
+  // No key. The same for a model smaller than the hand (the size then bounded below by the model's),
   // counting only frames on which neither view shows a bare forearm past the wrist (the
   // wrist cut's test, cues.wrist_cut_min_forearm_mm): a forearm looks like a hand larger
   // than the model, and a fit let grow there follows it up the arm. With the wrist cut off
   // or made on every frame, nothing tells a forearm, and such a model is only withheld.
   bool autoFitLarger = true;
-  // While the size is being fitted, a frame whose best cue mix fell this far behind the
-  // recent frames' gets a second iteration (FilterParams::extraIterationDrop, when that is
-  // not larger): the fit's extra dimension needs the search. 0: as the filter says.
+  // No key. While the size is being fitted, a frame whose best cue mix fell this far behind
+  // the recent frames' (their exponential average) gets a second iteration: the fit's extra
+  // dimension needs the search. (On every frame, 0.01 was 0.4-2 mm better on six of eight
+  // synthetic sequences for 9-20 % of the frame rate, which two cores cannot spare.) 0: never.
   double fittingExtraIterationDrop = 0.01;
 };
 
@@ -128,7 +134,7 @@ struct OutputParams {
 };
 
 // What the tracker config may change in the hand model: the thumb tracked (17 DOF) or fixed
-// at rest as in the paper (14); unset, the hand file's `thumb.mode` holds.
+// at rest as in the paper (14); `hand_file` (the default), the hand file's `thumb.mode` holds.
 struct HandParams {
   enum class Thumb { kAsHandFile, kTracked, kFixed };
   Thumb thumb = Thumb::kAsHandFile;
@@ -156,5 +162,7 @@ TrackerConfig defaultTrackerConfig();
 TrackerConfig loadTrackerConfig(const std::string& path);
 TrackerConfig parseTrackerConfig(const std::string& yaml, const std::string& source,
                                  TrackerConfig base);
+// Every key the parser accepts, "section.key", in the order of the default file.
+std::vector<std::string> trackerConfigKeys();
 
 }  // namespace handtrack

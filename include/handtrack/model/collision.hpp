@@ -6,6 +6,7 @@
 
 namespace handtrack {
 
+// No config keys: the collision cue's tolerance and scale are fixed values.
 struct CollisionParams {
   float toleranceMm = 1.5f;  // touching fingers are normal; only deeper overlap counts
   float scaleMm = 10.f;      // total penetration at which pi_coll reaches 0

@@ -48,6 +48,7 @@ ProjectedSegments projectSegments(const Segments& segs, const PinholeView& view)
 //
 // depthCapMm: the depth cue's residual at a pixel (|measured - model surface depth|) is
 // capped here, so a pixel matched wrongly by the stereo costs no more than one far off.
+// Only rowStep is a config key (rating.row_step).
 struct ZBufferParams {
   float edgeDepthGapMm = 12.f;
   int rowStep = 1;
