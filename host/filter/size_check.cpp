@@ -62,7 +62,7 @@ std::optional<SizeMismatch> sizeMismatch(const std::vector<SizeSample>& recent,
     if (median(pixels) < p.heldMinPixels) return std::nullopt;
     if (o < p.heldMinOnSkin) {
       std::snprintf(text, sizeof text,
-                    "model larger than the hand: %.1f %% of it on skin (init.held_min_on_skin "
+                    "model larger than the hand: %.1f %% of it on skin (under "
                     "%.1f %%) at the skin's stereo depth (track --fit-hand)",
                     100 * o, 100 * p.heldMinOnSkin);
       return SizeMismatch{true, text};
@@ -70,7 +70,7 @@ std::optional<SizeMismatch> sizeMismatch(const std::vector<SizeSample>& recent,
     if (b > p.heldMaxSkinBeyond) {
       std::snprintf(text, sizeof text,
                     "model smaller than the hand: the skin goes on past its outline (%.0f %% of "
-                    "the shell %.0f %% out, init.held_max_skin_beyond %.0f %%) at the skin's "
+                    "the shell %.0f %% out, over %.0f %%) at the skin's "
                     "stereo depth (track --fit-hand)",
                     100 * b, 100 * (kShellGrowth - 1), 100 * p.heldMaxSkinBeyond);
       return SizeMismatch{false, text};
@@ -79,7 +79,7 @@ std::optional<SizeMismatch> sizeMismatch(const std::vector<SizeSample>& recent,
   }
   if (o < p.minOnSkin && g < -p.farGapMm) {
     std::snprintf(text, sizeof text,
-                  "model larger than the hand: %.1f %% of it on skin (init.min_on_skin "
+                  "model larger than the hand: %.1f %% of it on skin (under "
                   "%.1f %%), %.0f mm behind the skin (track --fit-hand)",
                   100 * o, 100 * p.minOnSkin, -g);
     return SizeMismatch{true, text};
@@ -87,7 +87,7 @@ std::optional<SizeMismatch> sizeMismatch(const std::vector<SizeSample>& recent,
   if (b > p.maxSkinBeyond && g > p.nearGapMm) {
     std::snprintf(text, sizeof text,
                   "model smaller than the hand: the skin goes on past its outline (%.0f %% of "
-                  "the shell %.0f %% out, init.max_skin_beyond %.0f %%), %.0f mm in front "
+                  "the shell %.0f %% out, over %.0f %%), %.0f mm in front "
                   "of the skin (track --fit-hand)",
                   100 * b, 100 * (kShellGrowth - 1), 100 * p.maxSkinBeyond, g);
     return SizeMismatch{false, text};
