@@ -110,6 +110,7 @@ add_library(handtrack_core STATIC
   host/eval/report.cpp
   host/eval/plots.cpp
   # cli/
+  host/cli/live_tracker.cpp
   host/cli/track_session.cpp
 )
 target_include_directories(handtrack_core PUBLIC include PRIVATE kernels)

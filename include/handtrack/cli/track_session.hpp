@@ -1,5 +1,5 @@
 // One tracking run from a stereo source to JSON Lines: what `handtrack track` and
-// `handtrack demo` do. Kept out of the command line so tests can run it directly.
+// `handtrack demo` do (each frame tracked by a LiveTracker). Kept out of the command line so tests can run it directly.
 #pragma once
 #include <chrono>
 #include <functional>
@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "handtrack/cli/live_tracker.hpp"
 #include "handtrack/model/hand_model.hpp"
 #include "handtrack/rating/opencl_backend.hpp"
 #include "handtrack/common/stage_timings.hpp"
@@ -67,11 +68,6 @@ struct TrackSummary {
   double fps() const { return seconds > 0 ? frames / seconds : 0; }
   double latencyPercentile(double p) const;
 };
-
-// "auto" prefers OpenCL and says on stderr which device it uses; when OpenCL cannot be
-// used it says why and that it rates on the CPU instead (never silently).
-std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandModel& model,
-                                           const RatingParams& params, const OpenClOptions& opencl);
 
 TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
                          const HandModel& model, TrackerConfig config, const TrackOptions& o);
