@@ -145,6 +145,28 @@ add_executable(handtrack host/cli/main.cpp host/cli/commands.cpp host/cli/camera
 target_link_libraries(handtrack PRIVATE handtrack_core CLI11::CLI11)
 handtrack_warnings(handtrack)
 
+# The Python module (python/): `import handtrack` from build/python, or installed by
+# `pip install .` (setup.py drives this build). Not in a sanitizer build: the interpreter
+# is not built with the sanitizers' runtime.
+option(HANDTRACK_PYTHON "Build the Python module (pybind11)" ON)
+if(HANDTRACK_PYTHON AND NOT HANDTRACK_SANITIZE AND NOT HANDTRACK_FUZZ)
+  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG QUIET)
+  if(Python3_FOUND AND pybind11_FOUND)
+    # The static libraries go into a shared module.
+    set_target_properties(handtrack_core handtrack_embedded handtrack_kernels PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    set(HANDTRACK_PYTHON_DIR "${CMAKE_BINARY_DIR}/python/handtrack")
+    pybind11_add_module(_handtrack python/src/handtrack_module.cpp)
+    target_link_libraries(_handtrack PRIVATE handtrack_core handtrack_embedded)
+    target_compile_definitions(_handtrack PRIVATE HANDTRACK_VERSION="${PROJECT_VERSION}")
+    set_target_properties(_handtrack PROPERTIES LIBRARY_OUTPUT_DIRECTORY "${HANDTRACK_PYTHON_DIR}")
+    configure_file(python/handtrack/__init__.py "${HANDTRACK_PYTHON_DIR}/__init__.py" COPYONLY)
+    message(STATUS "handtrack: Python module enabled (${HANDTRACK_PYTHON_DIR})")
+  else()
+    message(STATUS "handtrack: Python module disabled (pybind11 or Python 3 development files not found)")
+  endif()
+endif()
+
 if(HANDTRACK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -11,6 +11,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev
   libopenmpi-dev openmpi-bin
+  pybind11-dev python3-dev python3-pip python3-venv
 )
 
 missing=()
@@ -25,5 +26,34 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release > build-configure.log 2>&1 || { cat build-configure.log; exit 1; }
+# The Python module is built for the python3 a user types (a pyenv or venv one before
+# Debian's): it and its tests need NumPy (below 2: Debian's pybind11 predates its ABI),
+# pytest, OpenCV's cv2 (the examples) and setuptools with wheel (pip install .). Debian's
+# interpreter gets Debian's packages; another one gets them from PyPI with its own pip.
+PY=$(command -v python3)
+if ! "$PY" -c 'import numpy, pytest, cv2, setuptools, wheel, sys; sys.exit(numpy.__version__ >= "2")' 2>/dev/null; then
+  if [ "$(readlink -f "$PY")" = "$(readlink -f /usr/bin/python3)" ]; then
+    echo "setup: installing Debian's Python packages for $PY"
+    SUDO=""
+    [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends \
+      python3-numpy python3-pytest python3-opencv python3-setuptools python3-wheel
+  else
+    echo "setup: installing NumPy, pytest, OpenCV and wheel for $PY (pip)"
+    "$PY" -m pip install -q "numpy>=1.21,<2" pytest "opencv-python-headless<4.11" setuptools wheel
+  fi
+fi
+
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE="$PY" > build-configure.log 2>&1 ||
+  { cat build-configure.log; exit 1; }
 cmake --build build -j "$(nproc)"
+
+# `import handtrack` for that python3: the module just built, installed as `pip install .`
+# would (a wheel of it, not a link into build/). Debian's interpreter is marked externally
+# managed (PEP 668); this is the project's own module, so it goes in all the same.
+pipFlags=(-q --no-deps --no-build-isolation --force-reinstall)
+"$PY" -m pip install --help | grep -q -- --break-system-packages && pipFlags+=(--break-system-packages)
+HANDTRACK_PREBUILT=build "$PY" -m pip install "${pipFlags[@]}" . > build-python.log 2>&1 ||
+  { cat build-python.log; echo "setup: the Python module did not install"; exit 1; }
+(cd / && "$PY" -c 'import handtrack') || { echo "setup: the Python module does not import"; exit 1; }

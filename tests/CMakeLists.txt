@@ -41,3 +41,12 @@ if(HANDTRACK_HAVE_MPI)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi_two_ranks.sh $<TARGET_FILE:handtrack> ${MPIEXEC_EXECUTABLE})
   set_tests_properties(Mpi.TwoRanksGiveTheEstimatesOfOneProcess PROPERTIES TIMEOUT 900)
 endif()
+
+# The Python module (python/tests, pytest): its results byte-identical to the command's, its
+# errors, two threads, the examples. Where the module is built and pytest can be run.
+if(TARGET _handtrack)
+  add_test(NAME Python.ModuleTestsInPytest
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_SOURCE_DIR}/python/tests)
+  set_tests_properties(Python.ModuleTestsInPytest PROPERTIES
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;HANDTRACK_BIN=$<TARGET_FILE:handtrack>;PYTHONDONTWRITEBYTECODE=1")
+endif()
