@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 from pathlib import Path
 
 from setuptools import Extension, setup
@@ -28,11 +29,12 @@ class CMakeBuild(build_ext):
                             f"-DPython3_EXECUTABLE={sys.executable}"], check=True)
             subprocess.run(["cmake", "--build", str(build), "--target", "_handtrack", "-j", str(os.cpu_count() or 2)],
                            check=True)
-        built = sorted((build / "python" / "handtrack").glob("_handtrack*.so"))
-        if not built:
-            sys.exit(f"setup.py: no _handtrack module in {build}/python/handtrack (is pybind11-dev installed?)")
+        # This interpreter's module: a build tree may hold one for another Python as well.
+        built = build / "python" / "handtrack" / ("_handtrack" + sysconfig.get_config_var("EXT_SUFFIX"))
+        if not built.is_file():
+            sys.exit(f"setup.py: no {built.name} in {built.parent} (built for another Python, or without pybind11-dev?)")
         target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(built[0], target)
+        shutil.copy2(built, target)
         # The palm detector's network (Apache-2.0, with its licence) goes with the module.
         shutil.copytree(ROOT / "models" / "palm_detection", target.parent / "models" / "palm_detection",
                         dirs_exist_ok=True)

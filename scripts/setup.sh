@@ -27,12 +27,18 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 # The Python module is built for the python3 a user types (a pyenv or venv one before
-# Debian's): it and its tests need NumPy (below 2: Debian's pybind11 predates its ABI),
-# pytest, OpenCV's cv2 (the examples) and setuptools with wheel (pip install .). Debian's
-# interpreter gets Debian's packages; another one gets them from PyPI with its own pip.
+# Debian's), where it is 3.9-3.11 (Debian 12's pybind11 builds for those): it and its tests
+# need NumPy (below 2: that pybind11 predates NumPy 2's ABI), pytest, OpenCV's cv2 (the
+# examples) and setuptools with wheel (pip install .). Debian's own interpreter gets
+# Debian's packages; any other (a venv, pyenv) gets them from PyPI with its own pip.
 PY=$(command -v python3)
-if ! "$PY" -c 'import numpy, pytest, cv2, setuptools, wheel, sys; sys.exit(numpy.__version__ >= "2")' 2>/dev/null; then
-  if [ "$(readlink -f "$PY")" = "$(readlink -f /usr/bin/python3)" ]; then
+PYTHON_MODULE=ON
+if ! "$PY" -c 'import sys; sys.exit(not ((3, 9) <= sys.version_info[:2] <= (3, 11)))'; then
+  echo "setup: warning: $PY is Python $("$PY" -c 'import platform; print(platform.python_version())'); the" \
+       "Python module needs 3.9-3.11 (Debian 12's pybind11) and is not built"
+  PYTHON_MODULE=OFF
+elif ! "$PY" -c 'import numpy, pytest, cv2, setuptools, wheel, sys; sys.exit(numpy.__version__ >= "2")' 2>/dev/null; then
+  if "$PY" -c 'import sys; sys.exit(not (sys.prefix == sys.base_prefix == "/usr"))'; then
     echo "setup: installing Debian's Python packages for $PY"
     SUDO=""
     [ "$(id -u)" -eq 0 ] || SUDO="sudo"
@@ -45,15 +51,18 @@ if ! "$PY" -c 'import numpy, pytest, cv2, setuptools, wheel, sys; sys.exit(numpy
   fi
 fi
 
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE="$PY" > build-configure.log 2>&1 ||
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE="$PY" -DHANDTRACK_PYTHON="$PYTHON_MODULE" \
+  > build-configure.log 2>&1 ||
   { cat build-configure.log; exit 1; }
 cmake --build build -j "$(nproc)"
 
 # `import handtrack` for that python3: the module just built, installed as `pip install .`
 # would (a wheel of it, not a link into build/). Debian's interpreter is marked externally
 # managed (PEP 668); this is the project's own module, so it goes in all the same.
+[ "$PYTHON_MODULE" = ON ] || exit 0
 pipFlags=(-q --no-deps --no-build-isolation --force-reinstall)
-"$PY" -m pip install --help | grep -q -- --break-system-packages && pipFlags+=(--break-system-packages)
+pipHelp=$("$PY" -m pip install --help)
+[[ "$pipHelp" == *--break-system-packages* ]] && pipFlags+=(--break-system-packages)
 HANDTRACK_PREBUILT=build "$PY" -m pip install "${pipFlags[@]}" . > build-python.log 2>&1 ||
   { cat build-python.log; echo "setup: the Python module did not install"; exit 1; }
 (cd / && "$PY" -c 'import handtrack') || { echo "setup: the Python module does not import"; exit 1; }

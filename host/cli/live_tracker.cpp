@@ -285,6 +285,7 @@ TrackedFrame LiveTracker::track(const cv::Mat& left, const cv::Mat& right, int i
   if (!r.valid) rec.extra["invalid_reason"] = r.reason;
   out.robotDeg = robotDeg_;
   ++frames_;
+  times_.outputMs += clock.lap();  // the robot's joints and the record
   return out;
 }
 

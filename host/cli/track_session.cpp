@@ -125,9 +125,11 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     // size is refused by the tracker below, after the recording has it).
     if (outputs.recorder && frame.left.size() == frame.right.size() && frame.left.size() == camera.imageSize())
       outputs.recorder->push(frame.left, frame.right, frame.index, msSince(firstRead));
-    const double timeMs = source.frameCount() >= 0 ? frame.index * 1000.0 / o.fps : msSince(start);
+    // A file's frames are timed by their number; a live camera's when the estimate is made.
+    const bool file = source.frameCount() >= 0;
     clock.lap();
-    const TrackedFrame tf = live.track(frame.left, frame.right, frame.index, timeMs);
+    TrackedFrame tf = live.track(frame.left, frame.right, frame.index, file ? frame.index * 1000.0 / o.fps : 0.0);
+    if (!file) tf.record.timeMs = msSince(start);
     const FrameRecord& rec = tf.record;
     clock.lap();
     out.write(toJson(rec));

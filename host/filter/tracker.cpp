@@ -370,7 +370,7 @@ RefinedEstimate Tracker::searchPose(int rounds, RatingBackend& backend, const Vi
 
 DetectorParams Tracker::detectorParams(const ViewCues& left) {
   DetectorParams dp;
-  // min_blob_pixels is counted at the configured processing size; the pixel budget may
+  // InitParams::minBlobPixels is counted at the configured processing size; the pixel budget may
   // have chosen a coarser one for this frame.
   const double share = static_cast<double>(left.view.width) / config_.cues.processing.width;
   dp.minPixels = std::max(1, static_cast<int>(std::lround(config_.init.minBlobPixels * share * share)));

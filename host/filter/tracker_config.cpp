@@ -164,8 +164,9 @@ HandModel withHandParams(const HandModel& model, const HandParams& p) {
 
 std::vector<std::string> trackerConfigKeys() {
   TrackerConfig c;
+  const Parser p{"<keys>"};
   std::vector<std::string> keys;
-  for (const auto& [key, set] : setters(c, Parser{})) keys.push_back(key);
+  for (const auto& [key, set] : setters(c, p)) keys.push_back(key);
   return keys;
 }
 

@@ -148,8 +148,17 @@ class PyTracker {
     return out;
   }
 
-  int frames() const { return live_->frames(); }
-  std::string backendName() const { return live_->backend() ? live_->backend()->name() : "none yet"; }
+  // Under the mutex, as track(): another thread may be tracking with the GIL released.
+  int frames() {
+    py::gil_scoped_release unlocked;
+    std::lock_guard<std::mutex> lock(mutex_);
+    return live_->frames();
+  }
+  std::string backendName() {
+    py::gil_scoped_release unlocked;
+    std::lock_guard<std::mutex> lock(mutex_);
+    return live_->backend() ? live_->backend()->name() : "none yet";
+  }
 
  private:
   // The shipped palm model: beside the package (a wheel), else where the build put it.

@@ -121,6 +121,26 @@ def test_two_threads_share_a_tracker_in_turns(sequence):
     assert sorted(results) == list(range(12)) and tracker.frames == 12
 
 
+def test_other_threads_run_while_a_frame_is_tracked(sequence):
+    tracker = handtrack.Tracker(calib=os.path.join(sequence, "calib.yml"), backend="cpu", particles=3000)
+    spins, stop = [0], threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            spins[0] += 1
+
+    spinner = threading.Thread(target=spin)
+    spinner.start()
+    try:
+        before = spins[0]
+        tracker.track(*frames(sequence, 0))  # hundreds of ms: the hand found with 3000 particles
+        during = spins[0] - before
+    finally:
+        stop.set()
+        spinner.join()
+    assert during > 1000, "the GIL was held while tracking"
+
+
 def test_the_clip_example_prints_what_the_command_writes(tmp_path):
     out = tmp_path / "clip.jsonl"
     cli_lines(["--left", os.path.join(CLIP, "left.mp4"), "--right", os.path.join(CLIP, "right.mp4"),

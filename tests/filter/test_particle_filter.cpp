@@ -778,7 +778,9 @@ void expectSameExcept(const TrackerConfig& a, const TrackerConfig& b, const std:
   if (!skipped("filter.sigma")) {
     for (int i = 0; i < kStateDim; ++i) EXPECT_EQ(a.filter.sigma[i], b.filter.sigma[i]) << "filter.sigma " << i;
   }
-  if (!skipped("hand.thumb")) EXPECT_EQ(a.hand.thumb, b.hand.thumb) << "hand.thumb";
+  if (!skipped("hand.thumb")) {
+    EXPECT_EQ(a.hand.thumb, b.hand.thumb) << "hand.thumb";
+  }
 }
 
 TEST(TrackerConfig, DefaultsMatchTheConfigFile) {
@@ -877,7 +879,7 @@ TEST(TrackerConfig, EveryKeyOfTheFileReachesItsField) {
     for (const cv::FileNode value : section) {
       const std::string key = section.name() + "." + value.name();
       const auto it = numericKeys().find(key);
-      if (it == numericKeys().end()) continue;  // sigma, resampling: PartialFileOverridesOnlyItsKeys
+      if (it == numericKeys().end()) continue;  // sigma, hand.thumb: PartialFileOverridesOnlyItsKeys
       SCOPED_TRACE(key);
       std::ostringstream text;
       double changed = 0;

@@ -481,7 +481,7 @@ TEST(SizeCheck, BothSignsTogetherOverTheRecentFrames) {
 }
 
 // Where the depth cue held the model at the skin's stereo depth, the gap says nothing of the
-// size and the outline alone does, where the model's image is large enough (init.held_*).
+// size and the outline alone does, where the model's image is large enough (SizeCheckParams::held*).
 // The depth-held samples of a model 15 % too large lie 0.73-0.79 on skin, of one 15 % too
 // small 0.28-0.82 beyond; at the right size at least 0.88 and at most 0.31, on a small image
 // up to 0.5 (perf/RESULTS.md).
@@ -1126,7 +1126,7 @@ TEST(Tracking, HandJumpsSetAllFourFlexionsToOneShare) {
   }
 }
 
-// filter.thumb_jump_fraction: once filter.per_finger_after_fitted frames have been fitted
+// FilterParams::thumbJumpFraction: once perFingerAfterFitted frames have been fitted
 // well since the hand was found, that share of the finger-searching particles redraw their
 // thumb over its whole range; before, and without it, every thumb stays within the diffusion
 // of one rated the iteration before.
@@ -1191,7 +1191,7 @@ void expectPapersDrawUntil(const std::vector<FrameRecord>& joint, const std::vec
 
 }  // namespace
 
-// Per-finger draws (filter.per_finger_draws) wait while a size is being fitted: until it
+// Per-finger draws (FilterParams::perFingerDraws) wait while a size is being fitted: until it
 // settles the estimates are those of the paper's draw, after that they are not.
 TEST(Tracking, PerFingerDrawsWaitWhileASizeIsFitted) {
   const HandModel model = HandModel::defaultModel();
@@ -1218,7 +1218,7 @@ TEST(Tracking, PerFingerDrawsWaitWhileASizeIsFitted) {
 }
 
 // Per-finger draws wait until the track has been fitted well (no poor fit) for
-// filter.per_finger_after_fitted frames in a row: a pose still settling after the hand is
+// FilterParams::perFingerAfterFitted frames in a row: a pose still settling after the hand is
 // found is drawn whole, as the paper's. Until then the estimates are the paper's draw's.
 TEST(Tracking, PerFingerDrawsWaitForATrackFittedWell) {
   const HandModel model = HandModel::defaultModel();

@@ -358,7 +358,7 @@ TEST(OpenCl, ParticlesOffTheImageOrBehindTheCamera) {
   expectSameRatings(w, w.model, ps, 8);  // most of these are meant to miss the image
 }
 
-TEST(OpenCl, OneViewAsWhenInterleaving) {
+TEST(OpenCl, OneViewAlone) {
   WorkloadSpec spec;
   spec.particles = 100;
   const Workload w = makeWorkload(spec);

@@ -183,7 +183,7 @@ class Tracker {
   int lowQualityRun_ = 0;
   int fittedSinceFound_ = 0;  // frames fitted well since the hand was (re)found
   int fitRun_ = 0;  // frames fitted well in a row (no poor fit)
-  bool thumbJumps_ = false;  // this frame redraws thumbs over their range (filter.thumb_jump_fraction)
+  bool thumbJumps_ = false;  // this frame redraws thumbs over their range (FilterParams::thumbJumpFraction)
   // Where the hand was last tracked well for a while (its palm centre), and on which frame
   // (-1: not yet): a place the tracker does not refuse after a loss.
   Eigen::Vector3d handPlace_ = Eigen::Vector3d::Zero();

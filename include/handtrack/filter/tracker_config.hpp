@@ -116,7 +116,7 @@ struct SizeParams {
   int autoFitFrames = 5;
   // No key. The same for a model smaller than the hand (the size then bounded below by the model's),
   // counting only frames on which neither view shows a bare forearm past the wrist (the
-  // wrist cut's test, cues.wrist_cut_min_forearm_mm): a forearm looks like a hand larger
+  // wrist cut's test, WristCutParams::minForearmMm): a forearm looks like a hand larger
   // than the model, and a fit let grow there follows it up the arm. With the wrist cut off
   // or made on every frame, nothing tells a forearm, and such a model is only withheld.
   bool autoFitLarger = true;

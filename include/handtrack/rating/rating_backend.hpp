@@ -81,7 +81,7 @@ class RatingBackend {
  public:
   virtual ~RatingBackend() = default;
   virtual std::string name() const = 0;
-  // Rates every particle in every given view (one view when the views are interleaved).
+  // Rates every particle in every given view (one, or both).
   // `out` is resized to particles.size(). `sizes`: each particle's hand size factor
   // (HandModel::segments), the tracker's fit of the user's hand; empty: all 1.
   virtual void rate(const std::vector<HandState>& particles,
