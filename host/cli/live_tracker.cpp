@@ -28,19 +28,6 @@ cv::Rect parseRect(const std::string& text) {
   return r;
 }
 
-void checkFrame(const cv::Mat& left, const cv::Mat& right, int index, const StereoCamera& camera) {
-  if (left.size() != right.size())
-    throw Error("frame " + std::to_string(index) + ": left image is " + std::to_string(left.cols) + "x" +
-                std::to_string(left.rows) + " but right image is " + std::to_string(right.cols) + "x" +
-                std::to_string(right.rows));
-  if (left.size() != camera.imageSize())
-    throw Error("frame " + std::to_string(index) + ": images are " + std::to_string(left.cols) + "x" +
-                std::to_string(left.rows) + " but the calibration is for " +
-                std::to_string(camera.imageSize().width) + "x" + std::to_string(camera.imageSize().height));
-  if (left.type() != CV_8UC3 || right.type() != CV_8UC3)
-    throw Error("frame " + std::to_string(index) + ": images must be 8-bit, 3-channel BGR");
-}
-
 // A measurement that may be missing (NaN): null in JSON.
 nlohmann::json orNull(double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); }
 
@@ -137,6 +124,19 @@ RobotHand embeddedGifu() {
 
 }  // namespace
 
+void checkStereoFrame(const cv::Mat& left, const cv::Mat& right, int index, const StereoCamera& camera) {
+  if (left.size() != right.size())
+    throw Error("frame " + std::to_string(index) + ": left image is " + std::to_string(left.cols) + "x" +
+                std::to_string(left.rows) + " but right image is " + std::to_string(right.cols) + "x" +
+                std::to_string(right.rows));
+  if (left.size() != camera.imageSize())
+    throw Error("frame " + std::to_string(index) + ": images are " + std::to_string(left.cols) + "x" +
+                std::to_string(left.rows) + " but the calibration is for " +
+                std::to_string(camera.imageSize().width) + "x" + std::to_string(camera.imageSize().height));
+  if (left.type() != CV_8UC3 || right.type() != CV_8UC3)
+    throw Error("frame " + std::to_string(index) + ": images must be 8-bit, 3-channel BGR");
+}
+
 std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandModel& model,
                                            const RatingParams& params, const OpenClOptions& opencl) {
   if (name == "cpu") return std::make_unique<ParallelCpuBackend>(model, params);
@@ -183,7 +183,7 @@ LiveTracker::LiveTracker(const StereoCamera& camera, const HandModel& handFile, 
 LiveTracker::~LiveTracker() = default;
 
 TrackedFrame LiveTracker::track(const cv::Mat& left, const cv::Mat& right, int index, double timeMs) {
-  checkFrame(left, right, index, camera_);
+  checkStereoFrame(left, right, index, camera_);
   LapClock clock;
   if (!cues_[0]) {
     // The skin colour model may be learnt from the first frame.

@@ -121,10 +121,9 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
       continue;
     }
     badRun = 0;
-    // What was read is saved as read, before anything is made of it (a frame of the wrong
-    // size is refused by the tracker below, after the recording has it).
-    if (outputs.recorder && frame.left.size() == frame.right.size() && frame.left.size() == camera.imageSize())
-      outputs.recorder->push(frame.left, frame.right, frame.index, msSince(firstRead));
+    checkStereoFrame(frame.left, frame.right, frame.index, camera);
+    // What was read is saved as read, before anything is made of it.
+    if (outputs.recorder) outputs.recorder->push(frame.left, frame.right, frame.index, msSince(firstRead));
     // A file's frames are timed by their number; a live camera's when the estimate is made.
     const bool file = source.frameCount() >= 0;
     clock.lap();

@@ -25,12 +25,15 @@ StageTimings& StageTimings::operator+=(const StageTimings& o) {
   return *this;
 }
 
+std::vector<NamedStage> namedStages(const StageTimings& t) {
+  return {{"read (decode)", "read", t.readMs},          {"cue images", "cue_images", t.cuesMs},
+          {"hand detection", "hand_detection", t.detectMs}, {"diffusion", "diffusion", t.diffuseMs},
+          {"rating", "rating", t.rateMs},                  {"weights and mean", "weights_and_mean", t.estimateMs},
+          {"resampling", "resampling", t.resampleMs},      {"shape fit", "shape_fit", t.shapeMs},
+          {"output", "output", t.outputMs}};
+}
+
 std::string formatStageTimings(const StageTimings& t, double wallSeconds) {
-  const std::vector<std::pair<const char*, double>> stages = {
-      {"read (decode)", t.readMs},    {"cue images", t.cuesMs},     {"hand detection", t.detectMs},
-      {"diffusion", t.diffuseMs},     {"rating", t.rateMs},         {"weights and mean", t.estimateMs},
-      {"resampling", t.resampleMs},   {"shape fit", t.shapeMs},
-      {"output", t.outputMs}};
   const double wallMs = wallSeconds * 1000.0;
   const double frames = t.frames > 0 ? t.frames : 1;
   std::string s;
@@ -41,7 +44,7 @@ std::string formatStageTimings(const StageTimings& t, double wallSeconds) {
   std::snprintf(line, sizeof line, "  %-18s %10s %12s %7s\n", "stage", "total ms", "ms / frame", "share");
   s += line;
   double sum = 0;
-  for (const auto& [name, ms] : stages) {
+  for (const auto& [name, key, ms] : namedStages(t)) {
     sum += ms;
     std::snprintf(line, sizeof line, "  %-18s %10.1f %12.2f %6.1f%%\n", name, ms, ms / frames,
                   wallMs > 0 ? 100.0 * ms / wallMs : 0.0);

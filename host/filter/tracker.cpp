@@ -41,8 +41,8 @@ constexpr double kPalmProposalShare = 0.5;
 // 45-65 mm across, so half its width lies within it wherever the arm is.
 constexpr double kForearmHalfWidthMm = 20.0;
 
-// Weight of a frame in the recent frames' average cue mix (SizeParams::
-// fittingExtraIterationDrop): a few frames' memory, so a slow change of the cues is not taken for falling behind.
+// Weight of a frame in the recent frames' average cue mix (SizeParams::fittingExtraIterationDrop):
+// a few frames' memory, so a slow change of the cues is not taken for falling behind.
 constexpr double kRecentMixWeight = 0.2;
 
 }  // namespace

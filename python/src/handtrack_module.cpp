@@ -21,13 +21,6 @@ using namespace handtrack;
 
 namespace {
 
-// The stages of StageTimings a frame's timings dict names (ms).
-std::map<std::string, double> stages(const StageTimings& t) {
-  return {{"cue_images", t.cuesMs},     {"hand_detection", t.detectMs}, {"diffusion", t.diffuseMs},
-          {"rating", t.rateMs},         {"weights_and_mean", t.estimateMs}, {"resampling", t.resampleMs},
-          {"shape_fit", t.shapeMs}};
-}
-
 // A frame as OpenCV gives it in Python: uint8, rows x cols x 3 (BGR), C-contiguous. Wrapped
 // without a copy.
 cv::Mat asBgr(const py::array& a, const char* which) {
@@ -140,8 +133,10 @@ class PyTracker {
       out.keypoints = rec.keypoints;
       out.robotJoints = live_->robot().jointNames();
       out.robotDeg = f.robotDeg;
-      const auto a = stages(after), b = stages(before);
-      for (const auto& [k, v] : a) out.timings[k] = v - b.at(k);
+      // Every stage but reading: the module is handed its frames.
+      const std::vector<NamedStage> a = namedStages(after), b = namedStages(before);
+      for (size_t s = 0; s < a.size(); ++s)
+        if (std::string(a[s].key) != "read") out.timings[a[s].key] = a[s].ms - b[s].ms;
       out.timings["total"] = totalMs;
       out.json = toJson(rec).dump();
     }

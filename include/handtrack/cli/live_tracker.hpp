@@ -42,6 +42,10 @@ struct LiveTrackerOptions {
 std::unique_ptr<RatingBackend> makeBackend(const std::string& name, const HandModel& model,
                                            const RatingParams& params, const OpenClOptions& opencl);
 
+// Throws handtrack::Error naming frame `index` unless both images are 8-bit BGR of the
+// calibration's size.
+void checkStereoFrame(const cv::Mat& left, const cv::Mat& right, int index, const StereoCamera& camera);
+
 struct TrackedFrame {
   FrameRecord record;            // as written to the JSON Lines output (toJson)
   TrackResult result;            // the tracker's own: estimate, valid, reason, quality

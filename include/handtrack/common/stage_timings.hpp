@@ -3,6 +3,7 @@
 #pragma once
 #include <chrono>
 #include <string>
+#include <vector>
 
 namespace handtrack {
 
@@ -41,6 +42,15 @@ class LapClock {
  private:
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
 };
+
+// The stages in the order the data flows: a label for the table, a key for programs (the
+// Python module's timings), and the ms spent.
+struct NamedStage {
+  const char* label;
+  const char* key;
+  double ms;
+};
+std::vector<NamedStage> namedStages(const StageTimings& t);
 
 // A table of the stages: total, ms a frame, share of the run's wall time.
 std::string formatStageTimings(const StageTimings& t, double wallSeconds);
