@@ -21,6 +21,9 @@ constexpr double kRefusedPalmRadii = 1.5;
 // on average, in palm radii (about 30 mm; the detector's points lie on the skin, about 10 mm
 // off the model's joints), is not where the estimate is: the estimate slid off the hand.
 constexpr double kPalmMovedRadii = 0.7;
+// Rounds of the brief pose search that tries a moved palm against the estimate
+// (palmExplainsBetter).
+constexpr int kPalmTrialRounds = 4;
 // A frame is valid only where each view sees at least this many of the 21 joints (two thirds).
 constexpr int kMinKeypointsInView = 14;
 
@@ -363,9 +366,23 @@ void Tracker::judge(const ViewCues& left, const ViewCues& right, TrackResult& r)
 
 RefinedEstimate Tracker::searchPose(int rounds, RatingBackend& backend, const ViewCues& left,
                                     const ViewCues& right) const {
+  return searchPose(lastEstimate_, rounds, backend, left, right);
+}
+
+RefinedEstimate Tracker::searchPose(const HandState& start, int rounds, RatingBackend& backend,
+                                    const ViewCues& left, const ViewCues& right) const {
   // A fixed thumb's limits hold it at rest, so the search leaves it there.
   const std::optional<double> size = set_.sizes.empty() ? std::nullopt : std::optional<double>(size_);
-  return refineEstimate(lastEstimate_, config_.filter.sigma, rounds, model_.limits(), backend, {&left, &right}, size);
+  return refineEstimate(start, config_.filter.sigma, rounds, model_.limits(), backend, {&left, &right}, size);
+}
+
+bool Tracker::palmExplainsBetter(const HandDetection& palm, const ViewCues& left, const ViewCues& right) {
+  HandState there = lastEstimate_;
+  there.head<kRz + 1>() = initialState(model_, palm, config_.init.palmCentreDepthMm).head<kRz + 1>();
+  shapeRater_.setModel(model_);
+  const float atPalm = searchPose(there, kPalmTrialRounds, shapeRater_, left, right).mix;
+  const float atEstimate = searchPose(lastEstimate_, kPalmTrialRounds, shapeRater_, left, right).mix;
+  return atPalm >= atEstimate;
 }
 
 DetectorParams Tracker::detectorParams(const ViewCues& left) {
@@ -420,9 +437,14 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
     // the palm's box in both views (the detector's points are rough on hands unlike those
     // it learnt, a model's cones 40-95 mm off, and its box in one view now and then; the
     // real clip's estimate slid up the arm leaves both boxes).
-    if (d && palmPointsDistance(*d, k) > kPalmMovedRadii * palmRadiusMm(model_) &&
-        !inPalmBox(left.view, centre, {d->leftPalm}) && !inPalmBox(right.view, centre, {d->rightPalm})) {
+    const bool moved = d && palmPointsDistance(*d, k) > kPalmMovedRadii * palmRadiusMm(model_) &&
+                       !inPalmBox(left.view, centre, {d->leftPalm}) && !inPalmBox(right.view, centre, {d->rightPalm});
+    // A palm that explains the images worse than the estimate does is the detector's mistake
+    // (a false palm on a cone hand's fist took a track that fitted well 115 mm off).
+    if (moved && palmExplainsBetter(*d, left, right)) {
       tracking_ = false;
+    } else if (moved) {
+      d.reset();
     } else {
       if (d) {
         palmFrame_ = frame_;

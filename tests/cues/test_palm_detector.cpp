@@ -176,29 +176,14 @@ TEST(PalmDetector, TwoViewsPalmsTriangulateToTheHandAndStartItsPose) {
   EXPECT_FALSE(detectPalm(f.views[0].view, f.palms[0], f.views[1].view, moved, p, model));
 }
 
-TEST(PalmDetector, TheTrackerFindsThePalmAndIsMovedBackToItWhenItSlidesOff) {
-  const StereoCamera camera = StereoCamera::load(kClip + "/calib.yml");
-  PalmDetector d = detector();
-  TrackerConfig c = defaultTrackerConfig();
-  c.filter.particles = 600;
-  const HandModel model = HandModel::defaultModel();
-  ParallelCpuBackend backend(model, c.rating);
-  Tracker tracker(model, c, backend);
-  const ClipFrame f = cuesOf(60, d, camera);
-  const TrackResult found = tracker.track(f.views[0], f.views[1], &f.palms);
-  ASSERT_TRUE(found.initialised);
-  const auto ref = reference(60);
-  EXPECT_LT((tracker.model().keypoints(tracker.estimate())[0] - ref[0]).norm(), 40.0);
-  // The same frame again, its palms where they are: the track stays.
-  EXPECT_FALSE(tracker.track(f.views[0], f.views[1], &f.palms).initialised);
-  // The palm seen 130 mm away (the estimate slid up the arm, as it were): found again there.
-  // Along y, across both cameras' axes, so that its box leaves the estimate in both views
-  // (along x, nearly the right camera's axis, the right view's box hardly moves).
+// The palms of frame f moved by `shift` (mm, left camera), as the detector would see a palm
+// there.
+StereoPalms shiftedPalms(const ClipFrame& f, const HandModel& model, const Eigen::Vector3d& shift) {
   DetectorParams p;
   const auto at = detectPalm(f.views[0].view, f.palms[0], f.views[1].view, f.palms[1], p, model);
-  ASSERT_TRUE(at);
+  EXPECT_TRUE(at);
   StereoPalms away = f.palms;
-  const Eigen::Vector3d shift(0, 130, 0);
+  if (!at) return away;
   for (int v = 0; v < 2; ++v) {
     const PinholeView& view = f.views[v].view;
     PalmObservation& o = away[v].front();
@@ -208,8 +193,52 @@ TEST(PalmDetector, TheTrackerFindsThePalmAndIsMovedBackToItWhenItSlidesOff) {
     o.box.x += move.x();
     o.box.y += move.y();
   }
-  const TrackResult moved = tracker.track(f.views[0], f.views[1], &away);
-  EXPECT_TRUE(moved.initialised);
+  return away;
+}
+
+// A palm check that sees the palm away from the estimate: the track goes to it where the
+// palm explains the images better (the estimate slid off the hand), and stays where it does
+// not (a false palm: on renders of cone hands the detector's rough palm took a track that
+// fitted well, valid 115 mm off).
+TEST(PalmDetector, APalmAwayFromTheEstimateTakesTheTrackOnlyWhereItExplainsTheImagesBetter) {
+  const StereoCamera camera = StereoCamera::load(kClip + "/calib.yml");
+  PalmDetector d = detector();
+  TrackerConfig c = defaultTrackerConfig();
+  c.filter.particles = 600;
+  const HandModel model = HandModel::defaultModel();
+  const ClipFrame f = cuesOf(60, d, camera);
+  const auto ref = reference(60);
+  ASSERT_FALSE(ref.empty());
+  // 130 mm along y, across both cameras' axes, so that its box leaves the estimate in both
+  // views (along x, nearly the right camera's axis, the right view's box hardly moves).
+  const StereoPalms away = shiftedPalms(f, model, Eigen::Vector3d(0, 130, 0));
+  const auto wristError = [&](const Tracker& t) {
+    return (t.model().keypoints(t.estimate())[0] - ref[0]).norm();
+  };
+  {
+    ParallelCpuBackend backend(model, c.rating);
+    Tracker tracker(model, c, backend);
+    ASSERT_TRUE(tracker.track(f.views[0], f.views[1], &f.palms).initialised);
+    EXPECT_LT(wristError(tracker), 40.0);
+    // The same frame again, its palms where they are: the track stays.
+    EXPECT_FALSE(tracker.track(f.views[0], f.views[1], &f.palms).initialised);
+    // A palm seen where the hand is not: the track stays on the hand.
+    const TrackResult r = tracker.track(f.views[0], f.views[1], &away);
+    EXPECT_FALSE(r.initialised);
+    EXPECT_LT(wristError(tracker), 40.0);
+  }
+  {
+    // Started where the hand is not (as an estimate slid up the arm), then the palm seen
+    // where it is: found again there.
+    ParallelCpuBackend backend(model, c.rating);
+    Tracker tracker(model, c, backend);
+    ASSERT_TRUE(tracker.track(f.views[0], f.views[1], &away).initialised);
+    const double before = wristError(tracker);
+    EXPECT_GT(before, 80.0);
+    const TrackResult r = tracker.track(f.views[0], f.views[1], &f.palms);
+    EXPECT_TRUE(r.initialised);
+    EXPECT_LT(wristError(tracker), 40.0) << "from " << before << " mm";
+  }
 }
 
 // The palm detector's view of a rendered hand, made from its true keypoints (the network

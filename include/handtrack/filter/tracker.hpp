@@ -111,6 +111,13 @@ class Tracker {
   // first step of each DOF, with the model's limits and the fitted size, rated by `backend`
   // (the shape fit's probes).
   RefinedEstimate searchPose(int rounds, RatingBackend& backend, const ViewCues& left, const ViewCues& right) const;
+  // The same search from `start`.
+  RefinedEstimate searchPose(const HandState& start, int rounds, RatingBackend& backend, const ViewCues& left,
+                             const ViewCues& right) const;
+  // Whether a palm the check found away from the estimate explains this frame's images at
+  // least as well as the estimate does: the palm's pose (with the estimate's fingers) and the
+  // estimate, each searched as briefly, rated alike.
+  bool palmExplainsBetter(const HandDetection& palm, const ViewCues& left, const ViewCues& right);
   // Rates every particle in one view and the best share of them also in the other.
   void rateCascade(const ViewCues& left, const ViewCues& right, double share);
   void predictParticle(size_t i, const HandState& sigma);
