@@ -22,8 +22,12 @@ constexpr double kRefusedPalmRadii = 1.5;
 // off the model's joints), is not where the estimate is: the estimate slid off the hand.
 constexpr double kPalmMovedRadii = 0.7;
 // Rounds of the brief pose search that tries a moved palm against the estimate
-// (palmExplainsBetter).
+// (palmExplainsBetter), and the cue mix by which the palm may fall short of the estimate and
+// still take the track: on real hands the detector is seldom wrong where the likelihood is
+// (a pose on a bare forearm rated 0.046 above the hand's palm on the real clip), while its
+// false palms on T3's cone fist fall 0.2-0.28 short.
 constexpr int kPalmTrialRounds = 4;
+constexpr float kPalmTrialMargin = 0.1f;
 // A frame is valid only where each view sees at least this many of the 21 joints (two thirds).
 constexpr int kMinKeypointsInView = 14;
 
@@ -382,7 +386,7 @@ bool Tracker::palmExplainsBetter(const HandDetection& palm, const ViewCues& left
   shapeRater_.setModel(model_);
   const float atPalm = searchPose(there, kPalmTrialRounds, shapeRater_, left, right).mix;
   const float atEstimate = searchPose(lastEstimate_, kPalmTrialRounds, shapeRater_, left, right).mix;
-  return atPalm >= atEstimate;
+  return atPalm >= atEstimate - kPalmTrialMargin;
 }
 
 DetectorParams Tracker::detectorParams(const ViewCues& left) {

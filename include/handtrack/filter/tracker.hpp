@@ -114,9 +114,9 @@ class Tracker {
   // The same search from `start`.
   RefinedEstimate searchPose(const HandState& start, int rounds, RatingBackend& backend, const ViewCues& left,
                              const ViewCues& right) const;
-  // Whether a palm the check found away from the estimate explains this frame's images at
-  // least as well as the estimate does: the palm's pose (with the estimate's fingers) and the
-  // estimate, each searched as briefly, rated alike.
+  // Whether a palm the check found away from the estimate explains this frame's images about
+  // as well as the estimate does, or better: the palm's pose (with the estimate's fingers) and
+  // the estimate, each searched as briefly, rated alike.
   bool palmExplainsBetter(const HandDetection& palm, const ViewCues& left, const ViewCues& right);
   // Rates every particle in one view and the best share of them also in the other.
   void rateCascade(const ViewCues& left, const ViewCues& right, double share);
