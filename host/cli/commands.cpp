@@ -200,6 +200,9 @@ void addTrackOptions(CLI::App* cmd, TrackCliOptions& o) {
                   "also save the frames read as a sequence folder (left/, right/, calib.yml, timestamps.csv), "
                   "to track again later or to attach to a bug report");
   cmd->add_flag("--timings", o.track.timings, "print where the run's time went, stage by stage");
+  cmd->add_flag("--pipeline", o.track.pipeline,
+                "live cameras: read the next frame before tracking this one, so that its cue images are made "
+                "while this one is rated (more frames/s, a frame more of latency; files always do)");
   cmd->add_option("--mpi-timeout", o.track.mpiTimeoutS,
                   "under mpirun: seconds rank 0 waits for a rank's ratings before rating alone")
       ->check(CLI::PositiveNumber)->capture_default_str();

@@ -56,14 +56,16 @@ std::unique_ptr<PalmDetector> makePalmDetector(const std::string& option) {
   return std::make_unique<PalmDetector>(path);
 }
 
-// Each view's palms, found in its raw frame, in that view's processing pixels.
-StereoPalms findPalms(PalmDetector& detector, const cv::Mat& left, const cv::Mat& right,
-                      const StereoCamera& camera, const ViewCues (&views)[2]) {
+// Each view's palms in its raw frame.
+StereoPalms rawPalms(PalmDetector& detector, const cv::Mat& left, const cv::Mat& right) {
+  return {detector.detect(left), detector.detect(right)};
+}
+
+// Raw palms in each view's processing pixels.
+StereoPalms undistortPalms(const StereoPalms& raw, const StereoCamera& camera, const ViewCues (&views)[2]) {
   StereoPalms palms;
-  const cv::Mat* frames[2] = {&left, &right};
   for (int v = 0; v < 2; ++v)
-    for (const PalmObservation& p : detector.detect(*frames[v]))
-      palms[v].push_back(undistortPalm(p, camera, v, views[v].view));
+    for (const PalmObservation& p : raw[v]) palms[v].push_back(undistortPalm(p, camera, v, views[v].view));
   return palms;
 }
 
@@ -180,7 +182,42 @@ LiveTracker::LiveTracker(const StereoCamera& camera, const HandModel& handFile, 
   matcher_ = std::make_unique<StereoMatcher>(config_.cues.stereo);
 }
 
-LiveTracker::~LiveTracker() = default;
+LiveTracker::~LiveTracker() { waitForPrepared(); }
+
+void LiveTracker::setNextFrame(const cv::Mat& left, const cv::Mat& right, int index) {
+  next_.left = left;
+  next_.right = right;
+  next_.index = index;
+  hasNext_ = true;
+}
+
+void LiveTracker::waitForPrepared() {
+  if (preparing_.valid()) preparing_.get();
+}
+
+void LiveTracker::prepareNext(cv::Size processing, bool lookForPalms) {
+  hasNext_ = false;
+  prepared_ = Prepared{};
+  prepared_.index = next_.index;
+  prepared_.data[0] = next_.left.data;
+  prepared_.data[1] = next_.right.data;
+  prepared_.size = processing;
+  // The frame's images by value: the caller names the frame after next before this thread is
+  // waited for.
+  preparing_ = std::async(std::launch::async, [this, left = next_.left, right = next_.right, processing,
+                                               lookForPalms] {
+    LapClock clock;
+    // A frame the extractor refuses is left to that frame's own track(), which says why.
+    try {
+      cues_[0]->prepare(left, processing);
+      cues_[1]->prepare(right, processing);
+      prepared_.cues = true;
+      if (lookForPalms) prepared_.palms = rawPalms(*palmDetector_, left, right);
+    } catch (const std::exception&) {
+    }
+    prepared_.ms = clock.lap();
+  });
+}
 
 TrackedFrame LiveTracker::track(const cv::Mat& left, const cv::Mat& right, int index, double timeMs) {
   checkStereoFrame(left, right, index, camera_);
@@ -201,8 +238,18 @@ TrackedFrame LiveTracker::track(const cv::Mat& left, const cv::Mat& right, int i
                    budgetStep_, maxStep_)
       : searchStep(budget);
   const cv::Size processing = sizeAtStep(config_.cues.processing, budgetStep_);
-  cues_[0]->extract(left, views_[0], processing);
-  cues_[1]->extract(right, views_[1], processing);
+  waitForPrepared();
+  times_.aheadMs += prepared_.ms;
+  prepared_.ms = 0;
+  const bool ready = prepared_.index == index && prepared_.data[0] == left.data &&
+                     prepared_.data[1] == right.data && prepared_.cues;
+  if (ready && prepared_.size == processing) {
+    cues_[0]->extractPrepared(views_[0]);
+    cues_[1]->extractPrepared(views_[1]);
+  } else {
+    cues_[0]->extract(left, views_[0], processing);
+    cues_[1]->extract(right, views_[1], processing);
+  }
   // The depth cue's stereo depth, about a tracked hand only: a hand being found is searched
   // for with the paper's cues.
   views_[0].depth.release();
@@ -229,15 +276,22 @@ TrackedFrame LiveTracker::track(const cv::Mat& left, const cv::Mat& right, int i
   const int check = config_.init.palmCheckFrames;
   double palmMs = 0;
   if (palmDetector_ && (!tracker_->tracking() || (check > 0 && frames_ % check == 0))) {
-    palms = findPalms(*palmDetector_, left, right, camera_, views_);
+    const bool looked = ready && prepared_.palms;
+    palms = undistortPalms(looked ? *prepared_.palms : rawPalms(*palmDetector_, left, right), camera_, views_);
     palmMs = clock.lap();
     times_.detectMs += palmMs;
   }
+  prepared_ = Prepared{};
   const double rate = config_.cues.skinLearnRate;
   if (palms && !tracker_->tracking() && rate > 0) {
     teachSkinFromPalms(*tracker_, *palms, rate, cues_, views_);
     times_.cuesMs += clock.lap();
   }
+  // The next frame's model-free work while this one is rated: the palm detector where the
+  // next frame's check is due or no hand is tracked now (the likely case; a guess that
+  // misses costs only the time).
+  if (hasNext_)
+    prepareNext(processing, palmDetector_ && (!tracker_->tracking() || (check > 0 && (frames_ + 1) % check == 0)));
   TrackedFrame out;
   const TrackResult& r = out.result = tracker_->track(views_[0], views_[1], palms ? &*palms : nullptr);
   if (r.initialised) times_.initialiseMs += palmMs;  // the search that found it

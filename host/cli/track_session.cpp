@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <exception>
+#include <optional>
 #include <unistd.h>
 
 #include "handtrack/camera/sequence_io.hpp"
@@ -90,8 +92,29 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
   summary.setupMs = std::chrono::duration<double, std::milli>(start - setupStart).count();
   Clock::time_point firstRead{};
   const bool tty = isatty(fileno(stderr)) != 0;
-  StereoFrame frame;
   StageTimings times;  // reading and output; the rest is the live tracker's
+  // A file's frames are timed by their number; a live camera's when the estimate is made.
+  const bool file = source.frameCount() >= 0;
+  // The next frame is read before this one is tracked, so that the live tracker makes its
+  // model-free cue images while this one is rated: always for a file, for a live camera only
+  // when asked (it waits for the camera's next frame: a frame more of latency).
+  const bool readNextFirst = file || o.pipeline;
+  struct Read {
+    ReadStatus status = ReadStatus::kEnd;
+    StereoFrame frame;
+    std::exception_ptr error;  // a camera that stopped
+  };
+  const auto readOne = [&source] {
+    Read r;
+    try {
+      r.status = source.read(r.frame);
+    } catch (const Error&) {
+      r.error = std::current_exception();
+    }
+    return r;
+  };
+  std::optional<Read> ahead;
+  StereoFrame frame;
   while (o.maxFrames < 0 || summary.frames < o.maxFrames) {
     if (o.stopRequested) {
       summary.stoppedBy = o.stopRequested();
@@ -99,13 +122,18 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     }
     const Clock::time_point t0 = Clock::now();
     LapClock clock;
-    ReadStatus status;
-    try {
-      status = source.read(frame);
-    } catch (const Error& e) {  // a camera that stopped: say what was kept
-      throw Error(std::string(e.what()) + "; stopping. " + std::to_string(summary.frames) +
-                  " frames are in " + o.outPath);
+    Read read = ahead ? std::move(*ahead) : readOne();
+    ahead.reset();
+    if (read.error) {  // a camera that stopped: say what was kept
+      try {
+        std::rethrow_exception(read.error);
+      } catch (const Error& e) {
+        throw Error(std::string(e.what()) + "; stopping. " + std::to_string(summary.frames) +
+                    " frames are in " + o.outPath);
+      }
     }
+    const ReadStatus status = read.status;
+    frame = std::move(read.frame);
     times.readMs += clock.lap();
     if (firstRead == Clock::time_point{}) firstRead = Clock::now();
     if (status == ReadStatus::kEnd) break;
@@ -124,9 +152,12 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     checkStereoFrame(frame.left, frame.right, frame.index, camera);
     // What was read is saved as read, before anything is made of it.
     if (outputs.recorder) outputs.recorder->push(frame.left, frame.right, frame.index, msSince(firstRead));
-    // A file's frames are timed by their number; a live camera's when the estimate is made.
-    const bool file = source.frameCount() >= 0;
-    clock.lap();
+    if (readNextFirst && (o.maxFrames < 0 || summary.frames + 1 < o.maxFrames)) {
+      ahead = readOne();
+      if (ahead->status == ReadStatus::kFrame && !ahead->error)
+        live.setNextFrame(ahead->frame.left, ahead->frame.right, ahead->frame.index);
+    }
+    times.readMs += clock.lap();
     TrackedFrame tf = live.track(frame.left, frame.right, frame.index, file ? frame.index * 1000.0 / o.fps : 0.0);
     if (!file) tf.record.timeMs = msSince(start);
     const FrameRecord& rec = tf.record;

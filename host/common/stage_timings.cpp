@@ -17,6 +17,7 @@ StageTimings& StageTimings::operator+=(const StageTimings& o) {
   shapeMs += o.shapeMs;
   outputMs += o.outputMs;
   initialiseMs += o.initialiseMs;
+  aheadMs += o.aheadMs;
   frames += o.frames;
   initialisations += o.initialisations;
   iterations += o.iterations;
@@ -61,6 +62,12 @@ std::string formatStageTimings(const StageTimings& t, double wallSeconds) {
   std::snprintf(line, sizeof line, "  processing size: %.0f pixels a view on average (pixel budget)\n",
                 t.processingPixels / frames);
   s += line;
+  if (t.aheadMs > 0) {
+    s += "  made ahead on a thread of its own while frames were rated (not in the wall time above):\n";
+    std::snprintf(line, sizeof line, "    the next frame's cue images and palms, %.1f ms (%.2f ms a frame)\n",
+                  t.aheadMs, t.aheadMs / frames);
+    s += line;
+  }
   return s;
 }
 

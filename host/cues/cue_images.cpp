@@ -210,40 +210,64 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out) {
 }
 
 void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size processing) {
+  check(frameBgr, processing);
+  undistort(frameBgr, processing, now_);  // into the current buffers: no frame's allocation
+  masksAt(out);
+}
+
+void CueExtractor::check(const cv::Mat& frameBgr, cv::Size processing) const {
   // Messages are built only on failure: a good frame costs no string.
   const char* camera = index_ == kLeft ? "left camera" : "right camera";
   if (!supportedType(frameBgr) || frameBgr.size() != fullSize_)
     throw Error(std::string(camera) + ": " + frameProblem(frameBgr, fullSize_));
-
   if (processing.width > fullSize_.width || processing.height > fullSize_.height || processing.empty())
     throw Error(std::string(camera) + ": processing size " +
                 sizeText(processing) + " must be non-empty and at most the frame's " + sizeText(fullSize_));
-  if (view_.width != processing.width || view_.height != processing.height)
-    view_ = camera_.pinholeView(index_, processing);
-  if (distorted_) cv::remap(asBgr(frameBgr, bgr_), undistortedWork_, map1_, map2_, cv::INTER_LINEAR);
-  else undistortedWork_ = asBgr(frameBgr, bgr_);  // no lens distortion: nothing to undo
-  cv::resize(undistortedWork_, small_, processing, 0, 0, cv::INTER_AREA);
+}
+
+void CueExtractor::prepare(const cv::Mat& frameBgr, cv::Size processing) {
+  check(frameBgr, processing);
+  undistort(frameBgr, processing, next_);
+}
+
+void CueExtractor::undistort(const cv::Mat& frameBgr, cv::Size processing, Images& m) const {
+  if (distorted_) cv::remap(asBgr(frameBgr, m.bgr), m.undistortedWork, map1_, map2_, cv::INTER_LINEAR);
+  else m.undistortedWork = asBgr(frameBgr, m.bgr);  // no lens distortion: nothing to undo
+  cv::resize(m.undistortedWork, m.small, processing, 0, 0, cv::INTER_AREA);
   // The edge filter runs on the grey image; masks() cuts it by the skin mask.
-  cv::cvtColor(undistortedWork_, grey_, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(m.undistortedWork, m.grey, cv::COLOR_BGR2GRAY);
   // A light blur tames sensor noise; a stronger one (sigma 0.8) already moves the faint
   // contour of a curled finger enough for a wrong little-finger pose to out-rate the truth.
-  cv::GaussianBlur(grey_, grey_, cv::Size(3, 3), 0.5);
-  cv::Sobel(grey_, gradX_, CV_32F, 1, 0, 3);
-  cv::Sobel(grey_, gradY_, CV_32F, 0, 1, 3);
-  cv::magnitude(gradX_, gradY_, magnitudeWork_);
-  cv::resize(magnitudeWork_, magnitude_, processing, 0, 0, cv::INTER_AREA);
+  cv::GaussianBlur(m.grey, m.grey, cv::Size(3, 3), 0.5);
+  cv::Sobel(m.grey, m.gradX, CV_32F, 1, 0, 3);
+  cv::Sobel(m.grey, m.gradY, CV_32F, 0, 1, 3);
+  cv::magnitude(m.gradX, m.gradY, m.magnitudeWork);
+  cv::resize(m.magnitudeWork, m.magnitude, processing, 0, 0, cv::INTER_AREA);
+  m.processing = processing;
+}
+
+void CueExtractor::extractPrepared(ViewCues& out) {
+  if (next_.processing.empty()) throw Error("cue images: extractPrepared() before prepare()");
+  std::swap(now_, next_);
+  next_.processing = cv::Size();
+  masksAt(out);
+}
+
+void CueExtractor::masksAt(ViewCues& out) {
+  if (view_.width != now_.processing.width || view_.height != now_.processing.height)
+    view_ = camera_.pinholeView(index_, now_.processing);
   out.view = view_;
   masks(out);
 }
 
 void CueExtractor::remask(ViewCues& out) {
-  if (small_.empty()) throw Error("cue images: remask() before any extract()");
+  if (now_.small.empty()) throw Error("cue images: remask() before any extract()");
   masks(out);
 }
 
 void CueExtractor::masks(ViewCues& out) {
-  if (!skinModel_.learnt()) cv::cvtColor(small_, hsv_, cv::COLOR_BGR2HSV);  // the prior's space
-  skinModel_.classify(small_, hsv_, out.skin);
+  if (!skinModel_.learnt()) cv::cvtColor(now_.small, hsv_, cv::COLOR_BGR2HSV);  // the prior's space
+  skinModel_.classify(now_.small, hsv_, out.skin);
   if (!openKernel_.empty()) {
     // Opening drops speckle (isolated skin-coloured pixels), closing fills pinholes.
     cv::morphologyEx(out.skin, out.skin, cv::MORPH_OPEN, openKernel_);
@@ -261,17 +285,17 @@ void CueExtractor::masks(ViewCues& out) {
   // the edge cue (eq. 4, relative to MaxIntensity) on the same scale for every skin tone and
   // exposure, while the percentile ignores a few extreme pixels.
   const double reference =
-      std::max(maskedPercentile(magnitude_, dilated_, kEdgePercentile), kMinEdgeReference);
-  writeEdgeImage(magnitude_, dilated_, reference, out.edge);
+      std::max(maskedPercentile(now_.magnitude, dilated_, kEdgePercentile), kMinEdgeReference);
+  writeEdgeImage(now_.magnitude, dilated_, reference, out.edge);
   out.maxIntensity = 255;
   out.sequence = frames_++;
 }
 
 void CueExtractor::learnSkin(const SkinSample& sample, double rate) {
-  if (sample.skin.size() != small_.size() || sample.background.size() != small_.size())
-    throw Error("skin sample of " + sizeText(sample.skin.size()) + " for a " + sizeText(small_.size()) +
+  if (sample.skin.size() != now_.small.size() || sample.background.size() != now_.small.size())
+    throw Error("skin sample of " + sizeText(sample.skin.size()) + " for a " + sizeText(now_.small.size()) +
                 " processing image");
-  skinModel_.learn(small_, sample.skin, sample.background, rate);
+  skinModel_.learn(now_.small, sample.skin, sample.background, rate);
 }
 
 }  // namespace handtrack

@@ -216,6 +216,34 @@ TEST(CueImagesInput, FrameSizeMismatchThrowsNamingSizes) {
   }
 }
 
+// The next frame's model-free images made ahead (another thread may make them) leave the
+// current frame's images in use until extractPrepared(); the cues are then extract()'s.
+TEST(CueImagesInput, AFramePreparedAheadGivesExtractsCuesAndLeavesTheCurrentOnesInUse) {
+  const cv::Mat3b a = ellipseFrame(kSkin);
+  cv::Mat3b b(kFull, cv::Vec3b(0, 0, 0));
+  b.setTo(kBlue);
+  cv::ellipse(b, cv::Point(250, 200), cv::Size(90, 110), 30, 0, 360, kSkin, cv::FILLED);
+  CueExtractor ex(testCamera(), kLeft, {});
+  ViewCues atA, again, atB;
+  ex.extract(a, atA);
+  ex.prepare(b, kSmall);
+  ex.remask(again);  // still frame a's images
+  EXPECT_EQ(cv::countNonZero(atA.skin != again.skin), 0);
+  EXPECT_EQ(cv::countNonZero(atA.edge != again.edge), 0);
+  CueExtractor onlyA(testCamera(), kLeft, {});
+  ViewCues unused;
+  onlyA.extract(a, unused);
+  EXPECT_EQ(cv::norm(ex.undistorted(), onlyA.undistorted(), cv::NORM_INF), 0.0);
+  ex.extractPrepared(atB);
+  const ViewCues direct = extractWith(b);
+  EXPECT_EQ(cv::countNonZero(atB.skin != direct.skin), 0);
+  EXPECT_EQ(cv::countNonZero(atB.edge != direct.edge), 0);
+  EXPECT_NE(cv::countNonZero(atB.skin != atA.skin), 0) << "the two frames must differ for the test to tell";
+  // Once used, a prepared frame is gone; a bad frame is refused by prepare() as by extract().
+  EXPECT_THROW(ex.extractPrepared(atB), handtrack::Error);
+  EXPECT_THROW(ex.prepare(cv::Mat3b(cv::Size(320, 240)), kSmall), handtrack::Error);
+}
+
 TEST(CueImagesInput, UnsupportedTypeThrows) {
   CueExtractor ex(testCamera(), kLeft, {});
   ViewCues out;

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "handtrack/cli/live_tracker.hpp"
 #include "handtrack/cli/track_session.hpp"
 #include "handtrack/common/errors.hpp"
 #include "handtrack/cues/cue_images.hpp"
@@ -336,6 +337,41 @@ TEST(PalmDetector, RealClipPointingHandIsNotFollowedUpTheArm) {
   // convolution (its float sums' order changes the path); 32-41 over filter seeds 1-3 on
   // the opencl backend; 44-74 without the band.
   EXPECT_LT(worst, 43.0) << "mm from MediaPipe-stereo's keypoints, on average over the 21, at worst";
+}
+
+// The next frame made ready on a thread while this one is rated (what `handtrack track`
+// does for a file) changes no record: the clip's search with the palm detector (frames 0-9),
+// the hand found, a palm check (frame 10, 20) and a track, each record the same as without.
+// A next frame that is not the one then tracked, or cannot be used, is made again or refused
+// at its own frame.
+TEST(PalmDetector, TheNextFrameMadeReadyWhileThisOneIsRatedChangesNoRecord) {
+  const StereoCamera camera = StereoCamera::load(kClip + "/calib.yml");
+  TrackerConfig c = defaultTrackerConfig();
+  c.filter.particles = 600;
+  LiveTrackerOptions lo;
+  lo.backend = "cpu";
+  cv::VideoCapture left(kClip + "/left.mp4"), right(kClip + "/right.mp4");
+  std::vector<std::array<cv::Mat, 2>> frames(24);
+  for (auto& f : frames) ASSERT_TRUE(left.read(f[0]) && right.read(f[1]));
+  LiveTracker plain(camera, HandModel::defaultModel(), c, lo), ahead(camera, HandModel::defaultModel(), c, lo);
+  int valid = 0;
+  for (int i = 0; i < static_cast<int>(frames.size()); ++i) {
+    const auto& f = frames[static_cast<size_t>(i)];
+    const TrackedFrame a = plain.track(f[0], f[1], i, 0.0);
+    if (i + 1 < static_cast<int>(frames.size())) {
+      // Frame 14 is announced as frame 14 and then not tracked as such: frame 15 comes as 14.
+      const int n = i + 1 == 14 ? i + 2 : i + 1;
+      ahead.setNextFrame(frames[static_cast<size_t>(n)][0], frames[static_cast<size_t>(n)][1], i + 1);
+    }
+    const TrackedFrame b = ahead.track(f[0], f[1], i, 0.0);
+    valid += a.record.valid ? 1 : 0;
+    EXPECT_EQ(toJson(a.record).dump(), toJson(b.record).dump()) << "frame " << i;
+  }
+  EXPECT_GE(valid, 5) << "the clip's start no longer tracks the hand: the test needs other frames";
+  // A next frame the tracker cannot use is left to its own track(), which names it.
+  ahead.setNextFrame(cv::Mat3b(cv::Size(64, 48)), frames[0][1], 24);
+  ahead.track(frames[0][0], frames[0][1], 23, 0.0);
+  EXPECT_THROW(ahead.track(cv::Mat3b(cv::Size(64, 48)), frames[0][1], 24, 0.0), Error);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // frame's record out (what one line of its JSON Lines output holds). runTracking feeds it
 // from a StereoSource; the Python module feeds it the frames its caller holds.
 #pragma once
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
@@ -13,6 +14,7 @@
 // After hand_model.hpp: HandSide's kLeft and kRight would shadow the camera's otherwise.
 #include "handtrack/camera/sequence_io.hpp"
 #include "handtrack/camera/stereo_camera.hpp"
+#include "handtrack/camera/stereo_source.hpp"
 #include "handtrack/common/stage_timings.hpp"
 #include "handtrack/cues/cue_images.hpp"
 #include "handtrack/cues/palm_detector.hpp"
@@ -66,6 +68,11 @@ class LiveTracker {
   // One stereo frame, 8-bit BGR at the calibration's size (handtrack::Error naming the
   // frame otherwise). index: its number in the output; timeMs: its time.
   TrackedFrame track(const cv::Mat& left, const cv::Mat& right, int index, double timeMs);
+  // The frame the next track() will be given, where the caller already holds it (a file's):
+  // while the next track() rates its own frame, that frame's model-free cue images (and its
+  // palms, where a palm check is likely due) are made on a thread of their own. The output
+  // is the same as without; only the time changes. The images must stay unchanged until then.
+  void setNextFrame(const cv::Mat& left, const cv::Mat& right, int index);
 
   // The model drawn over both views where a hand is tracked (or this frame was valid).
   void drawOverlay(cv::Mat& left, cv::Mat& right) const;
@@ -103,6 +110,26 @@ class LiveTracker {
   int budgetStep_ = 0;  // the pixel budget's last step (0: none yet)
   int frames_ = 0;
   StageTimings times_;  // the stages outside the tracker's
+  // The next frame (setNextFrame), and what a thread made of it while this one rated: its
+  // cue images at `preparedSize`, its raw palms if it looked. Declared last: the thread is
+  // waited for before anything it uses goes.
+  struct Prepared {
+    int index = -1;           // the frame it is for (-1: none)
+    const uchar* data[2] = {nullptr, nullptr};  // and its images (the same frame, not its number alone)
+    cv::Size size;            // the processing size its cue images were made at
+    bool cues = false;        // both views' cue images were made
+    std::optional<StereoPalms> palms;  // each view's palms in its raw frame, if it looked
+    double ms = 0;            // the thread's time
+  };
+  StereoFrame next_;
+  bool hasNext_ = false;
+  Prepared prepared_;
+  std::future<void> preparing_;
+  // Starts preparing next_ at this frame's processing size; lookForPalms: the palm detector
+  // too.
+  void prepareNext(cv::Size processing, bool lookForPalms);
+  // Waits for the thread, if one runs.
+  void waitForPrepared();
 };
 
 }  // namespace handtrack

@@ -36,6 +36,9 @@ struct TrackOptions {
   std::string recordDir;           // also save the frames read as a sequence folder
   bool show = false;               // live overlay window, when a display exists
   bool timings = false;            // print where the time went, stage by stage
+  // A live camera's next frame read before this one is tracked (a file's always is): more
+  // frames a second, a frame more of latency.
+  bool pipeline = false;
   double mpiTimeoutS = 10;         // under mpirun: the wait for a rank's ratings
   // When the program started (its command line was being read), for the first estimate's
   // delay counted from there; unset: from when runTracking began.

@@ -19,6 +19,9 @@ struct StageTimings {
   double shapeMs = 0;     // the hand shape fit's probes (shape_fit.hpp), while it runs
   double outputMs = 0;    // keypoints, robot commands, JSON Lines, sinks, overlays
   double initialiseMs = 0;  // frames on which the hand was (re)found: detection + annealing
+  // The next frame's cue images and palms, made on a thread of their own while a frame is
+  // rated (LiveTracker::setNextFrame): work off the frames' path, not in their wall time.
+  double aheadMs = 0;
   int frames = 0;
   int initialisations = 0;
   int iterations = 0;       // particle-filter iterations (ratings of the whole set)

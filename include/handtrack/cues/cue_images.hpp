@@ -44,8 +44,16 @@ class CueExtractor {
   // The same at another processing size (at most the frame's own), the pixel budget's choice.
   void extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size processing);
 
+  // The part of extract() that no model state enters (undistortion, scaling, the gradient),
+  // for a later frame, into buffers of its own: another thread may run it while this one
+  // uses the last extract()'s images. Throws as extract() does.
+  void prepare(const cv::Mat& frameBgr, cv::Size processing);
+  // extract() for the frame prepare() was given, at the size it was given: its images become
+  // the current ones and the masks are made from them.
+  void extractPrepared(ViewCues& out);
+
   // The undistorted processing-resolution colour image of the last extract() (overlays).
-  const cv::Mat& undistorted() const { return small_; }
+  const cv::Mat& undistorted() const { return now_.small; }
 
   // Teaches this camera's skin model from the last extract()'s image (masks at its size;
   // throws handtrack::Error otherwise); the next extract() or remask() uses it.
@@ -64,13 +72,25 @@ class CueExtractor {
   cv::Size fullSize_;
   cv::Size workSize_;  // of the undistorted and gradient images: twice the processing size at most
   cv::Mat map1_, map2_;
-  cv::Mat bgr_, undistortedWork_, small_, hsv_, grey_, gradX_, gradY_, magnitudeWork_, magnitude_,
-      dilated_;
+  // A frame undistorted and scaled, with its gradient: the current one, and the one
+  // prepare() makes.
+  struct Images {
+    cv::Mat bgr, undistortedWork, small, grey, gradX, gradY, magnitudeWork, magnitude;
+    cv::Size processing;
+  };
+  Images now_, next_;
+  cv::Mat hsv_, dilated_;
   cv::Mat openKernel_, edgeKernel_;
   SkinModel skinModel_;
 
-  // Phi^a and Phi^e from small_ and magnitude_ (the skin mask, the cut edge image).
+  // What is wrong with a frame or a size, as a thrown handtrack::Error.
+  void check(const cv::Mat& frameBgr, cv::Size processing) const;
+  // The model-free images of a frame.
+  void undistort(const cv::Mat& frameBgr, cv::Size processing, Images& into) const;
+  // Phi^a and Phi^e from now_'s small and magnitude (the skin mask, the cut edge image).
   void masks(ViewCues& out);
+  // The same, with the view of now_'s size.
+  void masksAt(ViewCues& out);
 };
 
 }  // namespace handtrack
