@@ -188,7 +188,6 @@ void LiveTracker::setNextFrame(const cv::Mat& left, const cv::Mat& right, int in
   next_.left = left;
   next_.right = right;
   next_.index = index;
-  hasNext_ = true;
 }
 
 void LiveTracker::waitForPrepared() {
@@ -196,16 +195,15 @@ void LiveTracker::waitForPrepared() {
 }
 
 void LiveTracker::prepareNext(cv::Size processing, bool lookForPalms) {
-  hasNext_ = false;
   prepared_ = Prepared{};
   prepared_.index = next_.index;
   prepared_.data[0] = next_.left.data;
   prepared_.data[1] = next_.right.data;
   prepared_.size = processing;
-  // The frame's images by value: the caller names the frame after next before this thread is
-  // waited for.
-  preparing_ = std::async(std::launch::async, [this, left = next_.left, right = next_.right, processing,
-                                               lookForPalms] {
+  // The frame's images go to the thread (the caller names the frame after next before the
+  // thread is waited for), and next_ is empty again.
+  preparing_ = std::async(std::launch::async, [this, left = std::move(next_.left), right = std::move(next_.right),
+                                               processing, lookForPalms] {
     LapClock clock;
     // A frame the extractor refuses is left to that frame's own track(), which says why.
     try {
@@ -274,8 +272,11 @@ TrackedFrame LiveTracker::track(const cv::Mat& left, const cv::Mat& right, int i
   // every init.palm_check_frames.
   std::optional<StereoPalms> palms;
   const int check = config_.init.palmCheckFrames;
+  const auto palmsDue = [&](int frame) {
+    return palmDetector_ && (!tracker_->tracking() || (check > 0 && frame % check == 0));
+  };
   double palmMs = 0;
-  if (palmDetector_ && (!tracker_->tracking() || (check > 0 && frames_ % check == 0))) {
+  if (palmsDue(frames_)) {
     const bool looked = ready && prepared_.palms;
     palms = undistortPalms(looked ? *prepared_.palms : rawPalms(*palmDetector_, left, right), camera_, views_);
     palmMs = clock.lap();
@@ -290,8 +291,7 @@ TrackedFrame LiveTracker::track(const cv::Mat& left, const cv::Mat& right, int i
   // The next frame's model-free work while this one is rated: the palm detector where the
   // next frame's check is due or no hand is tracked now (the likely case; a guess that
   // misses costs only the time).
-  if (hasNext_)
-    prepareNext(processing, palmDetector_ && (!tracker_->tracking() || (check > 0 && (frames_ + 1) % check == 0)));
+  if (!next_.left.empty()) prepareNext(processing, palmsDue(frames_ + 1));
   TrackedFrame out;
   const TrackResult& r = out.result = tracker_->track(views_[0], views_[1], palms ? &*palms : nullptr);
   if (r.initialised) times_.initialiseMs += palmMs;  // the search that found it

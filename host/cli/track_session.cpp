@@ -152,6 +152,7 @@ TrackSummary runTracking(StereoSource& source, const StereoCamera& camera,
     checkStereoFrame(frame.left, frame.right, frame.index, camera);
     // What was read is saved as read, before anything is made of it.
     if (outputs.recorder) outputs.recorder->push(frame.left, frame.right, frame.index, msSince(firstRead));
+    clock.lap();  // the check and the recording are neither reading nor the tracker's
     if (readNextFirst && (o.maxFrames < 0 || summary.frames + 1 < o.maxFrames)) {
       ahead = readOne();
       if (ahead->status == ReadStatus::kFrame && !ahead->error)

@@ -212,7 +212,7 @@ void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out) {
 void CueExtractor::extract(const cv::Mat& frameBgr, ViewCues& out, cv::Size processing) {
   check(frameBgr, processing);
   undistort(frameBgr, processing, now_);  // into the current buffers: no frame's allocation
-  masksAt(out);
+  masks(out);
 }
 
 void CueExtractor::check(const cv::Mat& frameBgr, cv::Size processing) const {
@@ -250,13 +250,6 @@ void CueExtractor::extractPrepared(ViewCues& out) {
   if (next_.processing.empty()) throw Error("cue images: extractPrepared() before prepare()");
   std::swap(now_, next_);
   next_.processing = cv::Size();
-  masksAt(out);
-}
-
-void CueExtractor::masksAt(ViewCues& out) {
-  if (view_.width != now_.processing.width || view_.height != now_.processing.height)
-    view_ = camera_.pinholeView(index_, now_.processing);
-  out.view = view_;
   masks(out);
 }
 
@@ -266,6 +259,9 @@ void CueExtractor::remask(ViewCues& out) {
 }
 
 void CueExtractor::masks(ViewCues& out) {
+  if (view_.width != now_.processing.width || view_.height != now_.processing.height)
+    view_ = camera_.pinholeView(index_, now_.processing);
+  out.view = view_;
   if (!skinModel_.learnt()) cv::cvtColor(now_.small, hsv_, cv::COLOR_BGR2HSV);  // the prior's space
   skinModel_.classify(now_.small, hsv_, out.skin);
   if (!openKernel_.empty()) {

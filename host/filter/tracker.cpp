@@ -447,10 +447,8 @@ TrackResult Tracker::track(const ViewCues& left, const ViewCues& right, const St
     // (a false palm on a cone hand's fist took a track that fitted well 115 mm off).
     if (moved && palmExplainsBetter(*d, left, right)) {
       tracking_ = false;
-    } else if (moved) {
-      d.reset();
     } else {
-      if (d) {
+      if (d && !moved) {
         palmFrame_ = frame_;
         seenPalm = std::move(d);
       }

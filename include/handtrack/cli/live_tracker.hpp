@@ -121,8 +121,7 @@ class LiveTracker {
     std::optional<StereoPalms> palms;  // each view's palms in its raw frame, if it looked
     double ms = 0;            // the thread's time
   };
-  StereoFrame next_;
-  bool hasNext_ = false;
+  StereoFrame next_;  // empty: none given since the last was prepared
   Prepared prepared_;
   std::future<void> preparing_;
   // Starts preparing next_ at this frame's processing size; lookForPalms: the palm detector

@@ -87,10 +87,9 @@ class CueExtractor {
   void check(const cv::Mat& frameBgr, cv::Size processing) const;
   // The model-free images of a frame.
   void undistort(const cv::Mat& frameBgr, cv::Size processing, Images& into) const;
-  // Phi^a and Phi^e from now_'s small and magnitude (the skin mask, the cut edge image).
+  // Phi^a and Phi^e from now_'s small and magnitude (the skin mask, the cut edge image), and
+  // the view of now_'s size.
   void masks(ViewCues& out);
-  // The same, with the view of now_'s size.
-  void masksAt(ViewCues& out);
 };
 
 }  // namespace handtrack
